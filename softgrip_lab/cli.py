@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
 import sys
 from pathlib import Path
 from typing import Any, NoReturn
@@ -12,6 +10,7 @@ from typing import Any, NoReturn
 import click
 
 from softgrip_lab import __version__
+from softgrip_lab.engine import interrupts
 from softgrip_lab.errors import (
     ConfigError,
     RunInterrupted,
@@ -26,24 +25,6 @@ EXIT_FAILED, EXIT_INVALID, EXIT_VENT, EXIT_INTERRUPTED = 1, 2, 3, 130
 def _fail(message: str, code: int) -> NoReturn:
     click.echo(f"sglab: {message}", err=True)
     sys.exit(code)
-
-
-_signals_seen = 0
-
-
-def _raise_interrupt(signum: int, frame: Any) -> None:
-    """First Ctrl-C/SIGTERM: stop the run cleanly (vent, flush, manifest). Second: vent, exit."""
-    global _signals_seen
-    _signals_seen += 1
-    if _signals_seen == 1:
-        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
-        raise RunInterrupted(f"interrupted by the operator ({name})")
-    from softgrip_lab.engine.rig import emergency_vent
-
-    failures = emergency_vent()
-    print("sglab: second interrupt: valves vented, exiting now" if not failures else
-          f"sglab: DANGER: emergency vent failed: {'; '.join(failures)}", file=sys.stderr)
-    os._exit(EXIT_INTERRUPTED)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -69,6 +50,9 @@ def cli() -> None:
               help="Dask scheduler address (default: a LocalCluster of --workers processes).")
 @click.option("--resume", "resume", type=click.Path(file_okay=False, path_type=Path), default=None,
               metavar="RUN_DIR", help="Continue an unfinished run from its first unfinished trial.")
+@click.option("--retry-failed", is_flag=True,
+              help="With --resume: also redo the trials lost to the infrastructure (a worker "
+                   "that died, a full disk); --resume lists them.")
 @click.option("--fault", "faults", multiple=True, metavar="SPEC",
               help="Inject a fault (simulated or emulated devices), e.g. loadcell:status_fault@2.5 "
                    "or valves:disconnect@1.0,trials=3; docs/reliability.md.")
@@ -79,8 +63,8 @@ def cli() -> None:
                    "(the vision pipeline then measures the bending in the loop).")
 def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | None,
         sets: tuple[str, ...], workers: int, executor: str, scheduler: str | None,
-        resume: Path | None, faults: tuple[str, ...], quiet: bool, no_report: bool,
-        record_video: bool) -> None:
+        resume: Path | None, retry_failed: bool, faults: tuple[str, ...], quiet: bool,
+        no_report: bool, record_video: bool) -> None:
     """Run PROTOCOL (or --resume RUN_DIR); prints the run directory as the last line.
 
     Exit 1 if any trial failed, 2 for invalid input, 3 if venting failed, 130 if interrupted.
@@ -88,9 +72,8 @@ def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | N
     from softgrip_lab.cli_run import RunRequest, run_command
 
     request = RunRequest(protocol, rig, out, seed, sets, workers, executor, scheduler, resume,
-                         record_video, faults)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    signal.signal(signal.SIGINT, _raise_interrupt)
+                         record_video, faults, retry_failed)
+    interrupts.install()  # main() did it first; again for in-process callers (CliRunner)
     try:
         run_dir, status = run_command(request, quiet, not no_report)
     except ValidationFailed as exc:
@@ -372,5 +355,18 @@ def vision_snapshot(rig: Path, out: Path) -> None:
 
 
 def main() -> None:
-    """Console-script entry point."""
-    cli()
+    """Console-script entry point: the interrupt handler first, before any heavy import.
+
+    An interrupt outside a run's own handling (start-up, another command) still vents what is
+    open and exits 130, without a traceback.
+    """
+    interrupts.install()
+    try:
+        interrupts.checkpoint("startup")
+        cli()
+    except RunInterrupted as exc:
+        rig = sys.modules.get("softgrip_lab.engine.rig")
+        failures = rig.close_open_rigs() if rig is not None else []
+        if failures:
+            _fail(f"DANGER: {exc}; then venting failed: {'; '.join(failures)}", EXIT_VENT)
+        _fail(str(exc), EXIT_INTERRUPTED)

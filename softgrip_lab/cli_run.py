@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,12 +18,14 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from softgrip_lab.data.atomic import write_json_atomic
 from softgrip_lab.engine.faults import with_faults
+from softgrip_lab.engine.interrupts import checkpoint, deferred_signals
 from softgrip_lab.engine.resume import plan_resume, resume_run
 from softgrip_lab.engine.rigfile import load_rig
 from softgrip_lab.engine.runner import Run, RunOptions, run_loaded
 from softgrip_lab.engine.trial import TrialOutcome
-from softgrip_lab.errors import ConfigError, TrialFailed
+from softgrip_lab.errors import ConfigError, RunInterrupted, TrialFailed
 from softgrip_lab.protocol.loader import TrialPoint, load_protocol, parse_overrides
 
 
@@ -99,6 +102,7 @@ class RunRequest:
     resume: Path | None = None
     record_video: bool = False
     faults: tuple[str, ...] = ()
+    retry_failed: bool = False
 
     def options(self, observer: ProgressObserver) -> RunOptions:
         """The runner's options."""
@@ -120,9 +124,13 @@ def _start(req: RunRequest, progress: Progress) -> tuple[Run, ProgressObserver]:
     """Start a new run or resume one, with the progress observer."""
     if req.resume is not None:
         _check_resume(req)
-        plan = plan_resume(req.resume)
+        plan = plan_resume(req.resume, retry_failed=req.retry_failed)
+        for line in plan.notes():
+            print(line, file=sys.stderr)
         observer = ProgressObserver(progress, plan.loaded.n_trials, done=len(plan.done_rows))
         return resume_run(plan, req.options(observer)), observer
+    if req.retry_failed:
+        raise ConfigError("--retry-failed redoes the failed trials of a run: use it with --resume")
     if req.protocol is None:
         raise ConfigError("sglab run: give a PROTOCOL file, or --resume RUN_DIR")
     loaded = load_protocol(req.protocol, parse_overrides(req.sets))
@@ -138,9 +146,30 @@ def run_command(req: RunRequest, quiet: bool, report: bool = True) -> tuple[Path
     progress = make_progress(console, not quiet and console.is_terminal)
     with progress:
         result, observer = _start(req, progress)
-    if not quiet:
-        for line in observer.failed:
-            print(line, file=sys.stderr)
-    if report:
-        report_command(result.dir, console, show_table=not quiet and console.is_terminal)
+    during = "while the reports were written"
+    try:
+        if not quiet:
+            for line in observer.failed:
+                print(line, file=sys.stderr)
+        if report:
+            checkpoint("report")
+            report_command(result.dir, console, show_table=not quiet and console.is_terminal)
+        during = "at shutdown"
+        checkpoint("shutdown")
+    except RunInterrupted as exc:
+        raise abort_after_trials(result.dir, exc, during) from None
     return result.dir, result.status
+
+
+def abort_after_trials(run_dir: Path, exc: RunInterrupted, during: str) -> RunInterrupted:
+    """An interrupt after the trials ended: the manifest says aborted, with the signal, and
+    keeps the status the trials had ended with; the exception to raise."""
+    path = run_dir / "manifest.json"
+    with deferred_signals():
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+        ended, why = manifest.get("status"), manifest.get("reason")
+        manifest.update(status="aborted", signal=exc.signal or "SIGINT", trials_status=ended,
+                        reason=f"{exc} {during}, after the trials had ended ({ended}"
+                               f"{': ' + why if why else ''}); sglab report rebuilds the reports")
+        write_json_atomic(path, manifest)
+    return RunInterrupted(str(exc), run_dir, exc.signal)

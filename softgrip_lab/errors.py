@@ -62,9 +62,20 @@ class LimitExceeded(TrialFailed):
     """A rig or protocol limit (duty, bending, force, travel, duration) was exceeded."""
 
 
-class RunInterrupted(SglabError):
-    """The operator interrupted the run (Ctrl-C or SIGTERM); ``run_dir`` holds what was written."""
+class RunInterrupted(BaseException):
+    """The operator interrupted the run (Ctrl-C, SIGTERM or SIGHUP); ``run_dir`` holds what was
+    written and ``signal`` names the signal.
 
-    def __init__(self, message: str, run_dir: object | None = None) -> None:
+    A :class:`BaseException`, as :class:`KeyboardInterrupt` is, and not an :class:`SglabError`:
+    no ``except Exception`` (a report's figure, a library's optional import) may swallow it.
+    """
+
+    def __init__(self, message: str, run_dir: object | None = None,
+                 signal: str | None = None) -> None:
         self.run_dir = run_dir
+        self.signal = signal
         super().__init__(message)
+
+    def __reduce__(self) -> tuple[type[RunInterrupted], tuple[str, object | None, str | None]]:
+        """Pickled whole (it may travel back from a worker process)."""
+        return (type(self), (str(self), self.run_dir, self.signal))

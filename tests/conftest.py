@@ -108,3 +108,12 @@ def run_text(tmp_path: Path):
         return run_loaded(loaded, rig or RigFile(), "test-rig", out, seed)
 
     return run
+
+
+@pytest.fixture(autouse=True)
+def _no_rig_left_listed():
+    """A rig left on the emergency-vent list (its vent failed on purpose) is no other test's."""
+    yield
+    rig = sys.modules.get("softgrip_lab.engine.rig")
+    if rig is not None:
+        rig.ACTIVE_RIGS.clear()

@@ -23,6 +23,7 @@ from softgrip_lab.engine.rig import build_rig
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.trial import Operator, TrialOutcome, gains_for, run_trial
 from softgrip_lab.engine.vary import apply_variation, varied_values
+from softgrip_lab.errors import RunInterrupted
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
 
 
@@ -100,8 +101,12 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
         tw = observe(raw) if observe else raw
         tw.event("trial_start", 0.0, trial=tp.index, repeat=tp.repeat, seed=seed, values=tp.values,
                  **drawn)
-        rig = build_rig(rig_file, protocol.object, seed,
-                        record_dir=folder if job.record_video else None, trial=tp.index)
+        try:
+            rig = build_rig(rig_file, protocol.object, seed,
+                            record_dir=folder if job.record_video else None, trial=tp.index)
+        except RunInterrupted as exc:  # before the tick loop: no valve was commanded yet
+            tw.event("trial_end", 0.0, status="aborted", reason=str(exc), dropouts={})
+            raise
         outcome = run_trial(rig, protocol, tw, operator)
     measures = evaluate_measures(
         protocol.measures, read_csv_tolerant(folder / "samples.csv"),
@@ -111,8 +116,20 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
     return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
 
 
-def lost_trial(job: TrialJob, reason: str) -> TrialResult:
-    """The result of a trial whose worker died or raised: failed, no measures."""
+#: How the reason of a trial lost to the infrastructure (a worker that died, a full disk)
+#: begins: ``--resume --retry-failed`` redoes those trials, and only those.
+INFRA_PREFIX = "infrastructure failure: "
+
+
+def is_infrastructure(reason: object) -> bool:
+    """True for the reason of a trial that failed through no fault of its own."""
+    return isinstance(reason, str) and reason.startswith(INFRA_PREFIX)
+
+
+def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:
+    """The result of a trial whose worker died or raised: failed, no measures. ``infra``: the
+    infrastructure lost it (the reason says so, and ``--retry-failed`` may redo it)."""
+    reason = INFRA_PREFIX + reason if infra else reason
     tp, loaded = job.point, job.recipe.load()
     measures = {name: math.nan for name in loaded.model.measures}
     varied = dict.fromkeys(loaded.varied_names, math.nan)  # the worker's draws came not back

@@ -7,17 +7,25 @@ with the reason; a fresh worker takes its place and the others go on.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import multiprocessing as mp
+import os
 import signal
 import sys
 import threading
+import weakref
 from collections.abc import Iterable, Iterator
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
 from typing import Any, Protocol
 
 from softgrip_lab.data.writer import trial_dir
+from softgrip_lab.devices.registry import drivers
 from softgrip_lab.engine.execute import TrialJob, TrialResult, execute_trial, lost_trial
+from softgrip_lab.engine.interrupts import interrupted
+from softgrip_lab.engine.rig import close_open_rigs
+from softgrip_lab.errors import RunInterrupted
 
 #: A worker that dies before it starts a trial (it never made the trial's folder) hands the
 #: trial to a fresh worker, up to this many times.
@@ -42,11 +50,55 @@ class Executor(Protocol):
         ...
 
 
-def _worker_main(conn: Connection) -> None:
-    """A worker process: run the jobs sent over ``conn`` until told to stop (None)."""
-    # Ctrl-C reaches the whole process group: the parent alone decides what to do about it.
+#: A worker idle for this long checks that its parent is still alive (where the parent-death
+#: signal is not available; on Linux the kernel tells it at once).
+_PARENT_POLL_S = 1.0
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+_PARENT_ENDS: weakref.WeakSet[Connection] = weakref.WeakSet()
+"""This process's ends of its workers' pipes: a forked worker closes its copies, so that its
+pipe reports EOF when the parent dies."""
+
+
+def _worker_main(conn: Connection, parent: int | None) -> None:
+    """A worker process: run the jobs sent over ``conn`` until told to stop (None), its parent
+    dies, or SIGTERM (the parent's stop, or the parent's death) ends it after the trial vented."""
+    for end in list(_PARENT_ENDS):  # a fork's copies of the parent's ends
+        end.close()
+    # Ctrl-C (and a closed terminal) reach the whole process group: the parent alone decides.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _stop_worker)
+    try:
+        _serve(conn, _die_with_parent(parent))
+    except RunInterrupted:  # the trial vented and wrote its trial_end on the way out
+        close_open_rigs()
+
+
+def _stop_worker(signum: int, frame: Any) -> None:
+    """SIGTERM in a worker: end the trial the way an interrupt does (vent, trial_end), exit."""
+    raise interrupted(signum)
+
+
+def _die_with_parent(parent: int | None) -> int:
+    """Ask the kernel for SIGTERM when the parent dies (Linux); the parent's pid."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if parent is None:  # started by a fork server: that is the parent
+        return os.getppid()
+    if os.getppid() != parent:  # the parent died before the request above
+        raise RunInterrupted("the parent process is gone")
+    return parent
+
+
+def _serve(conn: Connection, parent: int) -> None:
+    """Receive jobs and send back results while the parent lives."""
     while True:
+        while not conn.poll(_PARENT_POLL_S):
+            if os.getppid() != parent:
+                return
         try:
             job = conn.recv()
         except EOFError:
@@ -56,7 +108,10 @@ def _worker_main(conn: Connection) -> None:
         try:
             result = execute_trial(job)
         except Exception as exc:  # noqa: BLE001 - a bug in one trial must not end the sweep
-            result = lost_trial(job, f"worker error: {type(exc).__name__}: {exc}")
+            close_open_rigs()  # a trial that raised before its own cleanup: vent it here
+            # a full disk or a lack of memory is the machine's fault, not the trial's
+            result = lost_trial(job, f"worker error: {type(exc).__name__}: {exc}",
+                                infra=isinstance(exc, (OSError, MemoryError)))
         conn.send(result)
 
 
@@ -65,7 +120,10 @@ class _Worker:
 
     def __init__(self, ctx: Any) -> None:
         self.conn, child = ctx.Pipe()
-        self.process: BaseProcess = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        _PARENT_ENDS.add(self.conn)
+        parent = os.getpid() if ctx.get_start_method() == "fork" else None
+        self.process: BaseProcess = ctx.Process(target=_worker_main, args=(child, parent),
+                                                daemon=True)
         self.process.start()
         child.close()
         self.job: TrialJob | None = None
@@ -75,7 +133,7 @@ class _Worker:
         self.conn.send(job)
 
     def stop(self, now: bool = False) -> None:
-        """Ask the process to end (or terminate it) and reap it."""
+        """Ask the process to end (SIGTERM: its trial vents and ends first) and reap it."""
         try:
             if now:
                 self.process.terminate()
@@ -98,7 +156,7 @@ def _context() -> Any:
         if threading.active_count() == 1:
             return mp.get_context("fork")
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["softgrip_lab.engine.execute"])
+        ctx.set_forkserver_preload(["softgrip_lab.engine.execute", "softgrip_lab.devices.builtin"])
         return ctx
     return mp.get_context("spawn")
 
@@ -140,6 +198,7 @@ class ProcessExecutor:
         if self._started:
             return
         self._started = True
+        drivers()  # loaded once here, not by every worker in its first trial (cv2 takes seconds)
         if self._ctx.get_start_method() == "fork":
             # not from a second thread: the fork would copy locks the main thread holds meanwhile
             self._spawn()

@@ -13,20 +13,21 @@ import io
 import json
 import os
 import shutil
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from softgrip_lab.data.writer import RunWriter, trial_dir
+from softgrip_lab.engine.execute import INFRA_PREFIX, is_infrastructure
 from softgrip_lab.engine.rigfile import RigFile, load_rig
 from softgrip_lab.engine.runner import (
     Run,
     RunExecutor,
     RunOptions,
-    drive,
     make_executor,
     rig_sha256,
+    start_and_drive,
 )
 from softgrip_lab.errors import ConfigError
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
@@ -42,6 +43,23 @@ class ResumePlan:
     rig: RigFile
     done_rows: list[dict[str, Any]]
     todo: list[TrialPoint]
+    lost: list[dict[str, Any]] = field(default_factory=list)
+    """Rows of trials the infrastructure lost (a dead worker, a full disk)."""
+    retry_failed: bool = False
+
+    def notes(self) -> list[str]:
+        """What the operator should hear: the lost trials, redone or left with the offer."""
+        if not self.lost:
+            return []
+        head = (f"--retry-failed: redoing {len(self.lost)} trials lost to the infrastructure:"
+                if self.retry_failed else f"{len(self.lost)} trials were lost to the "
+                "infrastructure; --resume --retry-failed redoes them:")
+        return [head, *(f"  {lost_line(r)}" for r in self.lost)]
+
+
+def lost_line(row: dict[str, Any]) -> str:
+    """``trial 3: worker process died during the trial (exit code -9)``."""
+    return f"trial {row['trial']}: {str(row.get('reason', ''))[len(INFRA_PREFIX):]}"
 
 
 def _manifest(run_dir: Path) -> dict[str, Any]:
@@ -81,8 +99,9 @@ def _rig_of(manifest: dict[str, Any]) -> RigFile:
     return rig
 
 
-def plan_resume(run_dir: Path) -> ResumePlan:
-    """Check the run can be resumed and work out which trials are left."""
+def plan_resume(run_dir: Path, retry_failed: bool = False) -> ResumePlan:
+    """Check the run can be resumed and work out which trials are left; ``retry_failed``: also
+    the trials the infrastructure lost (their rows are dropped, their data set aside)."""
     run_dir = Path(run_dir)
     manifest = _manifest(run_dir)
     if manifest.get("status") == "running" and _owner_alive(manifest):
@@ -94,13 +113,19 @@ def plan_resume(run_dir: Path) -> ResumePlan:
     _same("protocol", path, manifest.get("protocol_sha256"), loaded.sha256)
     rig = _rig_of(manifest)
     done = _done_rows(run_dir)
+    lost = [r for r in done if is_infrastructure(r.get("reason"))]
+    if retry_failed:
+        done = [r for r in done if not is_infrastructure(r.get("reason"))]
     finished = {r["trial"] for r in done}
     seed = int(manifest.get("seed", 0))
     todo = [tp for tp in loaded.trials(seed) if tp.index not in finished]
     if not todo:
+        offer = (f"; {len(lost)} were lost to the infrastructure "
+                 f"({', '.join(lost_line(r) for r in lost)}): --retry-failed redoes them"
+                 if lost else " (sglab report rebuilds its reports)")
         raise ConfigError(f"--resume {run_dir}: nothing to resume: all {loaded.n_trials} trials "
-                          "have ended (sglab report rebuilds its reports)")
-    return ResumePlan(run_dir, manifest, loaded, rig, done, todo)
+                          f"have ended{offer}")
+    return ResumePlan(run_dir, manifest, loaded, rig, done, todo, lost, retry_failed)
 
 
 def _owner_alive(manifest: dict[str, Any]) -> bool:
@@ -136,14 +161,18 @@ def resume_run(plan: ResumePlan, options: RunOptions) -> Run:
     rig, loaded = plan.rig, plan.loaded
     executor = make_executor(options.workers, options.executor, options.scheduler, rig,
                              options.operator, options.observer)
-    moved = _set_aside(plan.run_dir, plan.todo)
-    writer = RunWriter.reopen(plan.run_dir)
-    resumes = [*plan.manifest.get("resumed", []), {
-        "at_utc": datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
-        "previous_status": plan.manifest.get("status"), "trials_left": len(plan.todo),
-        "set_aside": moved}]
-    writer.update_manifest(resumed=resumes,
-                           executor={"kind": options.executor, "workers": executor.workers})
-    runner = RunExecutor(loaded, rig, writer, int(plan.manifest.get("seed", 0)), executor,
-                         options.observer, plan.done_rows, options.record_video)
-    return drive(runner, loaded, plan.todo)
+
+    def open_run() -> RunExecutor:
+        moved = _set_aside(plan.run_dir, plan.todo)
+        writer = RunWriter.reopen(plan.run_dir)
+        resumes = [*plan.manifest.get("resumed", []), {
+            "at_utc": datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
+            "previous_status": plan.manifest.get("status"), "trials_left": len(plan.todo),
+            "set_aside": moved,
+            "retried": [r["trial"] for r in plan.lost] if plan.retry_failed else []}]
+        writer.update_manifest(resumed=resumes,
+                               executor={"kind": options.executor, "workers": executor.workers})
+        return RunExecutor(loaded, rig, writer, int(plan.manifest.get("seed", 0)), executor,
+                           options.observer, plan.done_rows, options.record_video)
+
+    return start_and_drive(executor, open_run, loaded, plan.todo)

@@ -21,6 +21,7 @@ from softgrip_lab.devices.interfaces import (
 from softgrip_lab.devices.registry import ROLES, driver_names, drivers
 from softgrip_lab.engine.clock import RealTimeClock, SimClock
 from softgrip_lab.engine.fault_injection import EventLog, FaultInjector, arm_faults
+from softgrip_lab.engine.interrupts import deferred_signals
 from softgrip_lab.engine.rigfile import DriverSpec, RigFile
 from softgrip_lab.errors import ConfigError, DeviceError, VentFailed
 from softgrip_lab.protocol.messages import did_you_mean
@@ -184,31 +185,42 @@ class Rig:
             self.faults.attach_log(log)
 
     def safe_state(self) -> None:
-        """Vent every valve, then stop the arm; a failed vent raises :class:`VentFailed`."""
-        try:
-            self.valves.vent()
-        except Exception as exc:  # whatever broke, the operator must hear the rig may be inflated
-            raise VentFailed(f"venting the valves failed: {exc}") from exc
-        try:
-            self.arm.stop()
-        except Exception as exc:  # after a successful vent: a device error, not a vent failure
-            raise DeviceError(f"stopping the arm failed: {exc}") from exc
+        """Vent every valve, then stop the arm (also after a failed vent); a failed vent raises
+        :class:`VentFailed`. A signal meanwhile is held until both are done."""
+        with deferred_signals():
+            try:
+                self.valves.vent()
+            except Exception as exc:  # whatever broke, the operator must hear the rig may be inflated
+                with contextlib.suppress(Exception):
+                    self.arm.stop()  # a pull must not go on because the vent failed
+                raise VentFailed(f"venting the valves failed: {exc}") from exc
+            if self in ACTIVE_RIGS:  # vented: nothing left for an emergency vent to do
+                ACTIVE_RIGS.remove(self)
+            try:
+                self.arm.stop()
+            except Exception as exc:  # after a successful vent: a device error, not a vent failure
+                raise DeviceError(f"stopping the arm failed: {exc}") from exc
 
     def close(self) -> None:
-        """Vent, then release every device (once); releasing is best effort after the vent."""
+        """Vent, then release every device (once); releasing is best effort after the vent.
+
+        A signal meanwhile is held until the rig is closed. The rig leaves :data:`ACTIVE_RIGS`
+        only once its vent succeeded; after a failed vent its valves stay open, so that the
+        emergency vent of a second Ctrl-C can try again.
+        """
         if self._closed:
             return
-        self._closed = True
-        if self in ACTIVE_RIGS:
-            ACTIVE_RIGS.remove(self)
-        try:
-            self.safe_state()
-        finally:
-            for dev in (self.bending, self.loadcell, self.arm, self.valves):
-                with contextlib.suppress(Exception):
-                    dev.close()
-            if self.faults is not None:  # after the drivers let go: emulators reset for the next
-                self.faults.close()
+        with deferred_signals():
+            self._closed = True
+            try:
+                self.safe_state()
+            finally:
+                devices = (self.bending, self.loadcell, self.arm)
+                for dev in devices if self in ACTIVE_RIGS else (*devices, self.valves):
+                    with contextlib.suppress(Exception):
+                        dev.close()
+                if self.faults is not None:  # after the drivers let go: emulators reset
+                    self.faults.close()
 
 
 def _make(role: str, spec: Any, env: RigEnv) -> Any:
@@ -272,9 +284,31 @@ def build_rig(config: RigFile, obj: ObjectSpec | None, seed: int,
 def emergency_vent() -> list[str]:
     """Vent every open rig at once (no cleanup, no files); returns what failed."""
     failures = []
-    for rig in ACTIVE_RIGS:
+    for rig in list(ACTIVE_RIGS):
         try:
             rig.valves.vent()
         except Exception as exc:  # noqa: BLE001 - report every failure, stop at none
             failures.append(f"{rig.config.name}: {exc}")
+    return failures
+
+
+def close_open_rigs() -> list[str]:
+    """Close every rig still open (an interrupt cut its trial before the vent); what failed.
+
+    The last line of defence of an interrupted run: a rig whose vent failed before is vented
+    again, and stays listed if that fails too.
+    """
+    failures = []
+    with deferred_signals():
+        for rig in list(ACTIVE_RIGS):
+            try:
+                if not rig._closed:
+                    rig.close()
+                    continue
+                rig.valves.vent()  # its vent failed before: its valves were left open for this
+                ACTIVE_RIGS.remove(rig)
+                with contextlib.suppress(Exception):
+                    rig.valves.close()
+            except Exception as exc:  # noqa: BLE001 - every rig gets its try
+                failures.append(f"{rig.config.name}: {exc}")
     return failures

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import sys
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -18,11 +18,13 @@ from softgrip_lab.data.summary_stream import SummaryStream
 from softgrip_lab.data.writer import FinalStatus, RunWriter, make_run_dir
 from softgrip_lab.engine.design_gate import design_problems
 from softgrip_lab.engine.execute import ProtocolRecipe, TrialJob
+from softgrip_lab.engine.interrupts import checkpoint, deferred_signals
 from softgrip_lab.engine.pool import Executor, InlineExecutor, ProcessExecutor
+from softgrip_lab.engine.rig import close_open_rigs
 from softgrip_lab.engine.rigfile import RigFile, load_rig, rig_summary
 from softgrip_lab.engine.trial import Operator, TrialOutcome, finger_settings
 from softgrip_lab.engine.vary import check_variation
-from softgrip_lab.errors import ConfigError, RunInterrupted, ValidationFailed
+from softgrip_lab.errors import ConfigError, RunInterrupted, ValidationFailed, VentFailed
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
 
 
@@ -122,6 +124,7 @@ class RunExecutor:
         for tp in todo:
             if self._stop is not None:
                 return
+            checkpoint("trial")
             if self.observer:
                 self.observer.trial_started(tp)
             yield TrialJob(recipe, self.rig, str(self.writer.dir), self.seed, tp, self.record_video)
@@ -198,22 +201,32 @@ def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | 
                              opts.observer)
     executor.start()  # worker processes come up while the checks run
     try:
-        writer = _open_run(loaded, rig, rig_path, out, root, opts, executor.workers)
+        warnings = _check_run(loaded, rig, rig_path)
+        checkpoint("checks")
     except BaseException:
         executor.close()
         raise
-    runner = RunExecutor(loaded, rig, writer, opts.seed, executor, opts.observer,
-                         record_video=opts.record_video)
-    return drive(runner, loaded, None)
+
+    def open_run() -> RunExecutor:
+        writer = _create_run(loaded, rig, rig_path, out, root, opts, executor.workers, warnings)
+        return RunExecutor(loaded, rig, writer, opts.seed, executor, opts.observer,
+                           record_video=opts.record_video)
+
+    return start_and_drive(executor, open_run, loaded, None)
 
 
-def _open_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | None, root: Path,
-              opts: RunOptions, workers: int) -> RunWriter:
-    """Check the protocol against the rig, then create the run directory and its manifest."""
+def _check_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[str]:
+    """Check the protocol against the rig before anything is written; the warnings."""
     errors, warnings = design_problems(loaded, rig, rig_path)
     if errors:
         raise ValidationFailed(errors)
     check_variation(rig, loaded)
+    return warnings
+
+
+def _create_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | None,
+                root: Path, opts: RunOptions, workers: int, warnings: list[str]) -> RunWriter:
+    """Create the run directory, its protocol.yaml and its manifest."""
     writer = RunWriter(make_run_dir(out, loaded.name, root=root))
     writer.write_protocol(loaded.resolved_yaml())
     writer.start_manifest(
@@ -230,30 +243,73 @@ def _open_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | N
     return writer
 
 
+def start_and_drive(executor: Executor, open_run: Callable[[], RunExecutor],
+                    loaded: LoadedProtocol, todo: Sequence[TrialPoint] | None) -> Run:
+    """Open the run with signals held (the directory gets its manifest, or nothing), then drive
+    it; an interrupt before the first trial still finishes the manifest as aborted."""
+    runner: RunExecutor | None = None
+    try:
+        with deferred_signals():
+            runner = open_run()
+        checkpoint("run_dir")
+        return drive(runner, loaded, todo)
+    except BaseException as exc:
+        executor.close()
+        if runner is None or runner.writer.manifest.get("status") != "running":
+            raise
+        if isinstance(exc, (KeyboardInterrupt, RunInterrupted)):
+            raise _aborted(runner, exc) from None
+        _end(runner, "failed", f"{type(exc).__name__}: {exc}")
+        raise
+
+
 def drive(runner: RunExecutor, loaded: LoadedProtocol, todo: Sequence[TrialPoint] | None) -> Run:
-    """Run the trials; whatever happens, the summary is sorted and the manifest finished."""
+    """Run the trials; whatever happens, open rigs are vented, the summary is sorted and the
+    manifest finished (signals held meanwhile)."""
     writer = runner.writer
     try:
         status, reason = runner.run_all(todo)
     except (KeyboardInterrupt, RunInterrupted) as exc:
-        why = str(exc) or "interrupted by the operator (Ctrl-C)"
-        _finish(runner, "aborted", why)
-        raise RunInterrupted(why, writer.dir) from None
+        raise _aborted(runner, exc) from None
     except BaseException as exc:
-        _finish(runner, "failed", f"{type(exc).__name__}: {exc}")
+        runner.executor.close()
+        _end(runner, "failed", f"{type(exc).__name__}: {exc}")
         raise
     finally:
         runner.executor.close()
-    _finish(runner, status, reason)
+    with deferred_signals():
+        _finish(runner, status, reason)
     # read back: a resumed run's earlier rows are text, and this is what the reports see
     summary = read_csv_tolerant(writer.dir / "summary.csv")
     return Run(writer.dir, writer.manifest, summary.reindex(columns=columns_of(loaded)))
 
 
-def _finish(runner: RunExecutor, status: FinalStatus, reason: str | None) -> None:
+def _end(runner: RunExecutor, status: FinalStatus, reason: str, **fields: Any) -> list[str]:
+    """Vent every rig still open, then finish the manifest (signals held); what failed to vent."""
+    with deferred_signals():
+        failures = close_open_rigs()
+        if failures:
+            reason = f"{reason}; then venting failed: {'; '.join(failures)}"
+        _finish(runner, status, reason, **fields)
+    return failures
+
+
+def _aborted(runner: RunExecutor, exc: BaseException) -> BaseException:
+    """Stop the workers, vent, finish the manifest as aborted with the signal named; what to
+    raise (a vent failure outranks the interrupt)."""
+    runner.executor.close()
+    why = str(exc) or "interrupted by the operator (Ctrl-C)"
+    name = getattr(exc, "signal", None) or "SIGINT"  # a bare KeyboardInterrupt: Python's Ctrl-C
+    failures = _end(runner, "aborted", why, signal=name)
+    if failures:
+        return VentFailed(f"venting the valves failed after the interrupt: {'; '.join(failures)}")
+    return RunInterrupted(why, runner.writer.dir, name)
+
+
+def _finish(runner: RunExecutor, status: FinalStatus, reason: str | None, **fields: Any) -> None:
     runner.summary.finalize()
     runner.writer.finish(status, reason, trials_done=len(runner.summary.rows),
-                         timing=runner.worst)
+                         timing=runner.worst, **fields)
 
 
 def run_protocol(path: str | Path, rig: str | Path | None = None, out: str | Path | None = None,

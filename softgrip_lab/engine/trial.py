@@ -22,7 +22,14 @@ from softgrip_lab.engine.limits import DropoutCounter, LimitChecker, effective_l
 from softgrip_lab.engine.rig import Reading, Rig
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.rt import collect_in_slack, quiet_gc
-from softgrip_lab.errors import DeviceError, LimitExceeded, TrialFailed, VentFailed
+from softgrip_lab.engine.interrupts import deferred_signals
+from softgrip_lab.errors import (
+    DeviceError,
+    LimitExceeded,
+    RunInterrupted,
+    TrialFailed,
+    VentFailed,
+)
 from softgrip_lab.protocol.models import ProtocolBase
 
 Operator = Callable[[str], None]
@@ -248,14 +255,18 @@ def run_trial(rig: Rig, protocol: ProtocolBase, writer: Any,
         raise
     except DeviceError as exc:
         status, reason = "aborted", f"device error: {exc}"
+    except RunInterrupted as exc:
+        reason = str(exc)
+        raise
     finally:
-        loop.steps.close()
-        cleanup_error = _close(rig)
-        if cleanup_error is not None:  # keep what ended the trial: a vent failure may follow it
-            reason = str(cleanup_error) if reason is None else f"{reason}; then {cleanup_error}"
-            status = "aborted"
-        writer.event("trial_end", loop.ctx.t, status=status, reason=reason,
-                     dropouts=loop.dropouts.total)
+        with deferred_signals():  # an interrupt now waits for the vent and the trial_end event
+            loop.steps.close()
+            cleanup_error = _close(rig)
+            if cleanup_error is not None:  # keep what ended the trial: a vent failure may follow
+                reason = str(cleanup_error) if reason is None else f"{reason}; then {cleanup_error}"
+                status = "aborted"
+            writer.event("trial_end", loop.ctx.t, status=status, reason=reason,
+                         dropouts=loop.dropouts.total)
     if isinstance(cleanup_error, VentFailed):
         raise cleanup_error
     return TrialOutcome(status, reason, loop.ctx.t, loop.timing.stats(rig.config.Ts_s))

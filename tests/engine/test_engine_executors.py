@@ -106,7 +106,7 @@ def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     # the busy worker's trial is lost; the idle one is replaced before it gets trial 2
     assert status == {0: "completed", 1: "failed", 2: "completed", 3: "completed"}
     reason = run.summary["reason"][1]
-    assert reason == "worker process died during the trial (exit code -9)"
+    assert reason == "infrastructure failure: worker process died during the trial (exit code -9)"
     assert run.status == "failed" and run.manifest["reason"] == "1 of 4 trials did not complete"
     assert observer.finished == [1, 2, 3, 4]  # the progress bar counts every trial
     assert (tmp_path / "run" / "trials" / "002" / "samples.csv").is_file()

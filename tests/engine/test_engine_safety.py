@@ -202,11 +202,11 @@ def test_emergency_vent_vents_every_open_rig() -> None:
 
 SECOND_CTRL_C = """
 import os, signal, sys
-from softgrip_lab import cli
+from softgrip_lab.engine import interrupts
 from softgrip_lab.engine.rig import build_rig
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.errors import RunInterrupted
-signal.signal(signal.SIGINT, cli._raise_interrupt)
+interrupts.install()
 rig = build_rig(RigFile(), None, 0)
 rig.valves.set_duty({"F1": 70.0, "F2": 70.0})
 try:
