@@ -51,9 +51,9 @@ class ResumePlan:
         """What the operator should hear: the lost trials, redone or left with the offer."""
         if not self.lost:
             return []
-        head = (f"--retry-failed: redoing {len(self.lost)} trials lost to the infrastructure:"
-                if self.retry_failed else f"{len(self.lost)} trials were lost to the "
-                "infrastructure; --resume --retry-failed redoes them:")
+        head = ("--retry-failed: redoing the trials lost to the infrastructure:"
+                if self.retry_failed else
+                "trials lost to the infrastructure (--resume --retry-failed redoes them):")
         return [head, *(f"  {lost_line(r)}" for r in self.lost)]
 
 
@@ -120,9 +120,8 @@ def plan_resume(run_dir: Path, retry_failed: bool = False) -> ResumePlan:
     seed = int(manifest.get("seed", 0))
     todo = [tp for tp in loaded.trials(seed) if tp.index not in finished]
     if not todo:
-        offer = (f"; {len(lost)} were lost to the infrastructure "
-                 f"({', '.join(lost_line(r) for r in lost)}): --retry-failed redoes them"
-                 if lost else " (sglab report rebuilds its reports)")
+        offer = (f"; lost to the infrastructure: {'; '.join(lost_line(r) for r in lost)} "
+                 "(--retry-failed redoes them)" if lost else " (sglab report rebuilds its reports)")
         raise ConfigError(f"--resume {run_dir}: nothing to resume: all {loaded.n_trials} trials "
                           f"have ended{offer}")
     return ResumePlan(run_dir, manifest, loaded, rig, done, todo, lost, retry_failed)

@@ -3,9 +3,13 @@ dies costs its own trial only; hardware rigs refuse parallel trials."""
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -195,3 +199,87 @@ def test_run_protocol_takes_workers(run_files, serial_run, tmp_path) -> None:
     run = run_protocol(path, out=tmp_path / "run", seed=7, workers=2)
     assert run.manifest["executor"] == {"kind": "local", "workers": 2}
     assert run_files(tmp_path / "run") == run_files(serial_run)
+
+
+# -- the parent dies or is interrupted: no worker outlives it, no traceback --------------------
+
+PARALLEL_LONG = LONG_AND_SHORT.replace("[1, 300, 1, 1]", "[1, 1700, 1, 1700]")
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every process below ``pid`` (from /proc: no psutil needed)."""
+    parents: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {p for p, pp in parents.items() if pp in frontier} - found
+        found |= frontier
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """Running (a zombie waiting for its reaper counts as gone)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _wait_for(check, what: str, seconds: float = 120) -> None:
+    """Poll ``check()`` until true; a generous bound, for a loaded machine."""
+    deadline = time.monotonic() + seconds
+    while not check():
+        assert time.monotonic() < deadline, f"{what} not within {seconds} s"
+        time.sleep(0.05)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv) -> None:
+    (tmp_path / "long.yaml").write_text(PARALLEL_LONG)
+    out = tmp_path / "run"
+    proc = subprocess.Popen([*sglab_argv, "run", "long.yaml", "--out", str(out), "--workers", "2",
+                             "-q", "--no-report"], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+    try:
+        _wait_for(lambda: (out / "trials" / "001" / "samples.csv").is_file(), "trial 1's start")
+        workers = _descendants(proc.pid)
+        assert len(workers) >= 2
+        proc.kill()
+        # what `out=$(sglab run ...)` waits for: every holder of its stdout gone
+        assert proc.communicate(timeout=120)[0] == b""
+        _wait_for(lambda: not any(_alive(p) for p in workers), "the workers' exit")
+    finally:
+        proc.kill()
+        proc.wait()
+    end = [json.loads(line) for line in
+           (out / "trials" / "001" / "events.jsonl").read_text().splitlines()][-1]
+    assert end["event"] == "trial_end" and end["status"] == "aborted"  # the worker vented first
+
+
+def test_ctrl_c_with_workers_ends_every_trial_without_a_traceback(tmp_path) -> None:
+    (tmp_path / "long.yaml").write_text(PARALLEL_LONG)
+    out = tmp_path / "run"
+    # Ctrl-C as a terminal sends it (to the process group) when trial 2 is handed out: trial 0
+    # has ended, trial 1 is running in the other worker
+    argv = [sys.executable, "-c", "from softgrip_lab.testing.signals import main; main()",
+            "trial", "SIGINT", "3", "--group", "--", "run", "long.yaml", "--out", str(out),
+            "--workers", "2", "-q", "--no-report"]
+    started = time.monotonic()
+    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          stdin=subprocess.DEVNULL, check=False, start_new_session=True,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert time.monotonic() - started < 120  # generous: bench/interrupt_workers.py has the figure
+    assert proc.returncode == 130, proc.stderr
+    assert "Traceback" not in proc.stderr and "Process ForkProcess" not in proc.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "aborted" and manifest["signal"] == "SIGINT"
+    for trial in (out / "trials").iterdir():
+        end = json.loads((trial / "events.jsonl").read_text().splitlines()[-1])
+        assert end["event"] == "trial_end", trial
+    end = json.loads((out / "trials" / "001" / "events.jsonl").read_text().splitlines()[-1])
+    assert end["status"] == "aborted" and "interrupted" in end["reason"]

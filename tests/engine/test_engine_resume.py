@@ -169,3 +169,114 @@ def test_a_run_that_is_still_running_is_not_resumed(protocol, tmp_path) -> None:
             other.kill()
     other.wait()
     assert [tp.index for tp in plan_resume(out).todo] == [1, 2, 3, 4, 5]  # its owner is gone
+
+
+# -- trials lost to the infrastructure: --retry-failed -----------------------------------------
+
+LOST = """\
+name: lost
+parameters: {hold_s: 1}
+sweep:
+  grid: {hold_s: [1, 300, 1, 1]}
+steps:
+  - {kind: wait, id: hold, duration_s: "${hold_s}"}
+measures:
+  t_end_s: {signal: t_s, reduce: last}
+"""
+
+
+class KillTheWorkers:
+    """SIGKILL every worker once the first trial has ended: trial 1 (300 s) dies with its worker."""
+
+    def __init__(self) -> None:
+        self.done = False
+
+    def trial_started(self, tp: TrialPoint) -> None:
+        """Nothing."""
+
+    def step_started(self, tp: TrialPoint, label: str, t_s: float) -> None:
+        """Not reported by workers."""
+
+    def trial_finished(self, tp: TrialPoint, outcome, done: int) -> None:
+        """Kill once."""
+        import multiprocessing
+        import os
+
+        if not self.done:
+            self.done = True
+            for child in multiprocessing.active_children():
+                os.kill(child.pid, signal.SIGKILL)
+
+
+@pytest.fixture(scope="module")
+def lost_run(tmp_path_factory) -> tuple[Path, Path]:
+    """A run whose trial 1 was lost with its worker, and the same run uninterrupted."""
+    folder = tmp_path_factory.mktemp("lost")
+    (folder / "lost.yaml").write_text(LOST)
+    loaded = load_protocol(folder / "lost.yaml")
+    whole = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "whole", seed=3)
+    lost = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "lost",
+                      options=RunOptions(seed=3, workers=2, observer=KillTheWorkers()))
+    assert whole.status == "completed" and lost.status == "failed"
+    assert list(lost.summary["status"]) == ["completed", "failed", "completed", "completed"]
+    return folder / "lost", folder / "whole"
+
+
+def test_resume_offers_to_redo_the_trials_the_infrastructure_lost(lost_run) -> None:
+    lost, _ = lost_run
+    with pytest.raises(ConfigError, match=r"nothing to resume: all 4 trials have ended; lost "
+                       r"to the infrastructure: trial 1: worker process died during the trial "
+                       r"\(exit code -9\) \(--retry-failed redoes them\)"):
+        plan_resume(lost)
+    plan = plan_resume(lost, retry_failed=True)
+    assert [tp.index for tp in plan.todo] == [1]
+    assert plan.notes() == ["--retry-failed: redoing the trials lost to the infrastructure:",
+                            "  trial 1: worker process died during the trial (exit code -9)"]
+
+
+def test_retry_failed_redoes_them_and_matches_a_whole_run(lost_run, run_files, tmp_path) -> None:
+    import shutil
+
+    lost, whole = lost_run
+    copy = tmp_path / "copy"
+    shutil.copytree(lost, copy)
+    run = resume_run(plan_resume(copy, retry_failed=True), RunOptions())
+    assert run.status == "completed"
+    assert run_files(copy) == run_files(whole)
+    assert (copy / "interrupted" / "001-1").is_dir()  # what the dead worker had written, kept
+    assert json.loads((copy / "manifest.json").read_text())["resumed"][-1]["retried"] == [1]
+
+
+def test_a_trial_that_failed_on_its_own_is_not_offered(protocol, tmp_path) -> None:
+    protocol.write_text(SWEEP.replace("timeout_s: 20", "timeout_s: 0.2"))
+    out = tmp_path / "run"
+    run = run_loaded(load_protocol(protocol), RigFile(), "<built-in sim>", out, seed=3)
+    assert set(run.summary["status"]) == {"failed"}
+    with pytest.raises(ConfigError, match=r"have ended \(sglab report rebuilds"):
+        plan_resume(out, retry_failed=True)
+
+
+def test_cli_lists_the_lost_trials_and_retry_failed_needs_resume(lost_run, tmp_path) -> None:
+    import shutil
+
+    from click.testing import CliRunner
+
+    from softgrip_lab.cli import cli
+
+    lost, _ = lost_run
+    copy = tmp_path / "copy"
+    shutil.copytree(lost, copy)
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        refused = CliRunner().invoke(cli, ["run", "--resume", str(copy), "-q"])
+        assert refused.exit_code == 2 and "--retry-failed redoes them" in refused.output
+        alone = CliRunner().invoke(cli, ["run", str(tmp_path / "x.yaml"), "--retry-failed"])
+        assert alone.exit_code == 2 and "use it with --resume" in alone.output
+        redone = CliRunner().invoke(cli, ["run", "--resume", str(copy), "--retry-failed", "-q",
+                                          "--no-report"])
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
+    assert redone.exit_code == 0, redone.output
+    assert "redoing the trials lost to the infrastructure" in redone.output
+    assert "trial 1: worker process died during the trial" in redone.output
