@@ -124,7 +124,7 @@ class _Hold:
                     continue
                 self.previous[signum] = handler
                 signal.signal(signum, self.record)
-            except BaseException as exc:  # noqa: BLE001 - the old handler raised: re-raised at the end
+            except BaseException as exc:  # noqa: BLE001 - the old handler ran: raised at the end
                 self.raised = self.raised or exc
 
     def restore(self, in_flight: BaseException | None) -> None:

@@ -190,7 +190,7 @@ class Rig:
         with deferred_signals():
             try:
                 self.valves.vent()
-            except Exception as exc:  # whatever broke, the operator must hear the rig may be inflated
+            except Exception as exc:  # whatever broke, the operator must hear it may be inflated
                 with contextlib.suppress(Exception):
                     self.arm.stop()  # a pull must not go on because the vent failed
                 raise VentFailed(f"venting the valves failed: {exc}") from exc

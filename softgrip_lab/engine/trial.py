@@ -18,18 +18,12 @@ import numpy as np
 from softgrip_lab.control.finger import FingerController, FingerOutput
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.devices.interfaces import FINGERS, Arm
+from softgrip_lab.engine.interrupts import deferred_signals
 from softgrip_lab.engine.limits import DropoutCounter, LimitChecker, effective_limits
 from softgrip_lab.engine.rig import Reading, Rig
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.rt import collect_in_slack, quiet_gc
-from softgrip_lab.engine.interrupts import deferred_signals
-from softgrip_lab.errors import (
-    DeviceError,
-    LimitExceeded,
-    RunInterrupted,
-    TrialFailed,
-    VentFailed,
-)
+from softgrip_lab.errors import DeviceError, LimitExceeded, TrialFailed, VentFailed
 from softgrip_lab.protocol.models import ProtocolBase
 
 Operator = Callable[[str], None]
@@ -255,9 +249,6 @@ def run_trial(rig: Rig, protocol: ProtocolBase, writer: Any,
         raise
     except DeviceError as exc:
         status, reason = "aborted", f"device error: {exc}"
-    except RunInterrupted as exc:
-        reason = str(exc)
-        raise
     finally:
         with deferred_signals():  # an interrupt now waits for the vent and the trial_end event
             loop.steps.close()
