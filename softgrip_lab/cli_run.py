@@ -18,20 +18,13 @@ from rich.progress import (
 )
 
 from softgrip_lab.engine.faults import with_faults
+from softgrip_lab.engine.operator import TerminalOperator
 from softgrip_lab.engine.resume import plan_resume, resume_run
 from softgrip_lab.engine.rigfile import load_rig
 from softgrip_lab.engine.runner import Run, RunOptions, run_loaded
 from softgrip_lab.engine.trial import TrialOutcome
-from softgrip_lab.errors import ConfigError, TrialFailed
+from softgrip_lab.errors import ConfigError
 from softgrip_lab.protocol.loader import TrialPoint, load_protocol, parse_overrides
-
-
-def _operator(message: str) -> None:
-    """Wait for the operator on a real rig; a closed stdin fails the trial instead of hanging."""
-    # stderr, so that stdout stays the run directory alone
-    print(f"{message}  [press Enter] ", end="", file=sys.stderr, flush=True)
-    if not sys.stdin.readline():
-        raise TrialFailed(f"prompt: no operator to confirm {message!r} (stdin is closed)")
 
 
 def _values(tp: TrialPoint) -> str:
@@ -102,8 +95,9 @@ class RunRequest:
 
     def options(self, observer: ProgressObserver) -> RunOptions:
         """The runner's options."""
-        return RunOptions(self.seed or 0, self.workers, self.executor, self.scheduler, _operator,
-                          observer, self.record_video)
+        # prompts go to stderr, so that stdout stays the run directory alone
+        return RunOptions(self.seed or 0, self.workers, self.executor, self.scheduler,
+                          TerminalOperator.for_stdin(), observer, self.record_video)
 
 
 def _check_resume(req: RunRequest) -> None:

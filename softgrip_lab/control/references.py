@@ -83,6 +83,14 @@ class Ramp:
                 f"never reaches to_deg={self.to_deg} deg"
             )
 
+    @classmethod
+    def toward(cls, start_deg: float, speed_deg_s: float, t0_s: float,
+               to_deg: float | None) -> Ramp:
+        """A ramp at ``speed_deg_s`` from ``start_deg`` toward ``to_deg``: rising when the target
+        lies above the start (or there is none), falling when it lies below."""
+        falling = to_deg is not None and to_deg < start_deg
+        return cls(start_deg, -abs(speed_deg_s) if falling else abs(speed_deg_s), t0_s, to_deg)
+
     def value(self, t: float) -> float:
         """Ramp value at t (deg), saturated at to_deg."""
         v = self.start_deg + self.slope_deg_s * max(t - self.t0_s, 0.0)

@@ -1,5 +1,6 @@
 """Protocol limits against the rig's: a protocol may tighten them, never loosen them, and may
-not ask for more than they allow (a pull faster or longer, a ramp higher)."""
+not ask for more than they allow (a pull faster or longer, a ramp higher, a pull along Z on the
+planar twin)."""
 
 from __future__ import annotations
 
@@ -46,6 +47,31 @@ def _asks_too_much(loaded: LoadedProtocol, protocol: ProtocolBase, limits: RigLi
                               f"{getattr(limits, key):g} {UNITS[key]} (limits.{key}){where}")
 
 
+def _twin_arm(rig: RigFile) -> bool:
+    """True when the arm moves the twin's object: the sim arm, or the stub on a rig with a
+    simulated device (see :func:`~softgrip_lab.devices.builtin.stub_arm`)."""
+    arm = rig.devices.arm.driver
+    return arm == "sim" or (arm == "stub" and any(
+        spec.driver.startswith("sim") for role, spec in rig.devices if role != "arm"))
+
+
+def _planar_pulls(loaded: LoadedProtocol, protocol: ProtocolBase, rig: RigFile, rig_path: str,
+                  where: str) -> Iterator[Problem]:
+    """Pulls along Z on a rig whose arm is the twin's: its world is the plate's plane, so the
+    object would stay gripped while the move "completes"."""
+    if not _twin_arm(rig):
+        return
+    for i, step in enumerate(protocol.steps):  # type: ignore[attr-defined]
+        axis = getattr(step, "axis", None) if step.kind == "pull" else None
+        if axis in ("+Z", "-Z"):
+            line, col = loaded.doc.locate(("steps", i, "axis"))
+            yield Problem(loaded.path, line, col,
+                          f"steps[{i}] (pull): axis = {axis} cannot be pulled on rig '{rig.name}' "
+                          f"({rig_path}): its arm is the twin's (devices.arm: "
+                          f"{rig.devices.arm.driver}), which moves in the plate's plane only "
+                          f"(+X, -X, +Y, -Y); a real arm pulls along Z{where}")
+
+
 def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[Problem]:
     """Every limit a protocol loosens or goes beyond, at every grid point (up to a bound)."""
     found: dict[str, Problem] = {str(p): p for p in _loosened(loaded, rig, rig_path)}
@@ -53,6 +79,9 @@ def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[
         protocol = loaded.resolve(values)
         limits = effective_limits(rig.limits, protocol)
         shown = ", ".join(f"{k} = {v}" for k, v in values.items())
-        for p in _asks_too_much(loaded, protocol, limits, f" (at {shown})" if shown else ""):
+        at = f" (at {shown})" if shown else ""
+        for p in _asks_too_much(loaded, protocol, limits, at):
+            found.setdefault(p.message.split(" (at ")[0], p)
+        for p in _planar_pulls(loaded, protocol, rig, rig_path, at):
             found.setdefault(p.message.split(" (at ")[0], p)
     return list(found.values())

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.data.writer import RunWriter, trial_dir
+from softgrip_lab.engine.operator import require_operator
 from softgrip_lab.engine.rigfile import RigFile, load_rig
 from softgrip_lab.engine.runner import (
     Run,
@@ -134,6 +135,7 @@ def _set_aside(run_dir: Path, todo: list[TrialPoint]) -> list[str]:
 def resume_run(plan: ResumePlan, options: RunOptions) -> Run:
     """Run the trials left; the manifest records the resume and is finished as for a new run."""
     rig, loaded = plan.rig, plan.loaded
+    require_operator(loaded, rig, options.operator)
     executor = make_executor(options.workers, options.executor, options.scheduler, rig,
                              options.operator, options.observer)
     moved = _set_aside(plan.run_dir, plan.todo)

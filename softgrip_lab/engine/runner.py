@@ -18,6 +18,7 @@ from softgrip_lab.data.summary_stream import SummaryStream
 from softgrip_lab.data.writer import FinalStatus, RunWriter, make_run_dir
 from softgrip_lab.engine.design_gate import design_problems
 from softgrip_lab.engine.execute import ProtocolRecipe, TrialJob
+from softgrip_lab.engine.operator import require_operator
 from softgrip_lab.engine.pool import Executor, InlineExecutor, ProcessExecutor
 from softgrip_lab.engine.rigfile import RigFile, load_rig, rig_summary
 from softgrip_lab.engine.trial import Operator, TrialOutcome, finger_settings
@@ -194,6 +195,7 @@ def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | 
                                  record_video=record_video)
     if opts.record_video and not rig.simulated:
         raise ConfigError("--record-video renders the simulated fingers: it needs a simulated rig")
+    require_operator(loaded, rig, opts.operator)
     executor = make_executor(opts.workers, opts.executor, opts.scheduler, rig, opts.operator,
                              opts.observer)
     executor.start()  # worker processes come up while the checks run
@@ -259,17 +261,20 @@ def _finish(runner: RunExecutor, status: FinalStatus, reason: str | None) -> Non
 def run_protocol(path: str | Path, rig: str | Path | None = None, out: str | Path | None = None,
                  overrides: Mapping[str, Any] | None = None, seed: int = 0,
                  report: bool = False, workers: int = 1, executor: str = "local",
-                 scheduler: str | None = None) -> Run:
+                 scheduler: str | None = None, operator: Operator | None = None) -> Run:
     """Validate and run a protocol file (in simulation unless the rig says otherwise).
 
     ``report=True`` also writes stats.csv, fits.csv, figures/ and report.pdf, as ``sglab run``
     does; off by default so that loops over many runs in a notebook stay fast. ``workers``,
     ``executor`` and ``scheduler`` are ``sglab run``'s ``--workers``, ``--executor`` and
-    ``--scheduler``.
+    ``--scheduler``. ``operator(message)`` confirms ``prompt`` steps on a real rig: it returns
+    once the operator has answered (it runs in a helper thread; the loop never waits for it),
+    e.g. :class:`~softgrip_lab.engine.operator.TerminalOperator`; a real rig refuses a protocol
+    with prompts without one.
     """
     loaded = load_protocol(path, overrides)
     rig_file, rig_path = load_rig(rig, path)
-    options = RunOptions(seed, workers, executor, scheduler)
+    options = RunOptions(seed, workers, executor, scheduler, operator)
     run = run_loaded(loaded, rig_file, rig_path, Path(out) if out is not None else None,
                      options=options)
     if report:

@@ -19,13 +19,12 @@ from softgrip_lab.control.finger import FingerController, FingerOutput
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.devices.interfaces import FINGERS, Arm
 from softgrip_lab.engine.limits import DropoutCounter, LimitChecker, effective_limits
+from softgrip_lab.engine.operator import Operator, OperatorAnswer
 from softgrip_lab.engine.rig import Reading, Rig
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.rt import collect_in_slack, quiet_gc
-from softgrip_lab.errors import DeviceError, LimitExceeded, TrialFailed, VentFailed
+from softgrip_lab.errors import DeviceError, LimitExceeded, RunInterrupted, TrialFailed, VentFailed
 from softgrip_lab.protocol.models import ProtocolBase
-
-Operator = Callable[[str], None]
 
 
 def gains_for(rig: RigFile, protocol: ProtocolBase) -> ControllerGains:
@@ -102,10 +101,14 @@ class TrialContext:
         """Append an event at the current tick time."""
         self._log(event, self.t, **data)
 
-    def prompt(self, message: str) -> None:
-        """Continue at once in simulation; ask the operator on a real rig."""
-        if not self.simulated and self._operator is not None:
-            self._operator(message)
+    def prompt(self, message: str) -> OperatorAnswer:
+        """Answered at once in simulation; on a real rig the operator answers in a helper thread
+        while the loop keeps ticking."""
+        if self.simulated:
+            return OperatorAnswer(None, message)
+        if self._operator is None:
+            raise TrialFailed(f"prompt: no operator to confirm {message!r} on a real rig")
+        return OperatorAnswer(self._operator, message)
 
 
 class StepRunner:
@@ -131,6 +134,11 @@ class StepRunner:
                 self._ctx.log("step_end", index=self.index, kind=step.kind, id=step.id)
                 self._gen = None
                 self.index += 1
+            except (TrialFailed, DeviceError):
+                raise
+            except Exception as exc:  # a bug in a step fails its trial, located, not the sweep
+                raise TrialFailed(f"steps[{self.index}] ({step.kind}): "
+                                  f"{type(exc).__name__}: {exc}") from exc
         return True
 
     def close(self) -> None:
@@ -234,9 +242,10 @@ class TickLoop:
 
 def run_trial(rig: Rig, protocol: ProtocolBase, writer: Any,
               operator: Operator | None = None) -> TrialOutcome:
-    """Run one trial to its end; failures are recorded, interrupts re-raised after venting."""
+    """Run one trial to its end; failures are recorded, interrupts and vent failures re-raised
+    after venting."""
     loop = TickLoop(rig, protocol, writer, operator)
-    status, reason = "aborted", "interrupted by the operator"
+    status, reason = "aborted", "stopped by an unexpected exit"  # SystemExit and the like
     try:
         loop.run()
         status, reason = "completed", None
@@ -244,10 +253,15 @@ def run_trial(rig: Rig, protocol: ProtocolBase, writer: Any,
         status, reason = "aborted", exc.reason
     except TrialFailed as exc:
         status, reason = "failed", exc.reason
-    except VentFailed:
-        raise
     except DeviceError as exc:
         status, reason = "aborted", f"device error: {exc}"
+        if isinstance(exc, VentFailed):
+            raise
+    except (KeyboardInterrupt, RunInterrupted) as exc:
+        status, reason = "aborted", str(exc) or "interrupted by the operator (Ctrl-C)"
+        raise
+    except Exception as exc:  # an engine or driver bug: the trial fails with it, the sweep goes on
+        status, reason = "failed", f"{type(exc).__name__}: {exc}"
     finally:
         loop.steps.close()
         cleanup_error = _close(rig)

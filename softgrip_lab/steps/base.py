@@ -21,6 +21,14 @@ FingerSel = Literal["F1", "F2", "both"]
 StepRun = Iterator[None]
 
 
+class Answer(Protocol):
+    """The operator's answer to a prompt, polled once per tick."""
+
+    def answered(self) -> bool:
+        """True once the operator has answered; raises what the operator raised."""
+        ...
+
+
 class StepContext(Protocol):
     """What a running step may touch: the fingers' controllers, the arm, the clock, the log."""
 
@@ -49,8 +57,9 @@ class StepContext(Protocol):
         """Append an event to the trial's ``events.jsonl``."""
         ...
 
-    def prompt(self, message: str) -> None:
-        """Show an operator message; on a real rig, wait for the operator."""
+    def prompt(self, message: str) -> Answer:
+        """Ask the operator without waiting: answered at once in simulation; on a real rig the
+        step polls the answer once per tick while the loop goes on."""
         ...
 
 

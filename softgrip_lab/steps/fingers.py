@@ -34,12 +34,14 @@ def _check_not_in_force(ctx: StepContext, finger: str, what: str) -> None:
 
 @register_step
 class RampStep(Step):
-    """Start a ramp reference on a finger; the tracking controller follows it in the background."""
+    """Start a ramp reference on a finger, up or down toward ``to_deg``; the tracking controller
+    follows it in the background."""
 
     kind: Literal["ramp"] = "ramp"
     finger: FingerSel = Field(description="Finger to drive: F1, F2 or both.")
     slope_deg_s: float = Field(
-        gt=0, le=20, description="Slope of the bending reference (deg/s).",
+        gt=0, le=20, description="Speed of the bending reference (deg/s); it rises, or falls "
+        "when to_deg lies below the start.",
         json_schema_extra={"unit": "deg/s"},
     )
     to_deg: float | None = Field(
@@ -52,7 +54,8 @@ class RampStep(Step):
         json_schema_extra={"unit": "deg"},
     )
     detect_contact: bool = Field(
-        True, description="Arm the contact detector while the ramp rises."
+        True, description="Arm the contact detector while the ramp rises (a falling ramp never "
+        "detects contact)."
     )
     blocking: ClassVar[bool] = False
 
@@ -61,7 +64,7 @@ class RampStep(Step):
         for f in fingers_of(self.finger):
             _check_not_in_force(ctx, f, "ramp")
             start = self.from_deg if self.from_deg is not None else _start_point(ctx, f)
-            ref = Ramp(start, self.slope_deg_s, ctx.now, self.to_deg)
+            ref = Ramp.toward(start, self.slope_deg_s, ctx.now, self.to_deg)
             ctx.finger(f).start_reference(ref, ctx.now, self.detect_contact)
         yield from ()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar, Literal
 
 from pydantic import Field
@@ -29,17 +30,31 @@ class WaitStep(Step):
 
 @register_step
 class PromptStep(Step):
-    """An operator message; waits for Enter on a real rig, continues at once in simulation."""
+    """An operator message; on a real rig it waits for Enter while every tick goes on (the
+    fingers' controllers, limits, contact detection, samples); in simulation it continues at once."""
 
     kind: Literal["prompt"] = "prompt"
     message: str = Field(min_length=1, max_length=500, description="What the operator should do.")
+    timeout_s: float | None = Field(
+        None, gt=0, le=86_400,
+        description="Fail the trial (which vents) if the operator has not answered within this "
+        "(s); none: wait as long as it takes.", json_schema_extra={"unit": "s"},
+    )
     blocking: ClassVar[bool] = False
 
     def run(self, ctx: StepContext) -> StepRun:
-        """Show the message (and wait for the operator on hardware)."""
+        """Show the message, then yield once per tick until the operator answers."""
         ctx.log("prompt", message=self.message)
-        ctx.prompt(self.message)
-        yield from ()
+        answer = ctx.prompt(self.message)
+        t0 = ctx.now
+        t_end = math.inf if self.timeout_s is None else t0 + self.timeout_s - 1e-9
+        while not answer.answered():
+            if ctx.now >= t_end:
+                raise TrialFailed(f"prompt: no answer from the operator within timeout_s = "
+                                  f"{self.timeout_s:g} s to {self.message!r}")
+            yield
+        if ctx.now > t0:  # in simulation nothing waits, and the events stay as they were
+            ctx.log("prompt_answered", waited_s=round(ctx.now - t0, 9))
 
 
 @register_step

@@ -37,7 +37,9 @@ def _contacts(run_dir: Path) -> dict[str, float]:
 
 def test_light_touch_on_real_drivers_matches_pure_simulation(bench, tmp_path) -> None:
     loaded = load_protocol(ROOT / "protocols" / "light_touch.yaml", FAST)
-    hil = run_loaded(loaded, bench.rig(SIM), "hil", tmp_path / "hil", seed=0)
+    # the operator confirms light_touch's prompt at once (a real rig needs someone to)
+    hil = run_loaded(loaded, bench.rig(SIM), "hil", tmp_path / "hil", seed=0,
+                     operator=lambda message: None)
     sim = run_loaded(loaded, SIM, "sim", tmp_path / "sim", seed=0)
     assert hil.status == sim.status == "completed", hil.manifest["reason"]
     a, b = _contacts(hil.dir), _contacts(sim.dir)

@@ -67,7 +67,8 @@ def _valves(spec: dict, env: Any) -> RecordingValves:
 
 @register_driver("bending", "test_faulty")
 def _bending(spec: dict, env: Any) -> FaultyBending:
-    exc = {"device": DeviceError("camera unplugged"), "interrupt": KeyboardInterrupt()}[spec["fault"]]
+    exc = {"device": DeviceError("camera unplugged"), "interrupt": KeyboardInterrupt(),
+           "bug": ValueError("frame has no markers")}[spec["fault"]]
     return FaultyBending(env.world(), spec["after"], exc)
 
 
@@ -135,6 +136,32 @@ def test_ctrl_c_vents_marks_the_run_aborted_and_keeps_the_data(run_text, tmp_pat
     end = _last_event(run_dir, 0)
     assert (end["event"], end["status"]) == ("trial_end", "aborted")
     assert "interrupted" in end["reason"]
+
+
+def test_an_exception_in_a_step_fails_its_trial_located_vents_and_the_sweep_goes_on(
+        run_text, monkeypatch) -> None:
+    from softgrip_lab.steps.timing import WaitStep
+
+    def broken(self, ctx):
+        yield
+        raise RuntimeError("a bug in the step")
+
+    monkeypatch.setattr(WaitStep, "run", broken)
+    run = run_text(PROTOCOL, rig())
+    assert list(run.summary["status"]) == ["failed", "failed"]
+    reason = "steps[2] (wait): RuntimeError: a bug in the step"
+    assert list(run.summary["reason"]) == [reason, reason]
+    assert len(BOARDS) == 2 and vented_trials() == 2
+    end = _last_event(run.dir, 0)
+    assert (end["event"], end["status"], end["reason"]) == ("trial_end", "failed", reason)
+
+
+def test_an_unexpected_exception_outside_the_steps_is_recorded_as_what_it_was(run_text) -> None:
+    run = run_text(PROTOCOL, rig("bug", after=30))
+    assert list(run.summary["status"]) == ["failed", "failed"]
+    assert run.summary["reason"][0] == "ValueError: frame has no markers"  # not "interrupted"
+    assert len(BOARDS) == 2 and vented_trials() == 2
+    assert _last_event(run.dir, 1)["reason"] == "ValueError: frame has no markers"
 
 
 def test_a_failed_vent_stops_the_run_loudly(run_text, tmp_path) -> None:

@@ -195,3 +195,50 @@ steps:
     if policy == "stop":
         assert "stopped after trial 0 failed (on_failure: stop)" in run.manifest["reason"]
         assert "1 trials not run" in run.manifest["reason"]
+
+
+DOWN = """
+name: down
+steps:
+  - kind: ramp
+    finger: F1
+    slope_deg_s: 8
+    to_deg: 40
+    detect_contact: false
+  - kind: wait
+    duration_s: 7
+  - kind: ramp
+    id: down
+    finger: F1
+    slope_deg_s: 8
+    to_deg: 20
+  - kind: wait
+    duration_s: 10
+"""
+
+
+def test_a_ramp_goes_down_to_a_target_below_the_present_bending(run_text, exact_rig) -> None:
+    run = run_text(DOWN, exact_rig)
+    assert run.status == "completed", run.manifest["reason"]
+    s, ev = _trial(run)
+    t0 = _event(ev, "step_start", id="down")["t_s"]
+    falling = s[(s["t_s"] > t0) & (s["t_s"] <= t0 + 2.5)]
+    np.testing.assert_allclose(falling["F1_ref_deg"], 40 - 8 * (falling["t_s"] - t0))
+    assert s["F1_ref_deg"].iloc[-1] == 20
+    assert abs(s["F1_y_deg"].iloc[-1] - 20) < 1  # the tracking loop follows it down
+    assert "contact" not in {e["event"] for e in ev}  # a falling ramp detects nothing
+
+
+def test_no_command_prints_a_traceback_for_a_down_ramp(tmp_path) -> None:
+    from click.testing import CliRunner
+
+    from softgrip_lab.cli import cli
+
+    path = tmp_path / "down.yaml"
+    path.write_text(DOWN)
+    runner = CliRunner()
+    plan = runner.invoke(cli, ["plan", str(path)])
+    assert plan.exit_code == 0 and "completes" in plan.output, plan.output
+    run = runner.invoke(cli, ["run", str(path), "--out", str(tmp_path / "run"), "--no-report"])
+    assert run.exit_code == 0, run.output
+    assert run.exception is None or isinstance(run.exception, SystemExit)
