@@ -30,8 +30,11 @@ class WaitStep(Step):
 
 @register_step
 class PromptStep(Step):
-    """An operator message; on a real rig it waits for Enter while every tick goes on (the
-    fingers' controllers, limits, contact detection, samples); in simulation it continues at once."""
+    """An operator message; waits for Enter on a real rig, continues at once in simulation.
+
+    While it waits, every tick goes on: the fingers' controllers, limits, contact detection,
+    samples.
+    """
 
     kind: Literal["prompt"] = "prompt"
     message: str = Field(min_length=1, max_length=500, description="What the operator should do.")
