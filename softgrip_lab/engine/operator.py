@@ -3,7 +3,8 @@
 An operator is a plain callable: ``operator(message)`` returns once the operator has confirmed,
 and raises to refuse. The engine calls it in a helper thread, so while a prompt waits the tick
 loop keeps running every controller, limit, contact detector and sample on time; the prompt
-step polls the answer once per tick.
+step polls the answer once per tick. A prompt that ends unanswered (its timeout, a limit, Ctrl-C)
+leaves its call running, so the next prompt's call may overlap it.
 """
 
 from __future__ import annotations
