@@ -8,6 +8,9 @@ processes is started for the run and closed after it.
 
 from __future__ import annotations
 
+import contextlib
+import logging
+import signal
 from collections.abc import Iterable, Iterator
 from typing import Any
 
@@ -26,6 +29,21 @@ def _import_distributed() -> Any:
         raise ConfigError("--executor dask needs Dask distributed: pip install "
                           "'softgrip-lab[dask]'") from exc
     return distributed
+
+
+def _parent_decides(distributed: Any) -> Any:
+    """A worker plugin: a LocalCluster's workers ignore Ctrl-C and SIGHUP, which a terminal
+    sends to the whole process group; the run's process alone decides (and stops them)."""
+
+    class ParentDecides(distributed.WorkerPlugin):  # type: ignore[misc,name-defined]
+        name = "sglab-parent-decides"
+
+        def setup(self, worker: Any) -> None:
+            with contextlib.suppress(ValueError):  # not the worker's main thread: nothing to do
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+                signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+    return ParentDecides()
 
 
 class DaskExecutor:
@@ -54,9 +72,14 @@ class DaskExecutor:
         try:
             if self.scheduler:
                 return distributed.Client(self.scheduler, timeout="10s"), None
+            # silence_logs: a lost task comes back as its trial's reason; the workers' own
+            # warnings at shutdown (cancelled tasks, a closed scheduler) are no news to the user
             cluster = distributed.LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                               processes=True, dashboard_address=None)
-            return distributed.Client(cluster), cluster
+                                               processes=True, dashboard_address=None,
+                                               silence_logs=logging.CRITICAL)
+            client = distributed.Client(cluster)
+            client.register_plugin(_parent_decides(distributed))
+            return client, cluster
         except (OSError, TimeoutError) as exc:
             where = self.scheduler or "a LocalCluster"
             raise ConfigError(f"--executor dask: cannot connect to {where}: {exc}") from exc
