@@ -21,12 +21,12 @@ from pathlib import Path
 
 PROTOCOL = """
 name: interrupt_bench
-parameters: {hold_s: 1700}
+parameters: {hold_s: 3600}
 sweep:
-  grid: {hold_s: [1700, 1700, 1700, 1700]}
+  grid: {hold_s: [3600, 3600, 3600, 3600]}
 steps:
-  - {kind: wait, duration_s: "${hold_s}"}
-"""
+""" + '  - {kind: wait, duration_s: "${hold_s}"}\n' * 8  # 8 h simulated: running when signalled
+RIG = "name: patient\nlimits: {max_trial_s: 86400}\n"
 
 
 def _sglab() -> list[str]:
@@ -38,8 +38,8 @@ def _sglab() -> list[str]:
 def _start(folder: Path, workers: int, tag: str) -> tuple[subprocess.Popen, Path]:
     out = folder / tag
     proc = subprocess.Popen(
-        [*_sglab(), "run", str(folder / "p.yaml"), "--out", str(out), "--workers", str(workers),
-         "-q", "--no-report"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        [*_sglab(), "run", str(folder / "p.yaml"), "--rig", str(folder / "rig.yaml"), "--out",
+         str(out), "--workers", str(workers), "-q", "--no-report"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
         stdin=subprocess.DEVNULL, start_new_session=True,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     last = out / "trials" / f"{workers - 1:03d}" / "samples.csv"  # every worker has a trial
@@ -99,6 +99,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         (folder / "p.yaml").write_text(PROTOCOL, encoding="utf-8")
+        (folder / "rig.yaml").write_text(RIG, encoding="utf-8")
         inline = [ctrl_c_seconds(folder, 1, f"w1-{i}") for i in range(args.repeats)]
         pooled = [ctrl_c_seconds(folder, 2, f"w2-{i}") for i in range(args.repeats)]
         orphans = orphan_seconds(folder)

@@ -86,11 +86,25 @@ def _die_with_parent(parent: int | None) -> int:
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-    if parent is None:  # started by a fork server: that is the parent
+    if parent is None:  # started by a fork server: that is the parent, and must die with ours
+        _release_fork_server()
         return os.getppid()
     if os.getppid() != parent:  # the parent died before the request above
         raise RunInterrupted("the parent process is gone")
     return parent
+
+
+def _release_fork_server() -> None:
+    """Close this worker's copy of the fork server's "client alive" pipe end: while a worker
+    holds it, the server outlives the run, and so (its children) do the workers."""
+    from multiprocessing import forkserver
+
+    server = forkserver._forkserver  # type: ignore[attr-defined]
+    fd = getattr(server, "_forkserver_alive_fd", None)
+    if fd is not None:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+        server._forkserver_alive_fd = None
 
 
 def _serve(conn: Connection, parent: int) -> None:
@@ -101,7 +115,7 @@ def _serve(conn: Connection, parent: int) -> None:
                 return
         try:
             job = conn.recv()
-        except EOFError:
+        except (EOFError, OSError):  # the parent is gone
             return
         if job is None:
             return
@@ -112,7 +126,10 @@ def _serve(conn: Connection, parent: int) -> None:
             # a full disk or a lack of memory is the machine's fault, not the trial's
             result = lost_trial(job, f"worker error: {type(exc).__name__}: {exc}",
                                 infra=isinstance(exc, (OSError, MemoryError)))
-        conn.send(result)
+        try:
+            conn.send(result)
+        except OSError:  # the parent is gone (a broken pipe): nobody to tell
+            return
 
 
 class _Worker:

@@ -203,7 +203,27 @@ def test_run_protocol_takes_workers(run_files, serial_run, tmp_path) -> None:
 
 # -- the parent dies or is interrupted: no worker outlives it, no traceback --------------------
 
-PARALLEL_LONG = LONG_AND_SHORT.replace("[1, 300, 1, 1]", "[1, 1700, 1, 1700]")
+# Trials 1 and 3 take 8 h of simulated time (half a minute or more of CPU): still running
+# whenever the test acts, on any machine
+PARALLEL_LONG = """
+name: long_and_short
+parameters: {hold_s: 1}
+sweep:
+  grid: {hold_s: [1, 3600, 1, 3600]}
+steps:
+""" + '  - {kind: wait, duration_s: "${hold_s}"}\n' * 8
+PATIENT_RIG = "name: patient\nlimits: {max_trial_s: 86400}\n"
+# a thread running when the workers start: they come from the fork server instead of a fork
+WITH_A_THREAD = ("import sys, threading, time; sys.argv[0] = 'sglab'; "
+                 "threading.Thread(target=time.sleep, args=(1e6,), daemon=True).start(); "
+                 "from softgrip_lab.cli import main; main()")
+
+
+def _long_run(folder: Path) -> list[str]:
+    (folder / "long.yaml").write_text(PARALLEL_LONG)
+    (folder / "patient.yaml").write_text(PATIENT_RIG)
+    return ["run", "long.yaml", "--rig", "patient.yaml", "--out", str(folder / "run"),
+            "--workers", "2", "-q", "--no-report"]
 
 
 def _descendants(pid: int) -> set[int]:
@@ -239,11 +259,11 @@ def _wait_for(check, what: str, seconds: float = 120) -> None:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv) -> None:
-    (tmp_path / "long.yaml").write_text(PARALLEL_LONG)
+@pytest.mark.parametrize("start", ["fork", "forkserver"])
+def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv, start) -> None:
     out = tmp_path / "run"
-    proc = subprocess.Popen([*sglab_argv, "run", "long.yaml", "--out", str(out), "--workers", "2",
-                             "-q", "--no-report"], cwd=tmp_path, stdout=subprocess.PIPE,
+    argv = sglab_argv if start == "fork" else [sys.executable, "-c", WITH_A_THREAD]
+    proc = subprocess.Popen([*argv, *_long_run(tmp_path)], cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
     try:
         _wait_for(lambda: (out / "trials" / "001" / "samples.csv").is_file(), "trial 1's start")
@@ -262,13 +282,11 @@ def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv) -> None:
 
 
 def test_ctrl_c_with_workers_ends_every_trial_without_a_traceback(tmp_path) -> None:
-    (tmp_path / "long.yaml").write_text(PARALLEL_LONG)
     out = tmp_path / "run"
     # Ctrl-C as a terminal sends it (to the process group) when trial 2 is handed out: trial 0
     # has ended, trial 1 is running in the other worker
     argv = [sys.executable, "-c", "from softgrip_lab.testing.signals import main; main()",
-            "trial", "SIGINT", "3", "--group", "--", "run", "long.yaml", "--out", str(out),
-            "--workers", "2", "-q", "--no-report"]
+            "trial", "SIGINT", "3", "--group", "--", *_long_run(tmp_path)]
     started = time.monotonic()
     proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=300,
                           stdin=subprocess.DEVNULL, check=False, start_new_session=True,
