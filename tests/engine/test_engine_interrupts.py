@@ -91,7 +91,7 @@ PHASES = [
                          ids=[p[0] for p in PHASES])
 def test_a_signal_at_every_phase_exits_130_aborted_and_vented(tmp_path, phase, nth, started,
                                                                report) -> None:
-    sig = "SIGTERM" if phase in ("tick", "report") else "SIGINT"
+    sig = {"tick": "SIGTERM", "report": "SIGTERM", "trial": "SIGHUP"}.get(phase, "SIGINT")
     proc, out, log = sglab_at(tmp_path, phase, sig, nth, () if report else ("--no-report",))
     assert proc.returncode == 130, proc.stderr
     assert "Traceback" not in proc.stderr and "Aborted!" not in proc.stderr, proc.stderr
