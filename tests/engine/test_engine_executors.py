@@ -4,8 +4,6 @@ dies costs its own trial only; hardware rigs refuse parallel trials."""
 from __future__ import annotations
 
 import json
-import multiprocessing
-import os
 import signal
 import subprocess
 import sys
@@ -17,7 +15,8 @@ import pytest
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import RunOptions, run_loaded
 from softgrip_lab.errors import ConfigError
-from softgrip_lab.protocol.loader import TrialPoint, load_protocol_text
+from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.testing.workers import LONG_AND_SHORT, KillEveryWorker
 
 SWEEP = """
 name: short_sweep
@@ -64,41 +63,6 @@ def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
                options=RunOptions(seed=8, workers=2))
     assert run_files(tmp_path / "run")["trials/000/samples.csv"] != \
         run_files(serial_run)["trials/000/samples.csv"]
-
-
-LONG_AND_SHORT = """
-name: long_and_short
-parameters: {hold_s: 1}
-sweep:
-  grid: {hold_s: [1, 300, 1, 1]}
-steps:
-  - {kind: wait, id: hold, duration_s: "${hold_s}"}
-measures:
-  t_end_s: {signal: t_s, reduce: last}
-"""
-
-
-class KillEveryWorker:
-    """An observer that SIGKILLs every worker process when the first trial has finished: the
-    one that ran it is idle then, the other is in the middle of the long trial 1."""
-
-    def __init__(self) -> None:
-        self.killed: list[int] = []
-        self.finished: list[int] = []
-
-    def trial_started(self, tp: TrialPoint) -> None:
-        """Nothing to do."""
-
-    def step_started(self, tp: TrialPoint, label: str, t_s: float) -> None:
-        """Not reported by worker processes."""
-
-    def trial_finished(self, tp: TrialPoint, outcome, done: int) -> None:
-        """Kill the workers once."""
-        self.finished.append(done)
-        if not self.killed:
-            for child in multiprocessing.active_children():
-                self.killed.append(child.pid)
-                os.kill(child.pid, signal.SIGKILL)
 
 
 def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:

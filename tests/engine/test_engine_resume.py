@@ -17,6 +17,7 @@ from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import RunOptions, run_loaded
 from softgrip_lab.errors import ConfigError, RunInterrupted
 from softgrip_lab.protocol.loader import TrialPoint, load_protocol
+from softgrip_lab.testing.workers import LONG_AND_SHORT, KillEveryWorker
 
 SWEEP = """\
 name: resumable
@@ -173,50 +174,15 @@ def test_a_run_that_is_still_running_is_not_resumed(protocol, tmp_path) -> None:
 
 # -- trials lost to the infrastructure: --retry-failed -----------------------------------------
 
-LOST = """\
-name: lost
-parameters: {hold_s: 1}
-sweep:
-  grid: {hold_s: [1, 300, 1, 1]}
-steps:
-  - {kind: wait, id: hold, duration_s: "${hold_s}"}
-measures:
-  t_end_s: {signal: t_s, reduce: last}
-"""
-
-
-class KillTheWorkers:
-    """SIGKILL every worker once the first trial has ended: trial 1 (300 s) dies with its worker."""
-
-    def __init__(self) -> None:
-        self.done = False
-
-    def trial_started(self, tp: TrialPoint) -> None:
-        """Nothing."""
-
-    def step_started(self, tp: TrialPoint, label: str, t_s: float) -> None:
-        """Not reported by workers."""
-
-    def trial_finished(self, tp: TrialPoint, outcome, done: int) -> None:
-        """Kill once."""
-        import multiprocessing
-        import os
-
-        if not self.done:
-            self.done = True
-            for child in multiprocessing.active_children():
-                os.kill(child.pid, signal.SIGKILL)
-
-
 @pytest.fixture(scope="module")
 def lost_run(tmp_path_factory) -> tuple[Path, Path]:
     """A run whose trial 1 was lost with its worker, and the same run uninterrupted."""
     folder = tmp_path_factory.mktemp("lost")
-    (folder / "lost.yaml").write_text(LOST)
+    (folder / "lost.yaml").write_text(LONG_AND_SHORT)
     loaded = load_protocol(folder / "lost.yaml")
     whole = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "whole", seed=3)
     lost = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "lost",
-                      options=RunOptions(seed=3, workers=2, observer=KillTheWorkers()))
+                      options=RunOptions(seed=3, workers=2, observer=KillEveryWorker()))
     assert whole.status == "completed" and lost.status == "failed"
     assert list(lost.summary["status"]) == ["completed", "failed", "completed", "completed"]
     return folder / "lost", folder / "whole"
