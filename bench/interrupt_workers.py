@@ -19,14 +19,9 @@ import tempfile
 import time
 from pathlib import Path
 
-PROTOCOL = """
-name: interrupt_bench
-parameters: {hold_s: 3600}
-sweep:
-  grid: {hold_s: [3600, 3600, 3600, 3600]}
-steps:
-""" + '  - {kind: wait, duration_s: "${hold_s}"}\n' * 8  # 8 h simulated: running when signalled
-RIG = "name: patient\nlimits: {max_trial_s: 86400}\n"
+from softgrip_lab.testing.workers import PATIENT_RIG, descendants, long_trials, running
+
+PROTOCOL = long_trials([3600, 3600, 3600, 3600])  # 8 h each (simulated): running when signalled
 
 
 def _sglab() -> list[str]:
@@ -61,32 +56,14 @@ def ctrl_c_seconds(folder: Path, workers: int, tag: str) -> float:
     return took
 
 
-def _children(pid: int) -> list[int]:
-    kids = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid:
-                kids.append(int(stat.parent.name))
-        except (OSError, IndexError, ValueError):
-            continue
-    return kids
-
-
-def _running(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def orphan_seconds(folder: Path) -> float:
     """Seconds from kill -9 of the parent until none of its workers runs (60 s: gave up)."""
     proc, _ = _start(folder, 2, "killed")
-    workers = _children(proc.pid)
+    workers = descendants(proc.pid)
     sent = time.monotonic()
     proc.kill()
     proc.wait()
-    while any(_running(p) for p in workers) and time.monotonic() - sent < 60:
+    while any(running(p) for p in workers) and time.monotonic() - sent < 60:
         time.sleep(0.01)
     return time.monotonic() - sent
 
@@ -99,7 +76,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         (folder / "p.yaml").write_text(PROTOCOL, encoding="utf-8")
-        (folder / "rig.yaml").write_text(RIG, encoding="utf-8")
+        (folder / "rig.yaml").write_text(PATIENT_RIG, encoding="utf-8")
         inline = [ctrl_c_seconds(folder, 1, f"w1-{i}") for i in range(args.repeats)]
         pooled = [ctrl_c_seconds(folder, 2, f"w2-{i}") for i in range(args.repeats)]
         orphans = orphan_seconds(folder)

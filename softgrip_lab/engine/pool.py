@@ -2,7 +2,9 @@
 
 Each executor takes trial jobs and yields their results as the trials finish. A worker that
 dies (segfault, ``kill -9``, out of memory) costs only its own trial, which comes back failed
-with the reason; a fresh worker takes its place and the others go on.
+with the reason; a fresh worker takes its place and the others go on. A worker never outlives
+the run: it ignores Ctrl-C (the run's process decides), ends its trial the way an interrupt
+does (vented, ``trial_end``) on SIGTERM, which the kernel also sends when the run dies.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+from pathlib import Path
 from typing import Any
 
 LONG_AND_SHORT = """
@@ -45,3 +46,38 @@ class KillEveryWorker:
             for child in multiprocessing.active_children():
                 self.killed.append(child.pid)
                 os.kill(child.pid, signal.SIGKILL)
+
+#: A rig that lets a trial run 24 h (simulated), for :func:`long_trials`.
+PATIENT_RIG = "name: patient\nlimits: {max_trial_s: 86400}\n"
+
+
+def long_trials(holds: list[int]) -> str:
+    """A sweep over ``hold_s`` whose trials wait 8 x ``hold_s`` s: at 3600, 8 h of simulated
+    time (half a minute or more of CPU), still running whenever a test or a bench acts."""
+    steps = '  - {kind: wait, duration_s: "${hold_s}"}\n' * 8
+    return (f"name: long_trials\nparameters: {{hold_s: 1}}\nsweep:\n  grid: {{hold_s: {holds}}}\n"
+            f"steps:\n{steps}")
+
+
+def descendants(pid: int) -> set[int]:
+    """Every process below ``pid``, read from /proc (Linux; no psutil needed)."""
+    parents: dict[int, int] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            parents[int(stat.parent.name)] = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+    found: set[int] = set()
+    frontier = {pid}
+    while frontier:
+        frontier = {p for p, pp in parents.items() if pp in frontier} - found
+        found |= frontier
+    return found
+
+
+def running(pid: int) -> bool:
+    """True while ``pid`` runs (a zombie waiting for its reaper counts as gone)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False

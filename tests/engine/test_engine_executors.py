@@ -16,7 +16,14 @@ from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import RunOptions, run_loaded
 from softgrip_lab.errors import ConfigError
 from softgrip_lab.protocol.loader import load_protocol_text
-from softgrip_lab.testing.workers import LONG_AND_SHORT, KillEveryWorker
+from softgrip_lab.testing.workers import (
+    LONG_AND_SHORT,
+    PATIENT_RIG,
+    KillEveryWorker,
+    descendants,
+    long_trials,
+    running,
+)
 
 SWEEP = """
 name: short_sweep
@@ -167,16 +174,7 @@ def test_run_protocol_takes_workers(run_files, serial_run, tmp_path) -> None:
 
 # -- the parent dies or is interrupted: no worker outlives it, no traceback --------------------
 
-# Trials 1 and 3 take 8 h of simulated time (half a minute or more of CPU): still running
-# whenever the test acts, on any machine
-PARALLEL_LONG = """
-name: long_and_short
-parameters: {hold_s: 1}
-sweep:
-  grid: {hold_s: [1, 3600, 1, 3600]}
-steps:
-""" + '  - {kind: wait, duration_s: "${hold_s}"}\n' * 8
-PATIENT_RIG = "name: patient\nlimits: {max_trial_s: 86400}\n"
+PARALLEL_LONG = long_trials([1, 3600, 1, 3600])  # trials 1 and 3 run for 8 h (simulated)
 # a thread running when the workers start: they come from the fork server instead of a fork
 WITH_A_THREAD = ("import sys, threading, time; sys.argv[0] = 'sglab'; "
                  "threading.Thread(target=time.sleep, args=(1e6,), daemon=True).start(); "
@@ -188,30 +186,6 @@ def _long_run(folder: Path) -> list[str]:
     (folder / "patient.yaml").write_text(PATIENT_RIG)
     return ["run", "long.yaml", "--rig", "patient.yaml", "--out", str(folder / "run"),
             "--workers", "2", "-q", "--no-report"]
-
-
-def _descendants(pid: int) -> set[int]:
-    """Every process below ``pid`` (from /proc: no psutil needed)."""
-    parents: dict[int, int] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        parents[int(stat.parent.name)] = int(fields[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {p for p, pp in parents.items() if pp in frontier} - found
-        found |= frontier
-    return found
-
-
-def _alive(pid: int) -> bool:
-    """Running (a zombie waiting for its reaper counts as gone)."""
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
 
 
 def _wait_for(check, what: str, seconds: float = 120) -> None:
@@ -231,12 +205,12 @@ def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv, start) -> None
                             stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
     try:
         _wait_for(lambda: (out / "trials" / "001" / "samples.csv").is_file(), "trial 1's start")
-        workers = _descendants(proc.pid)
+        workers = descendants(proc.pid)
         assert len(workers) >= 2
         proc.kill()
         # what `out=$(sglab run ...)` waits for: every holder of its stdout gone
         assert proc.communicate(timeout=120)[0] == b""
-        _wait_for(lambda: not any(_alive(p) for p in workers), "the workers' exit")
+        _wait_for(lambda: not any(running(p) for p in workers), "the workers' exit")
     finally:
         proc.kill()
         proc.wait()
