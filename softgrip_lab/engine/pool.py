@@ -153,6 +153,11 @@ class _Worker:
 
     def stop(self, now: bool = False) -> None:
         """Ask the process to end (SIGTERM: its trial vents and ends first) and reap it."""
+        self.ask_to_stop(now)
+        self.reap()
+
+    def ask_to_stop(self, now: bool = False) -> None:
+        """Tell the process to end after its job (None), or now (SIGTERM)."""
         try:
             if now:
                 self.process.terminate()
@@ -160,6 +165,9 @@ class _Worker:
                 self.conn.send(None)
         except (OSError, ValueError):
             pass
+
+    def reap(self) -> None:
+        """Wait for the process to end (killed after 5 s) and close the pipe."""
         self.process.join(timeout=5)
         if self.process.is_alive():
             self.process.kill()
@@ -235,8 +243,10 @@ class ProcessExecutor:
     def close(self) -> None:
         """Stop the workers (those still running a trial at once)."""
         self._wait_started()
+        for w in self._pool:  # all at once: each vents its trial while the others do
+            w.ask_to_stop(now=w.job is not None)
         for w in self._pool:
-            w.stop(now=w.job is not None)
+            w.reap()
         self._pool = []
 
     def run(self, jobs: Iterable[TrialJob]) -> Iterator[TrialResult]:

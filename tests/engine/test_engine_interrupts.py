@@ -226,3 +226,13 @@ def test_a_rig_stays_on_the_emergency_list_until_its_vent_succeeds() -> None:
     assert emergency_vent() == ["inproc: serial port gone"]  # a second Ctrl-C tries again
     assert close_open_rigs() == [] and valves.vented == 1  # the last line of defence
     assert rig not in ACTIVE_RIGS
+
+
+def test_the_handler_comes_before_the_heavy_imports() -> None:
+    # main() installs it first thing; what `sglab` imports before main() runs must stay light
+    code = ("import sys; from softgrip_lab import cli; "
+            "print(sorted(m for m in ('pandas', 'numpy', 'matplotlib', 'softgrip_lab.cli_run') "
+            "if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert proc.stdout.strip() == "[]"
