@@ -117,10 +117,13 @@ def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | N
               help="Rig file whose timing, gains and thresholds the rehearsal uses.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the rehearsal.")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="Override a parameter.")
-def plan(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...]) -> None:
+@click.option("--draws", type=click.IntRange(1, 1000), default=1, show_default=True,
+              help="vary: draws rehearsed per sweep point, spread over the samples.")
+def plan(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...], draws: int) -> None:
     """Rehearse PROTOCOL on the rig's twin: timelines, durations, predicted failures.
 
-    Touches no hardware. Exit 1 when the twin predicts a trial fails.
+    Applies the checks of `sglab run` first (exit 2). Touches no hardware. Exit 1 when the twin
+    predicts a trial fails.
     """
     from rich.console import Console
 
@@ -131,8 +134,8 @@ def plan(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...]) -> 
 
     try:
         loaded = load_protocol(protocol, parse_overrides(sets))
-        rig_file, _ = load_rig(rig, protocol)
-        result = plan_protocol(loaded, rig_file, seed)
+        rig_file, rig_path = load_rig(rig, protocol)
+        result = plan_protocol(loaded, rig_file, seed, rig_path, draws)
     except ValidationFailed as exc:
         click.echo(str(exc), err=True)
         sys.exit(EXIT_INVALID)
@@ -264,22 +267,22 @@ def identify(run_dir: Path, out: Path | None, percentile: float, dead_zone: floa
 @click.option("--rig", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Rig file (default: the built-in twin).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Folder for the figures (default: reports/design/<rig name>/).")
+              help="Folder for the figures (default: reports/design/<rig file>-<path hash>/).")
 def design(rig: Path | None, out: Path | None) -> None:
-    """Check the rig's loops (python-control): poles, stable gain ranges, root locus, responses."""
-    from softgrip_lab.cli_design import design_checks, design_figures
+    """Check each finger's loops with its own model: poles, zeros, stable gain ranges, figures.
+
+    Exit 1 when a loop is unstable.
+    """
+    from softgrip_lab.cli_design import design_figures, design_folder, design_lines
+    from softgrip_lab.engine.design_gate import design_checks
 
     rig_file = _rig_or_exit(rig)
     checks = design_checks(rig_file)
-    for finger, check in checks.items():
-        for loop in (check.tracking, check.force):
-            click.echo(f"{finger} {loop.message}")
-            click.echo("   closed-loop poles: " + ", ".join(f"{p:.4f}" for p in loop.poles))
-        if check.tracking.stable_range and check.force.stable_range:
-            k_t, k_f = check.tracking.stable_range[1], check.force.stable_range[1]
-            click.echo(f"   stable for K_t < {k_t:.4g} and K_f < {k_f:.4g}")
-    folder = out or Path("reports") / "design" / rig_file.name
-    for path in design_figures(rig_file, folder):
+    for line in design_lines(rig_file, checks):
+        click.echo(line)
+    folder = out or design_folder(rig)
+    label = f"{rig_file.name} ({rig})" if rig is not None else None
+    for path in design_figures(rig_file, folder, label):
         click.echo(f"wrote {path}", err=True)
     click.echo(str(folder))
     sys.exit(0 if all(c.ok for c in checks.values()) else EXIT_FAILED)

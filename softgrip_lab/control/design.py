@@ -4,6 +4,10 @@ Everything here computes; :mod:`softgrip_lab.report.design_plots` draws the resu
 are the paper's: the tracking loop ``L_t = D_t G`` with ``D_t = K_t (z - z_t)/(z - 1)^2`` and
 the force loop ``L_f = D_f G`` with ``D_f = K_f (z - z_f)/(z - 1)``, both in unity feedback.
 Polynomials are numpy arrays in descending powers of z; transfer functions are python-control's.
+
+The checks (:func:`design_check`: closed-loop poles, stable gain ranges) need numpy only, because
+``sglab validate`` and every run compute them; python-control (transfer functions, responses)
+and scipy (root-locus branch matching) are imported by the functions that draw figures.
 """
 
 from __future__ import annotations
@@ -11,14 +15,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
-import control as ct
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from softgrip_lab.control.arx import ArxModel
 from softgrip_lab.control.settings import ControllerGains
+
+if TYPE_CHECKING:
+    import control as ct
 
 Status = Literal["stable", "marginal", "unstable"]
 Loop = Literal["tracking", "force"]
@@ -40,6 +45,8 @@ def loop_transfer_functions(
     model_a: Poly, model_b: Poly, gains: ControllerGains, Ts: float
 ) -> dict[str, ct.TransferFunction]:
     """G = B/A, D_t, D_f, L_t = D_t G, L_f = D_f G and the unity-feedback loops T_t, T_f."""
+    import control as ct
+
     G = ct.tf(np.asarray(model_b, float), np.asarray(model_a, float), Ts)
     polys = controller_polynomials(gains)
     D_t = ct.tf(gains.K_t * polys["tracking"][0], polys["tracking"][1], Ts)
@@ -57,12 +64,19 @@ def open_loops(model_a: Poly, model_b: Poly, gains: ControllerGains) -> dict[str
     return out
 
 
-def closed_loop_poles(
-    model_a: Poly, model_b: Poly, gains: ControllerGains, Ts: float = 0.1
-) -> dict[str, np.ndarray]:
-    """Poles of T_t and T_f (python-control), keyed "tracking" and "force"."""
-    tfs = loop_transfer_functions(model_a, model_b, gains, Ts)
-    return {"tracking": ct.poles(tfs["T_t"]), "force": ct.poles(tfs["T_f"])}
+def characteristic(num: Poly, den: Poly, k: float) -> np.ndarray:
+    """``den + k num``: the characteristic polynomial of the unity loop ``1 + k num/den``."""
+    return np.polyadd(np.asarray(den, float), k * np.asarray(num, float))
+
+
+def closed_loop_poles(model_a: Poly, model_b: Poly, gains: ControllerGains) -> dict[str, np.ndarray]:
+    """Poles of T_t and T_f, keyed "tracking" and "force": roots of ``c_den A + K c_num B``.
+
+    The poles of a discrete loop do not depend on its sample time (only their meaning does).
+    """
+    ks = {"tracking": gains.K_t, "force": gains.K_f}
+    return {loop: np.roots(characteristic(num, den, ks[loop]))
+            for loop, (num, den) in open_loops(model_a, model_b, gains).items()}
 
 
 def max_abs_pole(num: Poly, den: Poly, k: float) -> float:
@@ -70,10 +84,23 @@ def max_abs_pole(num: Poly, den: Poly, k: float) -> float:
 
     Where the leading coefficient cancels, a pole has gone to infinity: the result is inf.
     """
-    char = np.polyadd(den, k * np.asarray(num, float))
+    char = characteristic(num, den, k)
     if len(char) < len(den) or abs(char[0]) <= 1e-12 * np.max(np.abs(char)):
         return math.inf
     return float(np.max(np.abs(np.roots(char)), initial=0.0))
+
+
+def max_abs_poles(num: Poly, den: Poly, ks: np.ndarray) -> np.ndarray:
+    """:func:`max_abs_pole` at every gain of ``ks`` at once (stacked companion matrices)."""
+    polys = _stacked(np.asarray(num, float), np.asarray(den, float), ks)
+    out = np.full(len(ks), math.inf)
+    lead = np.abs(polys[:, 0])
+    ok = lead > 1e-12 * np.abs(polys).max(axis=1)
+    if polys.shape[1] < 2:
+        out[ok] = 0.0
+    elif ok.any():
+        out[ok] = np.abs(np.linalg.eigvals(_companions(polys[ok]))).max(axis=1)
+    return out
 
 
 def _crossing(num: Poly, den: Poly, k_a: float, k_b: float, iters: int = 80) -> float:
@@ -108,7 +135,7 @@ def stable_gain_range(
     (else the lowest) is returned; None when no scanned gain is stable.
     """
     ks = np.logspace(math.log10(k_lo), math.log10(k_hi), n)
-    stable = np.array([max_abs_pole(num_no_gain, den, k) < 1.0 for k in ks])
+    stable = max_abs_poles(num_no_gain, den, ks) < 1.0
     runs = _stable_runs(stable)
     if not runs:
         return None
@@ -176,13 +203,15 @@ def loop_message(loop: Loop, gain: float, status: Status, max_abs: float,
                  rng: tuple[float, float] | None) -> str:
     """'force loop (D_f, K_f = 2.5): unstable, largest pole magnitude 1.07; stable for ...'."""
     name, ctrl, symbol = _LOOP_NAMES[loop]
-    text = f"{name} ({ctrl}, {symbol} = {gain:g}): {status}, largest pole magnitude {max_abs:#.3g}"
+    digits = 3 if abs(max_abs - 1.0) >= 0.005 else 4  # never "unstable, ... magnitude 1.00"
+    text = (f"{name} ({ctrl}, {symbol} = {gain:g}): {status}, largest pole magnitude "
+            f"{max_abs:#.{digits}g}")
     return text if status == "stable" else f"{text}; {_range_text(symbol, rng)}"
 
 
-def design_check(model: ArxModel, gains: ControllerGains, Ts: float | None = None) -> DesignCheck:
+def design_check(model: ArxModel, gains: ControllerGains) -> DesignCheck:
     """Check both loops of ``gains`` on ``model``: poles, largest magnitude, stable gain range."""
-    poles = closed_loop_poles(model.den, model.num, gains, model.Ts_s if Ts is None else Ts)
+    poles = closed_loop_poles(model.den, model.num, gains)
     opens = open_loops(model.den, model.num, gains)
     ks = {"tracking": gains.K_t, "force": gains.K_f}
     checks = {}
@@ -229,29 +258,44 @@ def gain_grid(k_lo: float = 1e-5, k_hi: float = 1e7, n: int = 2400) -> np.ndarra
 
 def _tf_polys(L0: ct.TransferFunction | tuple[Poly, Poly]) -> tuple[np.ndarray, np.ndarray]:
     """(num, den) of a SISO transfer function or a (num, den) pair."""
-    if isinstance(L0, ct.TransferFunction):
-        num, den = ct.tfdata(L0)
-        return np.trim_zeros(np.asarray(num[0][0], float), "f"), np.asarray(den[0][0], float)
-    return np.asarray(L0[0], float), np.asarray(L0[1], float)
+    if isinstance(L0, (tuple, list)):
+        return np.asarray(L0[0], float), np.asarray(L0[1], float)
+    import control as ct
+
+    num, den = ct.tfdata(L0)
+    return np.trim_zeros(np.asarray(num[0][0], float), "f"), np.asarray(den[0][0], float)
+
+
+def _stacked(num: np.ndarray, den: np.ndarray, ks: np.ndarray) -> np.ndarray:
+    """One row ``den + k num`` per gain, both padded to the same width."""
+    width = max(len(num), len(den))
+    num_w = np.concatenate([np.zeros(width - len(num)), num])
+    den_w = np.concatenate([np.zeros(width - len(den)), den])
+    return den_w[None, :] + np.asarray(ks, float)[:, None] * num_w[None, :]
+
+
+def _companions(polys: np.ndarray) -> np.ndarray:
+    """Companion matrices of the rows of ``polys`` (each row's eigenvalues are its roots)."""
+    n = polys.shape[1] - 1
+    comp = np.zeros((len(polys), n, n))
+    comp[:, 0, :] = -polys[:, 1:] / polys[:, :1]
+    comp[:, np.arange(1, n), np.arange(n - 1)] = 1.0
+    return comp
 
 
 def _roots_batch(num: np.ndarray, den: np.ndarray, ks: np.ndarray) -> np.ndarray:
     """Roots of den + k num for every k at once (eigenvalues of stacked companion matrices)."""
-    width = max(len(num), len(den))
-    num_w = np.concatenate([np.zeros(width - len(num)), num])
-    den_w = np.concatenate([np.zeros(width - len(den)), den])
-    polys = den_w[None, :] + ks[:, None] * num_w[None, :]
+    polys = _stacked(num, den, ks)
     lead = polys[:, :1]
-    if width < 2 or np.any(np.abs(lead) < 1e-12 * np.abs(polys).max(axis=1, keepdims=True)):
+    if polys.shape[1] < 2 or np.any(np.abs(lead) < 1e-12 * np.abs(polys).max(axis=1, keepdims=True)):
         raise ValueError("the characteristic polynomial loses degree on this gain grid")
-    comp = np.zeros((len(ks), width - 1, width - 1))
-    comp[:, 0, :] = -polys[:, 1:] / lead
-    comp[:, np.arange(1, width - 1), np.arange(width - 2)] = 1.0
-    return np.linalg.eigvals(comp).astype(complex)
+    return np.linalg.eigvals(_companions(polys)).astype(complex)
 
 
 def _sorted_roots(num: np.ndarray, den: np.ndarray, ks: np.ndarray) -> np.ndarray:
     """Roots of den + k num for each k, each column one continuous branch."""
+    from scipy.optimize import linear_sum_assignment
+
     rows = _roots_batch(num, den, ks)
     for i in range(1, len(rows)):
         # Root order is arbitrary: pair each root with the closest one of the previous gain
@@ -310,6 +354,8 @@ class Response:
 
 def _forced(T: ct.TransferFunction, ref: np.ndarray) -> Response:
     """Response of the discrete loop T to ``ref`` from rest."""
+    import control as ct
+
     k = np.arange(len(ref))
     t = k * T.dt
     out = ct.forced_response(T, T=t, U=ref)

@@ -1,7 +1,8 @@
 """Run data: the streaming run directory writer, its reader, and atomic file writes."""
 
+from typing import TYPE_CHECKING, Any
+
 from softgrip_lab.data.atomic import write_json_atomic, write_text_atomic
-from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.writer import (
     FLUSH_INTERVAL_S,
     RunWriter,
@@ -21,3 +22,15 @@ __all__ = [
     "write_json_atomic",
     "write_text_atomic",
 ]
+
+if TYPE_CHECKING:
+    from softgrip_lab.data.reader import RunData, load_run
+
+
+def __getattr__(name: str) -> Any:
+    """The reader (pandas) only when it is used: ``sglab validate`` never needs it."""
+    if name in ("RunData", "load_run"):
+        from softgrip_lab.data import reader
+
+        return getattr(reader, name)
+    raise AttributeError(f"module 'softgrip_lab.data' has no attribute {name!r}")

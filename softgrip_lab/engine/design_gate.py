@@ -1,19 +1,45 @@
-"""The design check that runs in ``sglab validate`` and before every ``sglab run``.
+"""The design check that runs in ``sglab validate``, ``sglab plan`` and before every ``sglab run``.
 
-Gains that make a loop unstable with the rig's identified plant are an error naming the finger,
-the loop, the largest pole magnitude and the stable range, located at the protocol's override
-when the protocol set the gain; marginal gains (largest pole magnitude above 0.98) a warning.
+Each finger is checked with its own plant model (:meth:`RigFile.plant_model`: the rig's or its
+calibration's, else the twin's own plant on a simulated rig). Gains that make a loop unstable
+are an error naming the finger, the loop, the largest pole magnitude and the stable range,
+located at the protocol's override when the protocol set the gain; marginal gains (largest pole
+magnitude above 0.98) a warning. Only numpy is needed: validate stays quick to start.
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
+
+from softgrip_lab.control.arx import ArxModel
+from softgrip_lab.control.design import DesignCheck, design_check
+from softgrip_lab.control.settings import ControllerGains
+from softgrip_lab.devices.interfaces import FINGERS
 from softgrip_lab.engine.limit_gate import limit_problems
-from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.engine.rigfile import RigFile, sample_time_mismatches
 from softgrip_lab.engine.trial import gains_for
-from softgrip_lab.errors import Problem
+from softgrip_lab.engine.vary import check_variation
+from softgrip_lab.errors import Problem, ValidationFailed
 from softgrip_lab.protocol.loader import LoadedProtocol
 
 LOOP_GAINS = {"tracking": ("K_t", "z_t"), "force": ("K_f", "z_f")}
+
+
+def finger_model(rig: RigFile, finger: str) -> ArxModel:
+    """The model the checks use for ``finger`` (:meth:`RigFile.plant_model`), as an ArxModel."""
+    m = rig.plant_model(finger)  # type: ignore[arg-type]
+    return ArxModel.from_polynomials(m.a, m.b, m.Ts_s, m.dead_zone_pct)
+
+
+def design_checks(rig: RigFile, gains: ControllerGains | None = None) -> dict[str, DesignCheck]:
+    """Both loops of every finger checked with that finger's model and the gains."""
+    return {f: _checked(finger_model(rig, f), gains or rig.controller) for f in FINGERS}
+
+
+@lru_cache(maxsize=64)
+def _checked(model: ArxModel, gains: ControllerGains) -> DesignCheck:
+    # a few ms per finger, but a sweep of runs in a notebook asks again and again
+    return design_check(model, gains)
 
 
 def _where(loaded: LoadedProtocol, loop: str, rig_path: str) -> tuple[str, int, int]:
@@ -29,9 +55,10 @@ def _where(loaded: LoadedProtocol, loop: str, rig_path: str) -> tuple[str, int, 
 def design_problems(loaded: LoadedProtocol, rig: RigFile,
                     rig_path: str) -> tuple[list[Problem], list[str]]:
     """(errors, warnings) of both loops of both fingers with the protocol's effective gains."""
-    from softgrip_lab.cli_design import design_checks
-
-    errors: list[Problem] = []
+    # a rig file's mismatches are refused, located, when it loads; a rig built in Python is here
+    errors = [Problem(rig_path, 1, 1, m) for _, m in sample_time_mismatches(rig)]
+    if errors:
+        return errors + limit_problems(loaded, rig, rig_path), []
     warnings: list[str] = []
     for finger, check in design_checks(rig, gains_for(rig, loaded.model)).items():
         for loop in (check.tracking, check.force):
@@ -41,3 +68,13 @@ def design_problems(loaded: LoadedProtocol, rig: RigFile,
             elif loop.status == "marginal":
                 warnings.append(f"warning: {message}")
     return errors + limit_problems(loaded, rig, rig_path), warnings
+
+
+def preflight(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[str]:
+    """The checks before anything runs (``sglab run`` and ``sglab plan``): raise ValidationFailed
+    for unstable loops and broken limits, ConfigError for unusable draws; return the warnings."""
+    errors, warnings = design_problems(loaded, rig, rig_path)
+    if errors:
+        raise ValidationFailed(errors)
+    check_variation(rig, loaded)  # vary: draws must fit this rig's values
+    return warnings

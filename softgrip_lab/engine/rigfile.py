@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, Self
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.engine.faults import Fault
-from softgrip_lab.errors import ConfigError, ValidationFailed
+from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.protocol.messages import problems_from_validation_error
-from softgrip_lab.protocol.source import load_yaml
-from softgrip_lab.sim.params import SimParams
+from softgrip_lab.protocol.source import SourceDoc, load_yaml
+from softgrip_lab.sim.params import SimFingerParams, SimParams
 
 FingerName = Literal["F1", "F2"]
 
@@ -74,19 +75,50 @@ class RigLimits(_Model):
 
 class PlantModel(_Model):
     """A finger's identified model from duty beyond the dead zone to bending, per sample:
-    ``G(z) = B(z)/A(z)``, ``A = z^2 + a1 z + a2``, ``B = b1 z + b2`` (the paper's eq. 2)."""
+    ``G(z) = B(z)/A(z)``, ``A = z^2 + a1 z + a2``, ``B = b1 z + b2`` (the paper's eq. 2), with the
+    valve's dead zone removed from the duty and the sample time the data were taken at."""
 
     a: list[float] = Field(min_length=2, max_length=6, description="A(z), descending powers, A[0] = 1.")
     b: list[float] = Field(min_length=1, max_length=6, description="B(z), descending powers (deg/%).")
+    dead_zone_pct: float = Field(
+        ge=0, le=100, description="Valve dead zone removed from the duty before B(z) (%).",
+        json_schema_extra={"unit": "%"},
+    )
+    Ts_s: float = Field(
+        gt=0, le=1.0, description="Sample time the model was identified at (s); a rig running at "
+        "another Ts_s is refused (a model is never resampled silently).",
+        json_schema_extra={"unit": "s"},
+    )
     fit_pct: float | None = Field(None, description="Fit on held-out data (%), from sglab identify.")
-    source: str | None = Field(None, description="Run directory the model was identified from.")
+    source: str | None = Field(None, description="Where the model comes from (the run directory "
+                               "sglab identify fitted it on).")
+
+    @field_validator("a")
+    @classmethod
+    def _monic(cls, a: list[float]) -> list[float]:
+        if a[0] != 1.0:
+            raise ValueError(f"A(z) must be monic: a[0] = 1, got {a[0]:g}")
+        return a
+
+    @model_validator(mode="after")
+    def _proper(self) -> Self:
+        if not any(self.b):
+            raise ValueError("B(z) is zero: the duty would not move the finger")
+        if len(self.b) > len(self.a):
+            raise ValueError(f"B(z) of degree {len(self.b) - 1} over A(z) of degree "
+                             f"{len(self.a) - 1} is not proper")
+        return self
 
 
-PAPER_MODEL = {"a": [1.0, -0.7655, 0.03624], "b": [0.04074, 0.3601]}
+PAPER_MODEL = {"a": [1.0, -0.7655, 0.03624], "b": [0.04074, 0.3601], "dead_zone_pct": 20.0,
+               "Ts_s": 0.1, "source": "the paper's model (eq. 2)"}
+"""The paper identified it at 0.01 s but designed with it at the controller's 0.1 s (DESIGN.md)."""
 
 
-def _paper_models() -> dict[FingerName, PlantModel]:
-    return {f: PlantModel.model_validate(PAPER_MODEL) for f in ("F1", "F2")}  # type: ignore[misc]
+def twin_plant_model(p: SimFingerParams, Ts_s: float, finger: str) -> PlantModel:
+    """The twin's own plant of ``finger``: its ARX steps once per control period Ts_s."""
+    return PlantModel(a=[1.0, p.a1, p.a2], b=[p.b1, p.b2], dead_zone_pct=p.dead_zone_pct,
+                      Ts_s=Ts_s, source=f"the twin's own plant (sim.fingers.{finger})")
 
 
 def _default_fingers() -> dict[FingerName, FingerSettings]:
@@ -116,8 +148,10 @@ class RigFile(_Model):
     )
     controller: ControllerGains = Field(default_factory=ControllerGains, description="Gains.")
     model: dict[FingerName, PlantModel] = Field(
-        default_factory=_paper_models,
-        description="Each finger's identified plant, used by the design checks (paper's default).",
+        default_factory=dict,
+        description="Each finger's plant model the design checks use. A finger without one gets "
+        "the twin's own plant (sim.fingers) when the bending comes from the twin "
+        "(devices.bending: sim), else the paper's model at Ts_s = 0.1 s.",
     )
     calibration: str | None = Field(
         None, description="A calibration file (from sglab identify), relative to the rig file; "
@@ -136,6 +170,15 @@ class RigFile(_Model):
         """True when every tick runs on simulated time (no hardware is waited for)."""
         return self.clock == "simulated"
 
+    def plant_model(self, finger: FingerName) -> PlantModel:
+        """The model the design checks use for ``finger``: the rig's (or its calibration's),
+        else the twin's own plant when the twin bends the fingers, else the paper's."""
+        if finger in self.model:
+            return self.model[finger]
+        if self.devices.bending.driver == "sim":
+            return twin_plant_model(self.sim.fingers[finger], self.Ts_s, finger)  # type: ignore[index]
+        return PlantModel.model_validate(PAPER_MODEL)
+
 
 class CalibrationFile(_Model):
     """What ``sglab identify`` writes: identified models and contact thresholds per finger."""
@@ -152,23 +195,57 @@ def _validated(model: type[_Model], text: str, path: str, root: str) -> Any:
         raise ValidationFailed(problems_from_validation_error(exc, doc, model, root=root)) from None
 
 
-def load_calibration(path: Path) -> CalibrationFile:
-    """Read and validate a calibration file."""
+def _calibration(path: Path) -> tuple[CalibrationFile, SourceDoc]:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read calibration file: {exc.strerror or exc}") from exc
-    return _validated(CalibrationFile, text, str(path), "calibration")[0]
+    return _validated(CalibrationFile, text, str(path), "calibration")  # type: ignore[no-any-return]
+
+
+def load_calibration(path: Path) -> CalibrationFile:
+    """Read and validate a calibration file."""
+    return _calibration(path)[0]
+
+
+def sample_time_mismatches(rig: RigFile) -> list[tuple[FingerName, str]]:
+    """(finger, message) for each finger whose model was identified at another Ts than the rig's."""
+    out: list[tuple[FingerName, str]] = []
+    for f in ("F1", "F2"):
+        m = rig.plant_model(f)  # type: ignore[arg-type]
+        if not math.isclose(m.Ts_s, rig.Ts_s, rel_tol=1e-9):
+            out.append((f, f"{f}'s model ({m.source or 'model.' + f}) was identified at Ts_s = "  # type: ignore[arg-type]
+                           f"{m.Ts_s:g} s but the rig runs at Ts_s = {rig.Ts_s:g} s; identify "
+                           f"{f} at {rig.Ts_s:g} s (sglab identify) or run the rig at {m.Ts_s:g} s"))
+    return out
+
+
+def _sample_time_problems(rig: RigFile, doc: SourceDoc,
+                          cal: tuple[CalibrationFile, SourceDoc] | None) -> list[Problem]:
+    """Each mismatch located where its model is stated: calibration file, rig file, or Ts_s."""
+    problems = []
+    for f, message in sample_time_mismatches(rig):
+        if cal is not None and f in cal[0].model:
+            problems.append(cal[1].problem(("model", f, "Ts_s"), message))
+        elif f in doc.data.get("model", {}):
+            problems.append(doc.problem(("model", f, "Ts_s"), message))
+        else:
+            problems.append(doc.problem(("Ts_s",), message))
+    return problems
 
 
 def load_rig_text(text: str, path: str = "<rig>") -> RigFile:
     """Validate rig file text (and its calibration file); raise located problems."""
-    rig, _ = _validated(RigFile, text, path, "rig")
-    if rig.calibration is None:
-        return rig
-    cal = load_calibration(Path(path).parent / rig.calibration)
-    return rig.model_copy(update={"model": {**rig.model, **cal.model},
-                                  "fingers": {**rig.fingers, **cal.fingers}})
+    rig, doc = _validated(RigFile, text, path, "rig")
+    cal = None
+    if rig.calibration is not None:
+        cal = _calibration(Path(path).parent / rig.calibration)
+        rig = rig.model_copy(update={"model": {**rig.model, **cal[0].model},
+                                     "fingers": {**rig.fingers, **cal[0].fingers}})
+    problems = _sample_time_problems(rig, doc, cal)
+    if problems:
+        raise ValidationFailed(problems)
+    return rig
 
 
 def load_rig(path: str | Path | None, protocol_path: str | Path | None = None) -> tuple[RigFile, str]:

@@ -16,13 +16,12 @@ from softgrip_lab.data.reader import read_csv_tolerant
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
 from softgrip_lab.data.writer import FinalStatus, RunWriter, make_run_dir
-from softgrip_lab.engine.design_gate import design_problems
+from softgrip_lab.engine.design_gate import preflight
 from softgrip_lab.engine.execute import ProtocolRecipe, TrialJob
 from softgrip_lab.engine.pool import Executor, InlineExecutor, ProcessExecutor
 from softgrip_lab.engine.rigfile import RigFile, load_rig, rig_summary
 from softgrip_lab.engine.trial import Operator, TrialOutcome, finger_settings
-from softgrip_lab.engine.vary import check_variation
-from softgrip_lab.errors import ConfigError, RunInterrupted, ValidationFailed
+from softgrip_lab.errors import ConfigError, RunInterrupted
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
 
 
@@ -210,10 +209,7 @@ def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | 
 def _open_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | None, root: Path,
               opts: RunOptions, workers: int) -> RunWriter:
     """Check the protocol against the rig, then create the run directory and its manifest."""
-    errors, warnings = design_problems(loaded, rig, rig_path)
-    if errors:
-        raise ValidationFailed(errors)
-    check_variation(rig, loaded)
+    warnings = preflight(loaded, rig, rig_path)
     writer = RunWriter(make_run_dir(out, loaded.name, root=root))
     writer.write_protocol(loaded.resolved_yaml())
     writer.start_manifest(

@@ -149,8 +149,12 @@ def _rect(x: float, y: float, w: float, h: float):
 
 def plot_root_locus(data: RootLocusData, chosen_gain: float, zeros: Sequence[complex],
                     poles: Sequence[complex], ax: Axes | None = None, *,
-                    highlight_zero: float | None = None, gain_name: str = "K") -> Figure:
-    """Root locus as the paper's Fig. 6: branches with arrows, unit circle, inset zoom."""
+                    highlight_zero: float | None = None, gain_name: str = "K",
+                    label: str = "") -> Figure:
+    """Root locus as the paper's Fig. 6: branches with arrows, unit circle, inset zoom.
+
+    ``label`` (e.g. the finger and the rig) starts the title.
+    """
     plt = _plt()
     own_figure = ax is None
     if ax is None:
@@ -174,7 +178,8 @@ def plot_root_locus(data: RootLocusData, chosen_gain: float, zeros: Sequence[com
         fig.legend(loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     else:
         ax.legend(loc="best", fontsize=8, framealpha=0.9)
-    ax.set_title(f"Root locus, closed-loop poles at {gain_name} = {chosen_gain:g}", fontsize=10)
+    lead = f"{label}: root locus" if label else "Root locus"
+    ax.set_title(f"{lead}, closed-loop poles at {gain_name} = {chosen_gain:g}", fontsize=10)
     return fig
 
 
@@ -185,11 +190,17 @@ def _time_axis(resp: Response, unit: str) -> tuple[np.ndarray, str]:
     return resp.k.astype(float), "time (samples)"
 
 
-def plot_responses(step: Response, ramp: Response, time_unit: str = "s") -> Figure:
-    """Force loop step response, tracking loop ramp response with its reference, ramp error."""
+def plot_responses(step: Response, ramp: Response, time_unit: str = "s",
+                   label: str = "") -> Figure:
+    """Force loop step response, tracking loop ramp response with its reference, ramp error.
+
+    ``label`` (e.g. the finger and the rig) is the figure's title.
+    """
     plt = _plt()
     fig, (top, mid, bottom) = plt.subplots(3, 1, figsize=(7.5, 8.0), layout="constrained",
                                            height_ratios=(1.0, 1.0, 0.7))
+    if label:
+        fig.suptitle(label, fontsize=11)
     t, label = _time_axis(step, time_unit)
     top.step(t, step.ref, where="post", color="0.4", ls="--", lw=1.0, label="setpoint step")
     top.plot(t, step.y, "o-", color="#d62728", ms=2.5, lw=1.2, label="y (force loop T_f)")

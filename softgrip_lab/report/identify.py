@@ -82,6 +82,8 @@ def calibration_data(result: Identification, existing: dict[str, Any]) -> dict[s
         if r.model is not None:
             data["model"][f] = {"a": [round(c, 8) for c in r.model.a],
                                 "b": [round(c, 8) for c in r.model.b],
+                                "dead_zone_pct": float(r.model.dead_zone_pct),
+                                "Ts_s": float(r.model.Ts_s),
                                 "fit_pct": round(float(r.fit_pct or 0.0), 3),
                                 "source": str(result.run_dir)}
         if r.e_tr_deg is not None:

@@ -19,6 +19,7 @@ from softgrip_lab.control.design import (
     gain_grid,
     loop_transfer_functions,
     max_abs_pole,
+    max_abs_poles,
     open_loops,
     ramp_response,
     root_locus_data,
@@ -89,7 +90,7 @@ def test_open_loop_plant_numbers() -> None:
 
 
 def test_force_loop_poles() -> None:
-    poles = closed_loop_poles(PAPER_A, PAPER_B, GAINS, TS)["force"]
+    poles = closed_loop_poles(PAPER_A, PAPER_B, GAINS)["force"]
     np.testing.assert_allclose(_sorted(poles), _sorted(np.roots(_force_char(GAINS.K_f))),
                                atol=1e-10)
     paper = [0.0977, 0.8296 - 0.1524j, 0.8296 + 0.1524j]
@@ -97,11 +98,28 @@ def test_force_loop_poles() -> None:
 
 
 def test_tracking_loop_poles() -> None:
-    poles = closed_loop_poles(PAPER_A, PAPER_B, GAINS, TS)["tracking"]
+    poles = closed_loop_poles(PAPER_A, PAPER_B, GAINS)["tracking"]
     np.testing.assert_allclose(_sorted(poles), _sorted(np.roots(_tracking_char(GAINS.K_t))),
                                atol=1e-10)
     paper = [0.017, 0.8994 - 0.077j, 0.8994 + 0.077j, 0.9497]
     np.testing.assert_allclose(_sorted(poles), _sorted(np.array(paper)), atol=5e-4)
+
+
+def test_numpy_closed_loop_poles_are_python_controls_feedback_poles() -> None:
+    """The checks find the poles with numpy alone; python-control's feedback loops agree."""
+    tfs = loop_transfer_functions(PAPER_A, PAPER_B, GAINS, TS)
+    mine = closed_loop_poles(PAPER_A, PAPER_B, GAINS)
+    for loop, T in (("tracking", "T_t"), ("force", "T_f")):
+        np.testing.assert_allclose(_sorted(mine[loop]), _sorted(ct.poles(tfs[T])), atol=1e-9)
+
+
+def test_batched_pole_magnitudes_are_the_scalar_ones() -> None:
+    num, den = open_loops(PAPER_A, PAPER_B, GAINS)["tracking"]
+    ks = np.logspace(-4, 2, 300)
+    np.testing.assert_allclose(max_abs_poles(num, den, ks),
+                               [max_abs_pole(num, den, k) for k in ks], rtol=1e-9)
+    # where the leading coefficient cancels a pole has gone to infinity, as in max_abs_pole
+    assert max_abs_poles([-1.0, 0.0], [1.0, -0.5], np.array([0.5, 1.0]))[1] == math.inf
 
 
 def test_open_loops_leave_the_gain_out() -> None:
@@ -193,7 +211,7 @@ def test_classify_thresholds() -> None:
         "stable", "stable", "marginal", "marginal", "unstable", "unstable"]
 
 
-def test_design_check_of_an_identified_model_uses_its_sample_time() -> None:
+def test_design_check_of_an_identified_model_uses_its_polynomials() -> None:
     model = ArxModel.from_polynomials([1.0, -0.8, 0.05], [0.05, 0.3], Ts_s=0.05)
     check = design_check(model, GAINS)
     char = np.polyadd(np.polymul([1.0, -1.0], model.den), GAINS.K_f * np.polymul(

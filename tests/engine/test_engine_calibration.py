@@ -131,8 +131,9 @@ def test_marginal_gains_warn(tmp_path) -> None:
 def test_design_command_prints_the_papers_numbers(run_sglab, tmp_path) -> None:
     result = run_sglab("design", "--rig", str(SIM_RIG), "--out", str(tmp_path / "d"), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
+    assert "open-loop poles: 0.7148, 0.0507; zeros: -8.8390; DC gain 1.4805" in result.stdout
     assert "0.9497" in result.stdout and "0.8296+0.1524j" in result.stdout
-    assert "stable for K_t < 0.3382 and K_f < 1.919" in result.stdout
+    assert "F1 stable for 0 < K_t < 0.3382 and 0 < K_f < 1.919" in result.stdout
     assert (tmp_path / "d" / "F1_root_locus_force.png").stat().st_size > 5000
     bad = tmp_path / "bad.yaml"
     bad.write_text("controller: {K_t: 0.5}\n")
