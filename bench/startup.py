@@ -2,7 +2,8 @@
 
 Each command runs in a fresh interpreter (``python -c "from softgrip_lab.cli import main;
 main()" ...``, what the console script does), ``--repeat`` times; the best wall time is kept (the
-least disturbed by other work on the machine). The baseline is ``python -c "import pydantic,
+least disturbed by other work on the machine), and the best CPU time (user + system of the
+child), which a busy machine disturbs less. The baseline is ``python -c "import pydantic,
 yaml, numpy"`` timed the same way in the same run, so the ratio holds across machines. Also
 prints which of python-control, scipy, matplotlib and pandas each command imported (none should).
 Run it as ``python bench/startup.py`` on an idle machine; the target is 0.5 s per command.
@@ -11,6 +12,7 @@ Run it as ``python bench/startup.py`` on an idle machine; the target is 0.5 s pe
 from __future__ import annotations
 
 import argparse
+import resource
 import subprocess
 import sys
 import time
@@ -30,14 +32,19 @@ COMMANDS = {
 }
 
 
-def best_wall_s(args: list[str], repeat: int) -> float:
-    """The fastest of ``repeat`` runs of ``python args`` from the repository root (s)."""
-    best = float("inf")
+def _child_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def best_times_s(args: list[str], repeat: int) -> tuple[float, float]:
+    """The fastest wall and CPU times of ``repeat`` runs of ``python args`` (s)."""
+    wall = cpu = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _child_cpu_s()
         subprocess.run([sys.executable, *args], cwd=ROOT, check=True, capture_output=True)
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, _child_cpu_s() - c0)
+    return wall, cpu
 
 
 def heavy_imports(args: list[str]) -> str:
@@ -55,15 +62,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=7, help="runs per command (best kept)")
     opts = parser.parse_args()
-    times = {name: best_wall_s(args, opts.repeat) for name, args in COMMANDS.items()}
-    base = next(iter(times.values()))
-    print(f"python {sys.version.split()[0]}, best of {opts.repeat} runs each")
-    for name, t in times.items():
+    times = {name: best_times_s(args, opts.repeat) for name, args in COMMANDS.items()}
+    base_wall, base_cpu = next(iter(times.values()))
+    print(f"python {sys.version.split()[0]}, best of {opts.repeat} runs each (wall, cpu)")
+    for name, (wall, cpu) in times.items():
         heavy = heavy_imports(COMMANDS[name])
         verdict = "" if name.startswith("baseline") else (
-            f"  {'meets' if t <= TARGET_S else 'MISSES'} the {TARGET_S} s target")
-        print(f"{name:45s} {t:6.3f} s  {t / base:5.2f}x baseline{verdict}"
-              + (f"  imported: {heavy}" if heavy else ""))
+            f"  {'meets' if wall <= TARGET_S else 'MISSES'} the {TARGET_S} s target")
+        print(f"{name:45s} wall {wall:6.3f} s {wall / base_wall:5.2f}x, cpu {cpu:6.3f} s "
+              f"{cpu / base_cpu:5.2f}x baseline{verdict}" + (f"  imported: {heavy}" if heavy else ""))
 
 
 if __name__ == "__main__":

@@ -39,6 +39,24 @@ devices:
 fingers:
   F1: {e_tr_deg: 3.88}    # paper, Fig. 3 (80th percentile of free tracking errors)
   F2: {e_tr_deg: 4.71}
+# Each finger's plant, G(z) = B(z)/A(z) from duty beyond the dead zone (%) to bending (deg), per
+# sample: what `sglab validate`, `sglab plan`, `sglab design` and every run check the gains with.
+# Until `sglab identify` has measured this rig's fingers (its calibration.yaml then replaces these),
+# the paper's model: eq. (2), used by the paper at the controller's 0.1 s. A model identified at
+# another Ts_s than the rig's is refused.
+model:
+  F1:
+    a: [1.0, -0.7655, 0.03624]   # A(z) = z^2 - 0.7655 z + 0.03624: poles 0.7148, 0.0507
+    b: [0.04074, 0.3601]         # B(z) = 0.04074 z + 0.3601: zero -8.839 (deg/%)
+    dead_zone_pct: 20            # valve dead zone (%), removed from the duty before B(z)
+    Ts_s: 0.1                    # the sample time it was identified at (s)
+    source: the paper's model (eq. 2)
+  F2:
+    a: [1.0, -0.7655, 0.03624]
+    b: [0.04074, 0.3601]
+    dead_zone_pct: 20
+    Ts_s: 0.1
+    source: the paper's model (eq. 2)
 controller:
   K_t: 0.066
   z_t: 0.97

@@ -10,6 +10,10 @@ devices:
 fingers:
   F1: {e_tr_deg: 3.88}
   F2: {e_tr_deg: 4.71}
+# The model the checks use (validate, plan, design, every run): on this rig, whose bending comes
+# from the twin, each finger's own plant below (sim.fingers.F*: a1, a2, b1, b2, dead_zone_pct)
+# at Ts_s. F2's is slower than F1's (pole 0.85), so its loops have their own stable ranges
+# (`sglab design`). A `model:` entry or a `calibration:` file would replace it for the checks.
 # Digital-twin parameters (softgrip_lab.sim.params.SimParams); docs/simulated-rig.md has every
 # equation, which paper figure fixes each number, and the calibration results. Rig frame: mm,
 # origin on the symmetry axis, +Y from the finger bases toward the tips, +X toward F1; the load

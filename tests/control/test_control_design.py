@@ -268,3 +268,54 @@ def test_tracking_threshold_is_the_80th_percentile_of_the_error_magnitude() -> N
     assert frac[np.searchsorted(values, 8.0, side="right") - 1] == pytest.approx(0.8, abs=0.01)
     with pytest.raises(ValueError):
         tracking_threshold([np.nan])
+
+
+# -- each finger's own plant: the twin's F2 -------------------------------------------------
+
+
+def _twin_plant(finger: str) -> tuple[list[float], list[float]]:
+    from softgrip_lab.sim.params import default_fingers
+
+    p = default_fingers()[finger]  # type: ignore[index]
+    return [1.0, p.a1, p.a2], [p.b1, p.b2]
+
+
+def _ct_max_abs(a: list[float], b: list[float], ctrl_num: list[float], ctrl_den: list[float],
+                k: float) -> float:
+    """Largest pole magnitude of python-control's feedback(K C G, 1): independent of ours."""
+    loop = ct.tf([k * c for c in ctrl_num], ctrl_den, TS) * ct.tf(b, a, TS)
+    return float(np.max(np.abs(ct.poles(ct.feedback(loop, 1)))))
+
+
+@pytest.mark.parametrize(("finger", "k_t_max", "k_f_max"), [("F1", 0.338, 1.92), ("F2", 0.290, 2.60)])
+def test_each_fingers_stable_ranges_against_python_control(finger: str, k_t_max: float,
+                                                          k_f_max: float) -> None:
+    """The twin's F2 (slow pole 0.85) goes unstable above K_t ~ 0.29, F1 above 0.338."""
+    a, b = _twin_plant(finger)
+    model = ArxModel.from_polynomials(a, b, Ts_s=TS, dead_zone_pct=20.0)
+    check = design_check(model, GAINS)
+    loops = ((check.tracking, [1.0, -GAINS.z_t], [1.0, -2.0, 1.0], k_t_max),
+             (check.force, [1.0, -GAINS.z_f], [1.0, -1.0], k_f_max))
+    for loop, c_num, c_den, expected in loops:
+        k_min, k_max = loop.stable_range
+        assert k_min == 0.0 and k_max == pytest.approx(expected, abs=0.005)
+        assert _ct_max_abs(a, b, c_num, c_den, k_max * (1 - 1e-4)) < 1.0
+        assert _ct_max_abs(a, b, c_num, c_den, k_max * (1 + 1e-4)) > 1.0
+        # and by brute force on numpy roots of the characteristic polynomial written out here
+        ks = np.linspace(k_max * 0.99, k_max * 1.01, 2001)
+        radii = [np.max(np.abs(np.roots(np.polyadd(np.polymul(c_den, a),
+                                                   k * np.polymul(c_num, b))))) for k in ks]
+        assert ks[np.argmax(np.array(radii) >= 1.0)] == pytest.approx(k_max, rel=2e-5)
+
+
+def test_the_twins_f2_at_k_t_031_is_unstable_and_f1_marginal() -> None:
+    gains = GAINS.model_copy(update={"K_t": 0.31})
+    f1 = design_check(MODEL, gains)
+    f2 = design_check(ArxModel.from_polynomials(*_twin_plant("F2"), Ts_s=TS), gains)
+    assert f1.tracking.status == "marginal" and f2.tracking.status == "unstable"
+    a, b = _twin_plant("F2")
+    assert f2.tracking.max_abs_pole == pytest.approx(
+        _ct_max_abs(a, b, [1.0, -GAINS.z_t], [1.0, -2.0, 1.0], 0.31), rel=1e-9)
+    assert f2.tracking.message == (
+        f"tracking loop (D_t, K_t = 0.31): unstable, largest pole magnitude "
+        f"{f2.tracking.max_abs_pole:#.4g}; stable for 0 < K_t < 0.290")
