@@ -10,6 +10,7 @@ magnitude above 0.98) a warning. Only numpy is needed: validate stays quick to s
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 
 from softgrip_lab.control.arx import ArxModel
 from softgrip_lab.control.design import DesignCheck, design_check
@@ -19,8 +20,9 @@ from softgrip_lab.engine.limit_gate import limit_problems
 from softgrip_lab.engine.rigfile import RigFile, sample_time_mismatches
 from softgrip_lab.engine.trial import gains_for
 from softgrip_lab.engine.vary import check_variation
-from softgrip_lab.errors import Problem, ValidationFailed
+from softgrip_lab.errors import Problem, SglabError, ValidationFailed
 from softgrip_lab.protocol.loader import LoadedProtocol
+from softgrip_lab.protocol.source import load_yaml
 
 LOOP_GAINS = {"tracking": ("K_t", "z_t"), "force": ("K_f", "z_f")}
 
@@ -43,12 +45,19 @@ def _checked(model: ArxModel, gains: ControllerGains) -> DesignCheck:
 
 
 def _where(loaded: LoadedProtocol, loop: str, rig_path: str) -> tuple[str, int, int]:
-    """The protocol's override of the loop's gain or zero, else the rig file."""
+    """The protocol's override of the loop's gain or zero, else the rig file's (or its top)."""
     overrides = loaded.model.controller.model_dump(exclude_none=True)
     for key in LOOP_GAINS[loop]:
         if key in overrides:
             line, col = loaded.doc.locate(("controller", key))
             return loaded.path, line, col
+    try:
+        doc = load_yaml(Path(rig_path).read_text(encoding="utf-8"), rig_path)
+    except (OSError, SglabError):  # a built-in or in-memory rig: no file to point into
+        return rig_path, 1, 1
+    for key in LOOP_GAINS[loop]:
+        if ("controller", key) in doc.value_positions:
+            return rig_path, *doc.locate(("controller", key))
     return rig_path, 1, 1
 
 

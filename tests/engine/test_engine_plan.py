@@ -105,8 +105,9 @@ def test_plan_refuses_an_unstable_rig_as_validate_and_run_do(tmp_path: Path) -> 
     planned = runner.invoke(cli, ["plan", str(proto), "--rig", str(rig)])
     validated = runner.invoke(cli, ["validate", str(proto), "--rig", str(rig)])
     assert planned.exit_code == 2 and validated.exit_code == 2
+    at = rig.read_text().splitlines().index("controller: {K_f: 3}") + 1
     for f, limit in (("F1", "1.92"), ("F2", "2.60")):
-        line = (f"{rig}:1:1: {f} force loop (D_f, K_f = 3): unstable, largest pole magnitude")
+        line = (f"{rig}:{at}:19: {f} force loop (D_f, K_f = 3): unstable, largest pole magnitude")
         assert line in planned.output and line in validated.output
         assert f"stable for 0 < K_f < {limit}" in planned.output
     with pytest.raises(ValidationFailed):
