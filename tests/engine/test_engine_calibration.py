@@ -202,7 +202,7 @@ def test_design_prints_f2s_own_poles_and_exits_1_when_it_is_unstable(tmp_path) -
     char = np.polyadd(np.polymul([1.0, -2.0, 1.0], [1.0, p.a1, p.a2]),
                       0.31 * np.polymul([1.0, -0.97], [p.b1, p.b2]))
     line = out[f2:].split("closed-loop poles: ")[1].splitlines()[0]
-    printed = np.sort_complex(np.array([complex(v.replace("j", "j")) for v in line.split(", ")]))
+    printed = np.sort_complex(np.array([complex(v) for v in line.split(", ")]))
     np.testing.assert_allclose(printed, np.sort_complex(np.roots(char)), atol=1e-4)
 
 
