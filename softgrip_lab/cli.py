@@ -151,9 +151,8 @@ def plan(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...]) -> 
               help="Also validate this rig file.")
 def validate(protocols: tuple[Path, ...], rig: Path | None) -> None:
     """Check protocols (and a rig) without running anything. Exit 2 on any problem."""
-    from softgrip_lab.engine.design_gate import design_problems
+    from softgrip_lab.engine.limit_gate import checked_protocol
     from softgrip_lab.engine.rigfile import load_rig
-    from softgrip_lab.engine.vary import check_variation
     from softgrip_lab.protocol.loader import load_protocol
 
     bad = 0
@@ -161,14 +160,17 @@ def validate(protocols: tuple[Path, ...], rig: Path | None) -> None:
         bad += _report_problems(str(rig), lambda: load_rig(rig))
 
     def check(path: Path) -> None:
-        loaded = load_protocol(path)
-        rig_file, rig_path = load_rig(rig, path)
-        errors, warnings = design_problems(loaded, rig_file, rig_path)
+        try:
+            rig_file, rig_path = load_rig(rig, path)
+        except SglabError:
+            load_protocol(path)  # the protocol's own problems first, then the rig's
+            raise
+        # one pass: schema, sweep points, design, limits and draws, every problem at once
+        _, problems, warnings = checked_protocol(path, rig_file, rig_path)
         for warning in warnings:
             click.echo(f"{path}: {warning}", err=True)
-        if errors:
-            raise ValidationFailed(errors)
-        check_variation(rig_file, loaded)  # vary: draws must fit this rig's values
+        if problems:
+            raise ValidationFailed(problems)
 
     for path in protocols:
         bad += _report_problems(str(path), lambda p=path: check(p))

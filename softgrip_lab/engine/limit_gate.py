@@ -1,18 +1,24 @@
 """Protocol limits against the rig's: a protocol may tighten them, never loosen them, and may
-not ask for more than they allow (a pull faster or longer, a ramp higher)."""
+not ask for more than they allow (a pull faster or longer, a ramp higher), at any sweep point.
+
+Every point is covered without visiting the points: a step field and a limit each depend only
+on the swept parameters they reference, so a step asks too much somewhere iff, for some values
+of the parameters both share, its largest value over its own distinct resolutions exceeds the
+smallest effective limit over the limit's (the other parameters vary freely on the grid).
+"""
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Iterator
+import math
+from collections.abc import Iterator, Mapping
+from pathlib import Path
 from typing import Any
 
-from softgrip_lab.engine.limits import effective_limits
 from softgrip_lab.engine.rigfile import RigFile, RigLimits
-from softgrip_lab.errors import Problem
+from softgrip_lab.errors import Problem, ValidationFailed
 from softgrip_lab.protocol.limits import ProtocolLimits
-from softgrip_lab.protocol.loader import MAX_POINTS_CHECKED, LoadedProtocol
-from softgrip_lab.protocol.models import ProtocolBase
+from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
+from softgrip_lab.protocol.points import shown
 
 #: each limit's unit, as its field declares it
 UNITS = {name: f.json_schema_extra["unit"]  # type: ignore[index]
@@ -21,38 +27,112 @@ UNITS = {name: f.json_schema_extra["unit"]  # type: ignore[index]
 STEP_FIELDS = {"speed_mm_s": "max_arm_speed_mm_s", "distance_mm": "max_arm_travel_mm",
                "to_deg": "max_bending_deg", "from_deg": "max_bending_deg"}
 
-
-def _loosened(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> Iterator[Problem]:
-    for key, value in loaded.model.limits.model_dump(exclude_none=True).items():
-        allowed = getattr(rig.limits, key)
-        if value > allowed:
-            line, col = loaded.doc.locate(("limits", key))
-            yield Problem(loaded.path, line, col,
-                          f"limits.{key} = {value:g} {UNITS[key]} loosens the rig's limit of "
-                          f"{allowed:g} {UNITS[key]} ({rig_path}); a protocol may only tighten it")
+Combo = dict[str, Any]
+Worst = tuple[float, Combo]
 
 
-def _asks_too_much(loaded: LoadedProtocol, protocol: ProtocolBase, limits: RigLimits,
-                   where: str) -> Iterator[Problem]:
-    """Steps of one resolved protocol beyond the effective limits (the duty ceiling is clamped
-    to the duty limit instead: see :func:`~softgrip_lab.engine.trial.gains_for`)."""
-    for i, step in enumerate(protocol.steps):  # type: ignore[attr-defined]
-        for name, key in STEP_FIELDS.items():
-            value: Any = getattr(step, name, None)
-            if isinstance(value, (int, float)) and value > getattr(limits, key):
+def _at(*combos: Mapping[str, Any]) -> str:
+    merged = {k: v for c in combos for k, v in c.items()}
+    return f" (at {shown(merged)})" if merged else ""
+
+
+def _loosened(loaded: LoadedProtocol, variants: list[tuple[Combo, ProtocolLimits]],
+              rig: RigFile, rig_path: str) -> Iterator[Problem]:
+    seen: set[str] = set()
+    for combo, limits in variants:
+        for key, value in limits.model_dump(exclude_none=True).items():
+            allowed = getattr(rig.limits, key)
+            if value > allowed and key not in seen:
+                seen.add(key)
+                line, col = loaded.doc.locate(("limits", key))
+                yield Problem(loaded.path, line, col,
+                              f"limits.{key} = {value:g} {UNITS[key]} loosens the rig's limit of "
+                              f"{allowed:g} {UNITS[key]} ({rig_path}); a protocol may only "
+                              f"tighten it{_at(combo)}")
+
+
+def _key(combo: Mapping[str, Any], shared: tuple[str, ...]) -> tuple:
+    return tuple((type(combo[n]), combo[n]) for n in shared)
+
+
+def _lowest(variants: list[tuple[Combo, ProtocolLimits]], rig: RigLimits, key: str,
+            shared: tuple[str, ...]) -> dict[tuple, Worst]:
+    """Per value of the shared parameters, the smallest effective limit ``key`` and where."""
+    low: dict[tuple, Worst] = {}
+    for combo, limits in variants:
+        own = getattr(limits, key)
+        value = min(getattr(rig, key), own if own is not None else math.inf)
+        k = _key(combo, shared)
+        if k not in low or value < low[k][0]:
+            low[k] = (value, combo)
+    return low
+
+
+def _highest(steps: list[tuple[Combo, Any]], name: str, shared: tuple[str, ...]) -> dict[tuple, Worst]:
+    """Per value of the shared parameters, the largest value of step field ``name`` and where."""
+    high: dict[tuple, Worst] = {}
+    for combo, step in steps:
+        value = getattr(step, name, None)
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            continue
+        k = _key(combo, shared)
+        if k not in high or value > high[k][0]:
+            high[k] = (float(value), combo)
+    return high
+
+
+def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, ProtocolLimits]],
+                   rig: RigLimits) -> Iterator[Problem]:
+    """The fields of step ``i`` beyond the effective limits at some sweep point."""
+    steps = list(loaded.variants(("steps", i)))
+    if not steps:
+        return  # the step is invalid everywhere: the loader reports it
+    kind = steps[0][1].kind
+    limit_names = set(variants[0][0]) if variants else set()
+    shared = tuple(n for n in steps[0][0] if n in limit_names)
+    for name, key in STEP_FIELDS.items():
+        low = _lowest(variants, rig, key, shared)
+        for k, (value, combo) in _highest(steps, name, shared).items():
+            if k in low and value > low[k][0]:
+                limit, where = low[k]
                 line, col = loaded.doc.locate(("steps", i, name))
                 yield Problem(loaded.path, line, col,
-                              f"steps[{i}] ({step.kind}): {name} = {value:g} exceeds the limit of "
-                              f"{getattr(limits, key):g} {UNITS[key]} (limits.{key}){where}")
+                              f"steps[{i}] ({kind}): {name} = {value:g} exceeds the limit of "
+                              f"{limit:g} {UNITS[key]} (limits.{key}){_at(combo, where)}")
+                break
 
 
 def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[Problem]:
-    """Every limit a protocol loosens or goes beyond, at every grid point (up to a bound)."""
-    found: dict[str, Problem] = {str(p): p for p in _loosened(loaded, rig, rig_path)}
-    for values in itertools.islice(loaded.points(), MAX_POINTS_CHECKED):
-        protocol = loaded.resolve(values)
-        limits = effective_limits(rig.limits, protocol)
-        shown = ", ".join(f"{k} = {v}" for k, v in values.items())
-        for p in _asks_too_much(loaded, protocol, limits, f" (at {shown})" if shown else ""):
-            found.setdefault(p.message.split(" (at ")[0], p)
-    return list(found.values())
+    """Every limit a protocol loosens or goes beyond, at every sweep point (the duty ceiling is
+    clamped to the duty limit instead: see :func:`~softgrip_lab.engine.trial.gains_for`)."""
+    variants = list(loaded.variants(("limits",))) or [({}, ProtocolLimits())]
+    found = list(_loosened(loaded, variants, rig, rig_path))
+    raw = loaded.doc.data.get("steps")
+    for i in range(len(raw) if isinstance(raw, list) else 0):
+        found.extend(_step_problems(loaded, i, variants, rig.limits))
+    return found
+
+
+def checked_protocol(path: str | Path, rig: RigFile, rig_path: str,
+                     overrides: Mapping[str, Any] | None = None
+                     ) -> tuple[LoadedProtocol | None, list[Problem], list[str]]:
+    """Load a protocol and check it against a rig in one pass: (the protocol, or None when it
+    could not be read; every problem, schema, design, limits and draws alike; the warnings).
+
+    An invalid protocol is still checked against the rig in the sections that are valid, so
+    that a loosened limit shows up next to a mistyped step, not after it is fixed.
+    """
+    from softgrip_lab.engine.design_gate import design_problems  # it imports this module
+    from softgrip_lab.engine.vary import variation_problems
+
+    try:
+        loaded, problems = load_protocol(path, overrides), []
+    except ValidationFailed as exc:
+        loaded, problems = draft_of(exc), list(exc.problems)
+    if loaded is None:
+        return None, problems, []
+    errors, warnings = design_problems(loaded, rig, rig_path)
+    drawn = [loaded.doc.problem(("vary",), m) for m in variation_problems(rig, loaded)]
+    found = dict.fromkeys([*problems, *errors, *drawn])
+    ordered = sorted(found, key=lambda p: (p.path != loaded.path, p.path, p.line, p.col))
+    return (loaded if not ordered else None), ordered, warnings

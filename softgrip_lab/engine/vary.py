@@ -8,7 +8,6 @@ and :func:`apply_variation` clips the rarer draws that still land there.
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Mapping
 from typing import Any
 
@@ -16,7 +15,7 @@ from pydantic import ValidationError
 
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.errors import ConfigError
-from softgrip_lab.protocol.loader import MAX_POINTS_CHECKED, LoadedProtocol
+from softgrip_lab.protocol.loader import LoadedProtocol
 from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.protocol.vary import TAIL, Target, Vary, find_target
 from softgrip_lab.sim.params import SimFingerParams, SimParams
@@ -133,7 +132,7 @@ def _has_twin(rig: RigFile) -> bool:
 def variation_problems(rig: RigFile, loaded: LoadedProtocol) -> list[str]:
     """What makes the protocol's ``vary:`` section unusable with ``rig`` (empty: fine): no
     simulated device to vary, or relative draws leaving a field's limits at the rig's value (at
-    the protocol's object, at every sweep point up to the loader's bound)."""
+    the protocol's object, at every sweep point)."""
     vary = loaded.model.vary
     if vary is None:
         return []
@@ -142,9 +141,9 @@ def variation_problems(rig: RigFile, loaded: LoadedProtocol) -> list[str]:
                  "simulated device (driver: sim); run the robustness study on a simulated rig")]
     found: list[str] = []
     relative = {n: d for n, d in vary.parameters.items() if d.apply != "set"}
-    points = itertools.islice(loaded.points(), MAX_POINTS_CHECKED) if relative else ()
-    for values in points:
-        protocol = loaded.resolve(values)
+    objects = loaded.variants(("object",)) if relative else ()
+    for _, obj in objects:  # every distinct object of the sweep
+        protocol = loaded.model.model_copy(update={"object": obj})
         for name, dist in relative.items():
             target = find_target(name)
             where = "the protocol" if target.keys[0] == "object" else "the rig"

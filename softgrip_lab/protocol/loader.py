@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import hashlib
 import itertools
-import re
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,15 +19,15 @@ from pydantic import ValidationError
 from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.protocol.checks import semantic_problems
 from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
-from softgrip_lab.protocol.models import ProtocolBase, SweepRange, protocol_model
+from softgrip_lab.protocol.models import ProtocolBase, protocol_model
+from softgrip_lab.protocol.points import UNSUBSTITUTED, point_problems, variants
+from softgrip_lab.protocol.points import substitute as _substitute
 from softgrip_lab.protocol.source import MAX_BYTES, SourceDoc, load_yaml
+from softgrip_lab.protocol.strict import bool_message, bools_in
+from softgrip_lab.protocol.sweeps import count_problems, grid_problems, name_problems, sweep_grid
 from softgrip_lab.protocol.vary import vary_problems
 
-REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
-WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")
-UNSUBSTITUTED = frozenset({"parameters", "sweep"})
 MAX_TRIALS = 100_000
-MAX_POINTS_CHECKED = 2_000
 
 
 @dataclass(frozen=True)
@@ -44,23 +43,6 @@ class TrialPoint:
     values: dict[str, Any]
     varied: dict[str, float] = field(default_factory=dict)
     sample: int = 0
-
-
-def _substitute(node: Any, values: Mapping[str, Any], path: tuple, out: list) -> Any:
-    """Replace ``${name}`` references below ``node``; unknown names are collected in ``out``."""
-    if isinstance(node, dict):
-        return {k: _substitute(v, values, (*path, k), out) for k, v in node.items()}
-    if isinstance(node, list):
-        return [_substitute(v, values, (*path, i), out) for i, v in enumerate(node)]
-    if not isinstance(node, str) or "${" not in node:
-        return node
-    for name in REF.findall(node):
-        if name not in values:
-            out.append((path, name))
-    whole = WHOLE_REF.match(node)
-    if whole:
-        return values.get(whole.group(1), node)
-    return REF.sub(lambda m: str(values.get(m.group(1), m.group(0))), node)
 
 
 def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
@@ -153,6 +135,12 @@ class LoadedProtocol:
             raise ValidationFailed(problems)
         return model  # type: ignore[return-value]
 
+    def variants(self, loc: tuple[str | int, ...]) -> Iterator[tuple[dict[str, Any], Any]]:
+        """(swept values, validated value) of each distinct resolution of one part of the
+        protocol (``("limits",)``, ``("steps", 2)``, ``("object",)``) over the whole sweep:
+        each combination of the swept values the part references, once."""
+        return variants(self.doc.data, protocol_model(), loc, self.parameters, self.grid)
+
     def resolved_yaml(self) -> str:
         """The protocol as run, as YAML (protocol.yaml): overrides applied, fixed parameters
         substituted; references to swept parameters stay, resolved per trial from the grid."""
@@ -176,6 +164,7 @@ def _validate(doc: SourceDoc, values: Mapping[str, Any]) -> tuple[ProtocolBase |
     }
     problems = [_unknown_ref(doc, path, name, values) for path, name in unknown]
     model_cls = protocol_model()
+    problems += [doc.problem(loc, bool_message(loc, data)) for loc in bools_in(model_cls, data)]
     try:
         model = model_cls.model_validate(data)
     except ValidationError as exc:
@@ -195,46 +184,25 @@ def _unknown_ref(doc: SourceDoc, path: tuple, name: str, values: Mapping[str, An
     return Problem(doc.path, line, col, f"unknown parameter '${{{name}}}'{hint}")
 
 
-def _grid(model: ProtocolBase, pinned: Mapping[str, Any]) -> dict[str, list[Any]]:
-    """The sweep grid as value lists, without the parameters pinned by ``--set``."""
-    if model.sweep is None:
-        return {}
-    grid = {}
-    for name, spec in model.sweep.grid.items():
-        if name not in pinned:
-            grid[name] = spec.values() if isinstance(spec, SweepRange) else list(spec)
-    return grid
+def _draft(doc: SourceDoc, values: Mapping[str, Any]) -> ProtocolBase:
+    """A best-effort model of an invalid protocol: each top-level section that validates on its
+    own, the default for the others (so that the rig's gates can still check what is valid)."""
+    model_cls = protocol_model()
+    fields: dict[str, Any] = {}
+    for key in model_cls.model_fields:
+        if key in doc.data:
+            found = list(variants(doc.data, model_cls, (key,), values, {}))
+            if found:
+                fields[key] = found[0][1]
+    if not isinstance(fields.get("steps"), list):
+        fields["steps"] = []
+    return model_cls.model_construct(**fields)
 
 
-def _check_points(doc: SourceDoc, loaded: LoadedProtocol) -> list[Problem]:
-    """Validate the protocol at every grid point (up to a bound); tag problems with the point."""
-    found: dict[str, Problem] = {}
-    for values in itertools.islice(loaded.points(), MAX_POINTS_CHECKED):
-        _, problems = _validate(doc, {**loaded.parameters, **values})
-        shown = ", ".join(f"{k} = {v}" for k, v in values.items())
-        for p in problems:
-            found.setdefault(str(p), Problem(p.path, p.line, p.col, f"{p.message} (at {shown})"))
-    return list(found.values())
-
-
-def _too_many(doc: SourceDoc, loaded: LoadedProtocol) -> Problem:
-    """The problem of a sweep (times the vary samples) over :data:`MAX_TRIALS` trials."""
-    n = loaded.n_trials
-    if loaded.model.vary is None:
-        return doc.problem(("sweep",), f"sweep: {n} trials exceed the limit of {MAX_TRIALS} trials")
-    points = n // (loaded.samples * loaded.repeats)
-    return doc.problem(("vary", "samples"), f"vary.samples: {points} point(s) x {loaded.samples} "
-                       f"samples x {loaded.repeats} repeat(s) = {n} trials exceed the limit of "
-                       f"{MAX_TRIALS} trials")
-
-
-def load_protocol_text(
-    text: str, path: str = "<protocol>", overrides: Mapping[str, Any] | None = None
-) -> LoadedProtocol:
-    """Validate protocol text; raise :class:`ValidationFailed` with every located problem."""
+def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[LoadedProtocol, list[Problem]]:
+    """The protocol (a draft when invalid) and every problem of it, in one pass."""
     doc = load_yaml(text, path)
     declared = doc.data.get("parameters") if isinstance(doc.data.get("parameters"), dict) else {}
-    overrides = dict(overrides or {})
     for name in overrides:
         if name not in declared:
             hint = did_you_mean(name, declared) or f"; declared: {', '.join(declared) or 'none'}"
@@ -242,21 +210,41 @@ def load_protocol_text(
     params = {**declared, **overrides}
     model, problems = _validate(doc, params)
     problems += semantic_problems(doc)
-    if model is not None:
-        swept = model.sweep.grid if model.sweep else {}
-        problems += vary_problems(doc, model, [n for n in swept if n not in overrides])
-    if problems or model is None:
-        raise ValidationFailed(sorted(problems, key=lambda p: (p.line, p.col)))
-    grid = _grid(model, overrides)
-    repeats = model.sweep.repeats if model.sweep else 1
-    pinned = {k: v for k, v in overrides.items() if model.sweep and k in model.sweep.grid}
-    loaded = LoadedProtocol(path, text, doc, params, grid, repeats, model, pinned)
-    if loaded.n_trials > MAX_TRIALS:
-        raise ValidationFailed([_too_many(doc, loaded)])
-    problems = _check_points(doc, loaded) if grid else []
+    base = model if model is not None else _draft(doc, params)
+    swept = [n for n in (base.sweep.grid if base.sweep else {}) if n not in overrides]
+    if model is not None or (base.vary is not None and "object" not in doc.data) or base.object:
+        problems += vary_problems(doc, base, swept)
+    problems += name_problems(doc)
+    counted = count_problems(doc, base, overrides, MAX_TRIALS)
+    problems += counted
+    grid = {} if counted else sweep_grid(base, overrides)
+    problems += grid_problems(doc, base, grid)
+    repeats = base.sweep.repeats if base.sweep else 1
+    pinned = {k: v for k, v in overrides.items() if base.sweep and k in base.sweep.grid}
+    loaded = LoadedProtocol(path, text, doc, params, grid, repeats, base, pinned)
+    if grid and not counted:
+        problems += point_problems(doc, protocol_model(), params, grid,
+                                   lambda values: _validate(doc, values)[1])
+    return loaded, sorted(dict.fromkeys(problems), key=lambda p: (p.line, p.col))
+
+
+def load_protocol_text(
+    text: str, path: str = "<protocol>", overrides: Mapping[str, Any] | None = None
+) -> LoadedProtocol:
+    """Validate protocol text; raise :class:`ValidationFailed` with every located problem (the
+    exception's ``draft`` holds what could be built, for the rig's gates: see :func:`draft_of`)."""
+    loaded, problems = _inspect(text, path, dict(overrides or {}))
     if problems:
-        raise ValidationFailed(sorted(problems, key=lambda p: (p.line, p.col)))
+        exc = ValidationFailed(problems)
+        exc.draft = loaded  # type: ignore[attr-defined]
+        raise exc
     return loaded
+
+
+def draft_of(exc: ValidationFailed) -> LoadedProtocol | None:
+    """The best-effort protocol of a failed load (its invalid sections left at their defaults),
+    or None when the file could not even be read as YAML."""
+    return getattr(exc, "draft", None)
 
 
 def load_protocol(path: str | Path, overrides: Mapping[str, Any] | None = None) -> LoadedProtocol:

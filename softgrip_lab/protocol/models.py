@@ -7,6 +7,7 @@ plug-in), so :func:`protocol_model` builds the top-level model once the registry
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from typing import Annotated, Any, Literal, Union
 
@@ -33,10 +34,24 @@ class SweepRange(_Model):
     stop: float = Field(description="Last value (included when the steps land on it).")
     step: float = Field(gt=0, description="Increment between values.")
 
-    def values(self) -> list[float]:
-        """The values of the range, rounded to kill float drift (0.1 * 3 -> 0.3)."""
-        n = int((self.stop - self.start) / self.step + 1e-9) + 1
-        return [round(self.start + i * self.step, 12) for i in range(max(n, 0))]
+    def count(self) -> float:
+        """How many values the range has, computed without building them: 0 when stop is below
+        start, ``inf`` when there are too many to count exactly (1e308 in steps of 1)."""
+        span = (self.stop - self.start) / self.step  # inf when it overflows (step: 1e-320)
+        if not math.isfinite(span) or span >= 2.0**52:
+            return math.inf
+        return max(math.floor(span + 1e-9) + 1, 0)
+
+    def values(self, limit: int = 10_000_000) -> list[float]:
+        """The values of the range, rounded to kill float drift (0.1 * 3 -> 0.3); ValueError
+        beyond ``limit`` values (count them first with :meth:`count`)."""
+        n = self.count()
+        if n > limit:
+            raise ValueError(f"the range {self} has more than {limit} values")
+        return [round(self.start + i * self.step, 12) for i in range(int(n))]
+
+    def __str__(self) -> str:
+        return f"{self.start:g}..{self.stop:g} in steps of {self.step:g}"
 
 
 class Sweep(_Model):
