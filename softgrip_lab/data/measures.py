@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from softgrip_lab.control.arx import ArxModel, fit_with_holdout
+from softgrip_lab.protocol.checks import window_warning
 from softgrip_lab.protocol.models import ArxMeasure, Measure, WindowBound
 
 #: Fewer open-loop ticks than this give no model (10 s at Ts = 0.1 s): a measure is NaN,
@@ -116,11 +119,12 @@ def evaluate_measures(
     events: Sequence[Mapping[str, Any]],
     steps: Sequence[Any],
     d_bias_pct: float = 20.0,
+    warn: Callable[[str, str], None] | None = None,
 ) -> dict[str, float]:
     """Every measure of a trial, by name; NaN where the window is empty or never happened.
 
     ``d_bias_pct``: the controller's dead-zone compensation, the default dead zone of an
-    identification measure.
+    identification measure. ``warn(name, why)`` is told of each window that holds no samples.
     """
     out: dict[str, float] = {}
     t = samples["t_s"].to_numpy(dtype=float) if len(samples) else np.empty(0)
@@ -128,6 +132,9 @@ def evaluate_measures(
     for name, m in measures.items():
         lo = bound_time(m.start, 0.0, events, steps)
         hi = bound_time(m.end, t_end, events, steps)
+        why = window_warning(m, lo, hi, int(((t >= lo - 1e-9) & (t <= hi + 1e-9)).sum()))
+        if why is not None and warn is not None:
+            warn(name, why)
         if math.isnan(lo) or math.isnan(hi):
             out[name] = math.nan
             continue
@@ -140,3 +147,13 @@ def evaluate_measures(
             values = pd.to_numeric(samples[m.signal], errors="coerce").to_numpy(dtype=float)[mask]
             out[name] = reduce(values, m)
     return out
+
+
+def event_appender(events_path: str | Path, t_s: float) -> Callable[[str, str], None]:
+    """A ``warn`` for :func:`evaluate_measures` that appends a ``measure_warning`` event at
+    trial time ``t_s`` to a finished trial's ``events.jsonl``."""
+    def warn(name: str, why: str) -> None:
+        record = {"t_s": t_s, "event": "measure_warning", "measure": name, "reason": why}
+        with open(events_path, "a", encoding="utf-8") as f:
+            f.write(json.dumps(record, ensure_ascii=False) + "\n")
+    return warn

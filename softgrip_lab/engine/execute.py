@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from softgrip_lab.data.columns import SAMPLE_COLUMNS
-from softgrip_lab.data.measures import evaluate_measures
+from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.summary import summary_row
 from softgrip_lab.data.writer import TrialWriter, trial_dir
@@ -107,6 +107,7 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
         protocol.measures, read_csv_tolerant(folder / "samples.csv"),
         read_jsonl_tolerant(folder / "events.jsonl"), protocol.steps,  # type: ignore[attr-defined]
         gains_for(rig_file, protocol).d_bias_pct,
+        warn=event_appender(folder / "events.jsonl", outcome.duration_s),
     )
     return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
 

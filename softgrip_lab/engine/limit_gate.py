@@ -9,6 +9,7 @@ smallest effective limit over the limit's (the other parameters vary freely on t
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -18,7 +19,7 @@ from softgrip_lab.engine.rigfile import RigFile, RigLimits
 from softgrip_lab.errors import Problem, ValidationFailed
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
-from softgrip_lab.protocol.points import shown
+from softgrip_lab.protocol.points import references, shown
 
 #: each limit's unit, as its field declares it
 UNITS = {name: f.json_schema_extra["unit"]  # type: ignore[index]
@@ -84,12 +85,17 @@ def _highest(steps: list[tuple[Combo, Any]], name: str, shared: tuple[str, ...])
 def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, ProtocolLimits]],
                    rig: RigLimits) -> Iterator[Problem]:
     """The fields of step ``i`` beyond the effective limits at some sweep point."""
-    steps = list(loaded.variants(("steps", i)))
+    raw = loaded.doc.data["steps"][i]
+    swept = references([raw.get(name) for name in STEP_FIELDS] if isinstance(raw, dict) else [])
+    found = loaded.variants(("steps", i))
+    # limited fields that no sweep changes: one resolution of the step tells their values
+    constant = not swept & set(loaded.grid)
+    steps = list(itertools.islice(found, 1)) if constant else list(found)
     if not steps:
         return  # the step is invalid everywhere: the loader reports it
     kind = steps[0][1].kind
     limit_names = set(variants[0][0]) if variants else set()
-    shared = tuple(n for n in steps[0][0] if n in limit_names)
+    shared = () if constant else tuple(n for n in steps[0][0] if n in limit_names)
     for name, key in STEP_FIELDS.items():
         low = _lowest(variants, rig, key, shared)
         for k, (value, combo) in _highest(steps, name, shared).items():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 
 from softgrip_lab.engine.rig import Reading
@@ -38,12 +39,21 @@ def effective_limits(rig: RigLimits, protocol: ProtocolBase) -> RigLimits:
     return rig.model_copy(update=tighter)
 
 
+SPEED_WINDOW_TICKS = 3
+"""The arm's speed is measured over this many ticks: one late tick on a real-time rig then
+shifts it by a third of its lateness, not all of it."""
+SPEED_TOLERANCE = 0.10
+"""A measured arm speed up to 10 % above the limit is sampling jitter, not a runaway arm."""
+
+
 class LimitChecker:
     """Checks one trial's ticks against its limits (the rig's, tightened by the protocol's)."""
 
     def __init__(self, limits: RigLimits) -> None:
         self.limits = limits
         self._arm0: tuple[float, float, float] | None = None
+        self._arm: deque[tuple[float, tuple[float, float, float]]] = deque(
+            maxlen=SPEED_WINDOW_TICKS + 1)
 
     def check_duties(self, t_s: float, duties: Mapping[str, float]) -> None:
         """Before the duties are written: none may exceed ``max_duty_pct``."""
@@ -63,6 +73,20 @@ class LimitChecker:
             raise LimitExceeded(
                 f"limits.max_arm_travel_mm: the arm travelled {travel:.1f} mm at t = {t_s:.2f} s, "
                 f"beyond the limit of {self.limits.max_arm_travel_mm:g} mm")
+        self._check_speed(t_s, m.arm_mm)
+
+    def _check_speed(self, t_s: float, arm_mm: tuple[float, float, float]) -> None:
+        """The arm's speed from its positions over the last ticks against ``max_arm_speed_mm_s``."""
+        self._arm.append((t_s, arm_mm))
+        t0, p0 = self._arm[0]
+        if t_s <= t0 or any(math.isnan(v) for v in (*p0, *arm_mm)):
+            return
+        speed = math.dist(arm_mm, p0) / (t_s - t0)
+        limit = self.limits.max_arm_speed_mm_s
+        if speed > limit * (1 + SPEED_TOLERANCE):
+            raise LimitExceeded(
+                f"limits.max_arm_speed_mm_s: the arm moved at {speed:.1f} mm/s at t = {t_s:.2f} s "
+                f"(over {t_s - t0:.2f} s), above the limit of {limit:g} mm/s")
 
 
 class DropoutCounter:

@@ -6,6 +6,7 @@ still gets its cross-reference problems reported in the same pass.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Mapping
 from typing import Any
 
@@ -69,8 +70,61 @@ def _measure_problems(name: str, m: Any, data: Mapping[str, Any], doc: SourceDoc
         yield doc.problem((*loc, "signal"), f"measures.{name}: unknown signal '{signal}'{hint}")
     if m.get("reduce") == "percentile" and m.get("q") is None:
         yield doc.problem(loc, f"measures.{name}: reduce: percentile needs q (0..100)")
+    if m.get("q") is not None and m.get("reduce") != "percentile":
+        yield doc.problem((*loc, "q"), f"measures.{name}: q = {m['q']} is used only with reduce: "
+                          f"percentile, not with reduce: {m.get('reduce')}; remove q or use "
+                          "reduce: percentile")
     for key in ("from", "to"):
         yield from _bound_problems(m.get(key), (*loc, key), data, doc)
+    why = _reversed(m.get("from"), m.get("to"))
+    if why is not None:
+        yield doc.problem((*loc, "to"), f"measures.{name}: the window is {why}; it would hold "
+                          "no samples")
+
+
+def _number(value: Any, default: float) -> float | None:
+    """A bound's numeric field, ``default`` when absent, None when not a plain number."""
+    if value is None:
+        return default
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+
+
+def _anchor(bound: Any) -> tuple | None:
+    """What a window bound is measured from (a fixed time, a step edge, a contact), or None."""
+    if not isinstance(bound, dict):
+        return None
+    if bound.get("t_s") is not None:
+        return ("t_s",)
+    if bound.get("step") is not None:
+        return ("step", bound["step"], bound.get("edge", "start"))
+    if bound.get("event") is not None:
+        return ("event", bound["event"], bound.get("finger"))
+    return None
+
+
+def _reversed(start: Any, end: Any) -> str | None:
+    """Why a window whose bounds can be compared before the run ends before it starts (two
+    fixed times; one step edge, one contact, or a step's end then its start, with offsets)."""
+    a, b = _anchor(start), _anchor(end)
+    if a is None or b is None:
+        return None
+    lo = _number(start.get("offset_s"), 0.0)
+    hi = _number(end.get("offset_s"), 0.0)
+    if lo is None or hi is None:
+        return None
+    if a == b == ("t_s",):
+        t0, t1 = _number(start["t_s"], 0.0), _number(end["t_s"], 0.0)
+        if t0 is None or t1 is None:
+            return None
+        lo, hi = lo + t0, hi + t1
+        return f"reversed: from t = {lo:g} s to t = {hi:g} s" if hi < lo else None
+    same_step = a[0] == b[0] == "step" and a[1] == b[1]
+    if a == b or (same_step and a[2] == "end" and b[2] == "start"):
+        edges = f"from {a[1]} {a[2]} + {lo:g} s to {b[1]} {b[2]} + {hi:g} s" if a[0] == "step" \
+            else f"from {a[2]} {a[1]} + {lo:g} s to {b[2]} {b[1]} + {hi:g} s"
+        if hi < lo:  # the end edge of a step is never before its start
+            return f"reversed: {edges}"
+    return None
 
 
 def _step_id_problems(data: Mapping[str, Any], doc: SourceDoc) -> Iterator[Problem]:
@@ -92,3 +146,28 @@ def semantic_problems(doc: SourceDoc) -> list[Problem]:
     for name, m in _dict(data.get("measures")).items():
         problems.extend(_measure_problems(name, m, data, doc))
     return problems
+
+
+def _bound_text(bound: Any, default: str) -> str:
+    if bound is None:
+        return default
+    at = (f"t = {bound.t_s:g} s" if bound.t_s is not None else
+          f"step '{bound.step}' {bound.edge}" if bound.step is not None else
+          f"{bound.finger} {bound.event}")
+    return at + (f" {bound.offset_s:+g} s" if bound.offset_s else "")
+
+
+def window_warning(m: Any, lo: float, hi: float, count: int) -> str | None:
+    """Why a measure's window (bounds ``lo``..``hi`` s in this trial, ``count`` samples in it)
+    gives no value, or None when it holds samples: what ``measure_warning`` events say."""
+    start, end = _bound_text(m.start, "trial start"), _bound_text(m.end, "trial end")
+    if math.isnan(lo) or math.isnan(hi):
+        missing = start if math.isnan(lo) else end
+        return f"the window bound '{missing}' never happened in this trial; the value is empty"
+    if hi < lo:
+        return (f"the window from '{start}' (t = {lo:.2f} s) to '{end}' (t = {hi:.2f} s) is "
+                "reversed; the value is empty")
+    if count == 0:
+        return (f"the window from t = {lo:.2f} s to t = {hi:.2f} s holds no samples; the value "
+                "is empty")
+    return None

@@ -164,12 +164,14 @@ def _validate(doc: SourceDoc, values: Mapping[str, Any]) -> tuple[ProtocolBase |
     }
     problems = [_unknown_ref(doc, path, name, values) for path, name in unknown]
     model_cls = protocol_model()
-    problems += [doc.problem(loc, bool_message(loc, data)) for loc in bools_in(model_cls, data)]
+    bools = list(bools_in(model_cls, data))
+    problems += [doc.problem(loc, bool_message(loc, data)) for loc in bools]
     try:
         model = model_cls.model_validate(data)
     except ValidationError as exc:
-        # a field holding an unknown ${ref} already has its problem: drop the follow-on one
-        bad = {doc.locate(path) for path, _ in unknown}
+        # a field holding an unknown ${ref} or a boolean already has its problem: drop the
+        # follow-on one (``false`` read as 0 is below a minimum)
+        bad = {doc.locate(path) for path, _ in unknown} | {doc.locate(loc) for loc in bools}
         found = problems_from_validation_error(exc, doc, model_cls)
         return None, problems + [p for p in found if (p.line, p.col) not in bad]
     return (model if not problems else None), problems

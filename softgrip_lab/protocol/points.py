@@ -122,9 +122,17 @@ def resolve_part(part: Part, params: Mapping[str, Any], combo: Mapping[str, Any]
     return substitute(part.raw, {**params, **combo}, part.loc, [])
 
 
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float) and v.is_integer() and abs(v) < 1e15:
+        return str(int(v))  # range values are floats: 3, not 3.0
+    return str(v)
+
+
 def shown(combo: Mapping[str, Any]) -> str:
-    """``v = 50, k = 3``."""
-    return ", ".join(f"{k} = {v}" for k, v in combo.items())
+    """``v = 50, k = 3``, values as the protocol writes them."""
+    return ", ".join(f"{k} = {_value(v)}" for k, v in combo.items())
 
 
 @dataclass
@@ -152,8 +160,10 @@ def _scan(part: Part, model: type, params: Mapping[str, Any],
     failures: dict[tuple, _Failure] = {}
     for combo in combos(part, grid):
         value = resolve_part(part, params, combo)
-        keys: list[tuple] = [("bool", loc, bool_message(loc, _placed(data, part.loc, value)))
-                             for loc in bools_in(tp, value, part.loc)]
+        keys: list[tuple] = []
+        if any(isinstance(v, bool) for v in combo.values()):  # literal ones: at the defaults
+            keys += [("bool", loc, bool_message(loc, _placed(data, part.loc, value)))
+                     for loc in bools_in(tp, value, part.loc)]
         try:
             adapter.validate_python(value)
         except ValidationError as exc:

@@ -52,7 +52,7 @@ def count_problems(doc: SourceDoc, model: ProtocolBase, pinned: Collection[str],
     if math.isinf(points):
         return [doc.problem(("sweep", "grid", biggest), f"sweep.grid.{biggest}: the range {spec} "
                             f"has too many values to count; the limit is {max_trials} trials")]
-    shown = " x ".join(f"{_count(s):.0f} {n}" for n, s in entries.items()) or "1 point"
+    shown = " x ".join(f"{_count(s):.0f} values of {n}" for n, s in entries.items())
     if model.vary is None:
         message = (f"sweep: {shown} x {repeats} repeat(s) = {trials:.0f} trials exceed the "
                    f"limit of {max_trials} trials")
