@@ -96,7 +96,10 @@ def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, P
     kind = steps[0][1].kind
     limit_names = set(variants[0][0]) if variants else set()
     shared = () if constant else tuple(n for n in steps[0][0] if n in limit_names)
+    fields = type(steps[0][1]).model_fields
     for name, key in STEP_FIELDS.items():
+        if name not in fields:
+            continue
         low = _lowest(variants, rig, key, shared)
         for k, (value, combo) in _highest(steps, name, shared).items():
             if k in low and value > low[k][0]:

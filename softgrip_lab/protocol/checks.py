@@ -102,6 +102,10 @@ def _anchor(bound: Any) -> tuple | None:
     return None
 
 
+def _shift(offset: float) -> str:
+    return f" {offset:+g} s" if offset else ""
+
+
 def _reversed(start: Any, end: Any) -> str | None:
     """Why a window whose bounds can be compared before the run ends before it starts (two
     fixed times; one step edge, one contact, or a step's end then its start, with offsets)."""
@@ -120,8 +124,9 @@ def _reversed(start: Any, end: Any) -> str | None:
         return f"reversed: from t = {lo:g} s to t = {hi:g} s" if hi < lo else None
     same_step = a[0] == b[0] == "step" and a[1] == b[1]
     if a == b or (same_step and a[2] == "end" and b[2] == "start"):
-        edges = f"from {a[1]} {a[2]} + {lo:g} s to {b[1]} {b[2]} + {hi:g} s" if a[0] == "step" \
-            else f"from {a[2]} {a[1]} + {lo:g} s to {b[2]} {b[1]} + {hi:g} s"
+        first, second = (a[1:], b[1:]) if a[0] == "step" else (a[:0:-1], b[:0:-1])
+        edges = (f"from {' '.join(map(str, first))}{_shift(lo)} to "
+                 f"{' '.join(map(str, second))}{_shift(hi)}")
         if hi < lo:  # the end edge of a step is never before its start
             return f"reversed: {edges}"
     return None

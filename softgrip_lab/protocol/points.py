@@ -14,7 +14,7 @@ import itertools
 import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from typing import Any, get_args
 
 from pydantic import TypeAdapter, ValidationError
@@ -60,6 +60,29 @@ def references(node: Any) -> set[str]:
     return set(REF.findall(node)) if isinstance(node, str) and "${" in node else set()
 
 
+def _holes(node: Any) -> Any:
+    """The tree of the keys leading to ``${...}`` strings below ``node`` (True at a string)."""
+    if isinstance(node, str):
+        return True if "${" in node else None
+    items = node.items() if isinstance(node, dict) else enumerate(node) \
+        if isinstance(node, list) else ()
+    tree = {k: t for k, t in ((k, _holes(v)) for k, v in items) if t is not None}
+    return tree or None
+
+
+def _fill(node: Any, holes: Any, values: Mapping[str, Any]) -> Any:
+    """``node`` with its holes substituted; only the containers on the way to one are copied."""
+    if holes is True:
+        whole = WHOLE_REF.match(node)
+        if whole:
+            return values.get(whole.group(1), node)
+        return REF.sub(lambda m: str(values.get(m.group(1), m.group(0))), node)
+    copy = dict(node) if isinstance(node, dict) else list(node)
+    for key, sub in holes.items():
+        copy[key] = _fill(node[key], sub, values)
+    return copy
+
+
 @dataclass(frozen=True)
 class Part:
     """One independently validated piece of a protocol and the swept names it references."""
@@ -67,6 +90,11 @@ class Part:
     loc: Loc
     raw: Any
     refs: tuple[str, ...]
+
+    @cached_property
+    def holes(self) -> Any:
+        """Where the part's references are (see :func:`_holes`)."""
+        return _holes(self.raw)
 
 
 def parts(data: Mapping[str, Any], swept: Sequence[str]) -> list[Part]:
@@ -118,8 +146,10 @@ def combos(part: Part, grid: Mapping[str, Sequence[Any]]) -> Iterator[dict[str, 
 
 
 def resolve_part(part: Part, params: Mapping[str, Any], combo: Mapping[str, Any]) -> Any:
-    """The part's data with parameters (defaults and overrides, then ``combo``) substituted."""
-    return substitute(part.raw, {**params, **combo}, part.loc, [])
+    """The part's data with parameters (defaults and overrides, then ``combo``) substituted
+    (what :func:`substitute` gives, copying only what holds a reference)."""
+    holes = part.holes
+    return part.raw if holes is None else _fill(part.raw, holes, {**params, **combo})
 
 
 def _value(v: Any) -> str:

@@ -11,9 +11,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.devices.interfaces import Wrench
+from softgrip_lab.engine.limits import LimitChecker
+from softgrip_lab.engine.rig import Reading
+from softgrip_lab.engine.rigfile import RigFile, RigLimits
 from softgrip_lab.engine.runner import run_loaded
-from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.errors import LimitExceeded, ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol_text
 
 GRASP = """\
@@ -133,3 +136,47 @@ def test_validate_cli_reports_a_loosened_limit(tmp_path, run_sglab) -> None:
     proc = run_sglab("validate", path, cwd=tmp_path)
     assert proc.returncode == 2
     assert "limits.max_force_N = 8 N loosens the rig's limit of 5 N" in proc.stderr + proc.stdout
+
+
+# ----------------------------------------------------------------- the arm speed at run time
+
+
+def _reading(y_mm: float) -> Reading:
+    return Reading({"F1": 0.0, "F2": 0.0}, Wrench(0.0, 0.0, 0.0), (0.0, y_mm, 0.0), (0.0, 0.0))
+
+
+def test_the_arm_speed_is_measured_from_its_positions() -> None:
+    checker = LimitChecker(RigLimits(max_arm_speed_mm_s=30))
+    for k in range(20):  # 3 mm per 0.1 s tick: exactly at the limit
+        checker.check(round(0.1 * k, 9), _reading(-3.0 * k))
+    fast = LimitChecker(RigLimits(max_arm_speed_mm_s=30))
+    with pytest.raises(LimitExceeded) as info:
+        for k in range(20):
+            fast.check(round(0.1 * k, 9), _reading(-4.0 * k))
+    assert info.value.reason == ("limits.max_arm_speed_mm_s: the arm moved at 40.0 mm/s at "
+                                 "t = 0.10 s (over 0.10 s), above the limit of 30 mm/s")
+
+
+def test_an_arm_faster_than_commanded_is_stopped_by_the_speed_limit(tmp_path, monkeypatch) -> None:
+    # a driver that moves the arm at twice the commanded speed (wrong units, a runaway arm):
+    # validation saw 20 mm/s, below the limit; only the run can see 40
+    from softgrip_lab.sim.devices import SimArm
+
+    real = SimArm.start_move
+    monkeypatch.setattr(SimArm, "start_move",
+                        lambda self, axis, speed, dist: real(self, axis, 2 * speed, dist))
+    text = PULL.replace("{limits}", "limits: {max_arm_speed_mm_s: 30}").replace(
+        "speed_mm_s: 50", "speed_mm_s: 20")
+    run, samples, events = _run(text, "", tmp_path)
+    end = events[-1]
+    assert end["event"] == "trial_end" and end["status"] == "aborted"
+    assert re.fullmatch(r"limits.max_arm_speed_mm_s: the arm moved at 40\.0 mm/s at t = "
+                        r"[\d.]+ s \(over 0\.\d+ s\), above the limit of 30 mm/s", end["reason"]), end
+    assert run.summary["status"].iloc[0] == "aborted"
+    assert samples["arm_y_mm"].abs().max() < 10  # stopped within a few ticks, not after 120 mm
+
+
+def test_a_pull_at_the_speed_limit_completes(tmp_path) -> None:
+    text = PULL.replace("{limits}", "limits: {max_arm_speed_mm_s: 50}")
+    run, _, _ = _run(text, "", tmp_path)
+    assert run.summary["status"].iloc[0] == "completed"

@@ -1,0 +1,96 @@
+"""A measure window that cannot hold samples is an error where validation can know it, and a
+``measure_warning`` event in events.jsonl where only the run can (issue 12, section 5)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.protocol.loader import load_protocol_text
+
+BASE = """\
+name: p
+object: {radius_mm: 20, x_mm: 0, y_mm: 150, mount: loadcell}
+steps:
+  - {kind: ramp, finger: F1, slope_deg_s: 20}
+  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: 2}
+  - {id: hold, kind: wait, duration_s: 2}
+measures:
+  m: MEASURE
+"""
+
+
+def _problems(measure: str) -> list[str]:
+    with pytest.raises(ValidationFailed) as info:
+        load_protocol_text(BASE.replace("MEASURE", measure), "p.yaml")
+    return [str(p) for p in info.value.problems]
+
+
+@pytest.mark.parametrize(("measure", "expected"), [
+    ("{signal: Fy_N, reduce: max, q: 80}",
+     "p.yaml:8:37: measures.m: q = 80 is used only with reduce: percentile, not with reduce: "
+     "max; remove q or use reduce: percentile"),
+    ("{signal: Fy_N, reduce: max, from: {t_s: 5}, to: {t_s: 3}}",
+     "p.yaml:8:54: measures.m: the window is reversed: from t = 5 s to t = 3 s; it would hold "
+     "no samples"),
+    ("{signal: Fy_N, reduce: max, from: {t_s: 1, offset_s: 3}, to: {t_s: 2}}",
+     "p.yaml:8:67: measures.m: the window is reversed: from t = 4 s to t = 2 s; it would hold "
+     "no samples"),
+    ("{signal: Fy_N, reduce: max, from: {step: hold, offset_s: 1}, to: {step: hold}}",
+     "p.yaml:8:71: measures.m: the window is reversed: from hold start +1 s to hold start; it would hold no samples"),
+    ("{signal: Fy_N, reduce: max, from: {step: hold, edge: end}, to: {step: hold, offset_s: -1}}",
+     "p.yaml:8:69: measures.m: the window is reversed: from hold end to hold start -1 s; "
+     "it would hold no samples"),
+    ("{signal: Fy_N, reduce: max, from: {event: contact, finger: F1, offset_s: 1}, "
+     "to: {event: contact, finger: F1}}",
+     "p.yaml:8:87: measures.m: the window is reversed: from F1 contact +1 s to F1 contact; it would hold no samples"),
+])
+def test_a_window_known_to_be_empty_is_a_located_error(measure: str, expected: str) -> None:
+    assert _problems(measure) == [expected]
+
+
+@pytest.mark.parametrize("measure", [
+    "{signal: Fy_N, reduce: percentile, q: 80}",
+    "{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: hold}}",  # one instant: a sample
+    "{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: hold, edge: end}}",
+    "{signal: Fy_N, reduce: max, from: {t_s: 1}, to: {step: hold, offset_s: -5}}",  # run-time
+])
+def test_windows_that_may_hold_samples_validate(measure: str) -> None:
+    load_protocol_text(BASE.replace("MEASURE", measure), "p.yaml")
+
+
+def _warnings(measure: str, tmp_path: Path) -> tuple[list[dict], str]:
+    text = BASE.replace("MEASURE", measure)
+    run = run_loaded(load_protocol_text(text, "p.yaml"), RigFile(), "rig.yaml", tmp_path / "run")
+    lines = (tmp_path / "run" / "trials" / "000" / "events.jsonl").read_text().splitlines()
+    events = [json.loads(line) for line in lines]
+    return [e for e in events if e["event"] == "measure_warning"], str(run.summary["m"].iloc[0])
+
+
+@pytest.mark.parametrize(("measure", "why"), [
+    ("{signal: Fy_N, reduce: max, from: {event: contact, finger: F2}}",
+     "the window bound 'F2 contact' never happened in this trial; the value is empty"),
+    ("{signal: Fy_N, reduce: max, from: {t_s: 1000}}",
+     r"the window from 't = 1000 s' \(t = 1000.00 s\) to 'trial end' \(t = \d+\.\d\d s\) is "
+     "reversed; the value is empty"),
+    ("{signal: Fy_N, reduce: max, from: {step: hold, offset_s: 0.01}, "
+     "to: {step: hold, offset_s: 0.02}}",
+     r"the window from t = \d+\.\d\d s to t = \d+\.\d\d s holds no samples; the value is empty"),
+])
+def test_a_window_found_empty_at_run_time_is_a_warning_event(measure, why, tmp_path) -> None:
+    import re
+
+    warnings, value = _warnings(measure, tmp_path)
+    assert value == "nan"
+    (warning,) = warnings
+    assert warning["measure"] == "m" and re.fullmatch(why, warning["reason"]), warning
+
+
+def test_a_window_with_samples_gives_no_warning(tmp_path) -> None:
+    warnings, value = _warnings("{signal: Fy_N, reduce: max, from: {step: hold}}", tmp_path)
+    assert warnings == [] and value != "nan"

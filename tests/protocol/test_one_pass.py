@@ -1,0 +1,53 @@
+"""``sglab validate`` reports every problem of a protocol in one pass: schema, sweep points,
+design, limits and draws together, not one stage at a time (issue 12, section 5)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from click.testing import CliRunner
+
+from softgrip_lab.cli import cli
+
+STAGED = """\
+name: staged
+parameters: {mu: 1}
+sweep: {grid: {mu: [1, 12]}}
+object: {radius_mm: 20, x_mm: 0, y_mm: 62.5, mount: arm}
+controller: {K_t: 0.5}
+limits: {max_force_N: 8}
+steps:
+  - {kind: ramp, finger: both, slope_deg_s: 4}
+  - {kind: wait_for_contact, finger: both, timeout_s: 20, then_mu: "${mu}"}
+  - {kind: pull, axis: -Y, speed_mm_s: 50, distance_mm: 400}
+"""
+
+
+def _validate(tmp_path: Path, text: str) -> tuple[int, list[str]]:
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    result = CliRunner().invoke(cli, ["validate", str(path)])
+    lines = [line.replace(str(path), "p.yaml") for line in result.output.splitlines()]
+    return result.exit_code, lines
+
+
+def test_schema_point_design_and_limit_problems_appear_together(tmp_path) -> None:
+    code, lines = _validate(tmp_path, STAGED)
+    assert code == 2
+    problems = [line for line in lines if line.startswith("p.yaml:")]
+    # the first pass of the old code stopped at the distance: the rest came one fix at a time
+    assert any(":10:" in p and "distance_mm = 400 exceeds the limit of 300 mm" in p
+               for p in problems), lines
+    assert any(":9:" in p and "then_mu = 12 exceeds the limit of 10 (at mu = 12)" in p
+               for p in problems), lines
+    assert any(":6:" in p and "limits.max_force_N = 8 N loosens the rig's limit of 5 N" in p
+               for p in problems), lines
+    assert any(":5:" in p and "tracking loop" in p.lower() for p in problems), lines
+    assert [int(p.split(":")[1]) for p in problems] == sorted(int(p.split(":")[1]) for p in problems)
+
+
+def test_a_valid_protocol_still_validates(tmp_path) -> None:
+    text = STAGED.replace("12]", "2]").replace("K_t: 0.5", "K_t: 0.066").replace(
+        "max_force_N: 8", "max_force_N: 4").replace("distance_mm: 400", "distance_mm: 100")
+    code, lines = _validate(tmp_path, text)
+    assert code == 0, lines
