@@ -20,6 +20,7 @@ from softgrip_lab.errors import Problem, ValidationFailed
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
 from softgrip_lab.protocol.points import references, shown
+from softgrip_lab.protocol.vary import find_target
 
 #: each limit's unit, as its field declares it
 UNITS = {name: f.json_schema_extra["unit"]  # type: ignore[index]
@@ -122,6 +123,18 @@ def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[
     return found
 
 
+def _targets_known(loaded: LoadedProtocol) -> bool:
+    """Whether every path the ``vary:`` section names exists (the loader reports those that
+    do not; the draws can be checked against the rig only when all do)."""
+    vary = loaded.model.vary
+    try:
+        for name in vary.parameters if vary is not None else ():
+            find_target(name)
+    except ValueError:
+        return False
+    return True
+
+
 def checked_protocol(path: str | Path, rig: RigFile, rig_path: str,
                      overrides: Mapping[str, Any] | None = None
                      ) -> tuple[LoadedProtocol | None, list[Problem], list[str]]:
@@ -141,7 +154,8 @@ def checked_protocol(path: str | Path, rig: RigFile, rig_path: str,
     if loaded is None:
         return None, problems, []
     errors, warnings = design_problems(loaded, rig, rig_path)
-    drawn = [loaded.doc.problem(("vary",), m) for m in variation_problems(rig, loaded)]
+    drawn = [loaded.doc.problem(("vary",), m) for m in variation_problems(rig, loaded)] \
+        if _targets_known(loaded) else []
     found = dict.fromkeys([*problems, *errors, *drawn])
     ordered = sorted(found, key=lambda p: (p.path != loaded.path, p.path, p.line, p.col))
     return (loaded if not ordered else None), ordered, warnings

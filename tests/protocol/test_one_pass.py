@@ -3,11 +3,18 @@ design, limits and draws together, not one stage at a time (issue 12, section 5)
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
 
 from softgrip_lab.cli import cli
+from softgrip_lab.engine.limit_gate import checked_protocol
+from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.errors import ConfigError
+
+from test_fuzz_protocols import mutated
 
 STAGED = """\
 name: staged
@@ -51,3 +58,17 @@ def test_a_valid_protocol_still_validates(tmp_path) -> None:
         "max_force_N: 8", "max_force_N: 4").replace("distance_mm: 400", "distance_mm: 100")
     code, lines = _validate(tmp_path, text)
     assert code == 0, lines
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated())
+def test_mutated_protocols_go_through_every_gate_without_a_traceback(text: str) -> None:
+    # the rig's gates now also see the valid sections of an invalid protocol: they must cope
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "fuzz.yaml"
+        path.write_text(text)
+        try:
+            _, problems, _ = checked_protocol(path, RigFile(), "rig.yaml")
+        except ConfigError:
+            return
+        assert all(p.line >= 1 for p in problems)
