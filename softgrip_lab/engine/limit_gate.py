@@ -9,9 +9,8 @@ smallest effective limit over the limit's (the other parameters vary freely on t
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +18,7 @@ from softgrip_lab.engine.rigfile import RigFile, RigLimits
 from softgrip_lab.errors import Problem, ValidationFailed
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
-from softgrip_lab.protocol.points import references, shown
+from softgrip_lab.protocol.points import WHOLE_REF, distinct, references, shown
 from softgrip_lab.protocol.vary import find_target
 
 #: each limit's unit, as its field declares it
@@ -70,11 +69,10 @@ def _lowest(variants: list[tuple[Combo, ProtocolLimits]], rig: RigLimits, key: s
     return low
 
 
-def _highest(steps: list[tuple[Combo, Any]], name: str, shared: tuple[str, ...]) -> dict[tuple, Worst]:
-    """Per value of the shared parameters, the largest value of step field ``name`` and where."""
+def _highest(values: Iterable[tuple[Combo, Any]], shared: tuple[str, ...]) -> dict[tuple, Worst]:
+    """Per value of the shared parameters, the largest of the numeric ``values`` and where."""
     high: dict[tuple, Worst] = {}
-    for combo, step in steps:
-        value = getattr(step, name, None)
+    for combo, value in values:
         if not isinstance(value, (int, float)) or isinstance(value, bool):
             continue
         k = _key(combo, shared)
@@ -83,32 +81,60 @@ def _highest(steps: list[tuple[Combo, Any]], name: str, shared: tuple[str, ...])
     return high
 
 
+def _as_number(value: Any) -> Any:
+    """A swept value as the step's float field reads it (``"50"`` is 50, as pydantic has it)."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return None
+    return value
+
+
+class _Step:
+    """The values one step's limited fields take over the sweep."""
+
+    def __init__(self, loaded: LoadedProtocol, i: int) -> None:
+        self.loaded, self.i = loaded, i
+        self.raw = loaded.doc.data["steps"][i]
+        self.first = next(loaded.variants(("steps", i)), (None, None))[1]
+        self._all: list[tuple[Combo, Any]] | None = None
+
+    def values(self, name: str) -> list[tuple[Combo, Any]]:
+        """(swept values, value of field ``name``) over every distinct resolution."""
+        raw = self.raw.get(name) if isinstance(self.raw, dict) else None
+        whole = WHOLE_REF.match(raw) if isinstance(raw, str) else None
+        if whole and whole.group(1) in self.loaded.grid:  # the swept value itself: linear
+            p = whole.group(1)
+            return [({p: v}, _as_number(v)) for v in distinct(self.loaded.grid[p])]
+        if not references(raw) & set(self.loaded.grid):  # no sweep changes it
+            return [({}, getattr(self.first, name))]
+        if self._all is None:
+            self._all = list(self.loaded.variants(("steps", self.i)))
+        return [(combo, getattr(step, name)) for combo, step in self._all]
+
+
 def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, ProtocolLimits]],
                    rig: RigLimits) -> Iterator[Problem]:
     """The fields of step ``i`` beyond the effective limits at some sweep point."""
-    raw = loaded.doc.data["steps"][i]
-    swept = references([raw.get(name) for name in STEP_FIELDS] if isinstance(raw, dict) else [])
-    found = loaded.variants(("steps", i))
-    # limited fields that no sweep changes: one resolution of the step tells their values
-    constant = not swept & set(loaded.grid)
-    steps = list(itertools.islice(found, 1)) if constant else list(found)
-    if not steps:
+    step = _Step(loaded, i)
+    if step.first is None:
         return  # the step is invalid everywhere: the loader reports it
-    kind = steps[0][1].kind
     limit_names = set(variants[0][0]) if variants else set()
-    shared = () if constant else tuple(n for n in steps[0][0] if n in limit_names)
-    fields = type(steps[0][1]).model_fields
     for name, key in STEP_FIELDS.items():
-        if name not in fields:
+        if name not in type(step.first).model_fields:
             continue
+        values = step.values(name)
+        shared = tuple(n for n in values[0][0] if n in limit_names) if values else ()
         low = _lowest(variants, rig, key, shared)
-        for k, (value, combo) in _highest(steps, name, shared).items():
+        for k, (value, combo) in _highest(values, shared).items():
             if k in low and value > low[k][0]:
                 limit, where = low[k]
                 line, col = loaded.doc.locate(("steps", i, name))
                 yield Problem(loaded.path, line, col,
-                              f"steps[{i}] ({kind}): {name} = {value:g} exceeds the limit of "
-                              f"{limit:g} {UNITS[key]} (limits.{key}){_at(combo, where)}")
+                              f"steps[{i}] ({step.first.kind}): {name} = {value:g} exceeds the "
+                              f"limit of {limit:g} {UNITS[key]} (limits.{key})"
+                              f"{_at(combo, where)}")
                 break
 
 

@@ -188,3 +188,11 @@ def test_booleans_stay_booleans_and_text_numbers_stay_numbers() -> None:
     loaded = load_protocol_text(text, "p.yaml")
     assert loaded.model.object.radius_mm == 20.0
     assert loaded.model.steps[0].detect_contact is False
+
+
+def test_a_limit_on_quoted_sweep_values_is_found() -> None:
+    text = PULL.replace("v: [10, 50]", "v: ['10', '5.0e1']")
+    problems = [str(p) for p in limit_problems(load_protocol_text(text, "p.yaml"), RigFile(),
+                                               "rig.yaml")]
+    assert problems == ["p.yaml:11:40: steps[1] (pull): speed_mm_s = 50 exceeds the limit of "
+                        "30 mm/s (limits.max_arm_speed_mm_s) (at v = 5.0e1)"]
