@@ -214,7 +214,8 @@ def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[Loaded
     problems += semantic_problems(doc)
     base = model if model is not None else _draft(doc, params)
     swept = [n for n in (base.sweep.grid if base.sweep else {}) if n not in overrides]
-    if model is not None or (base.vary is not None and "object" not in doc.data) or base.object:
+    if model is not None or "object" not in doc.data or base.object is not None:
+        # (an invalid object: would read as "the protocol has no object" to vary)
         problems += vary_problems(doc, base, swept)
     problems += name_problems(doc)
     counted = count_problems(doc, base, overrides, MAX_TRIALS)
