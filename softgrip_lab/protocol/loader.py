@@ -220,7 +220,7 @@ def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[Loaded
     problems += name_problems(doc)
     counted = count_problems(doc, base, overrides, MAX_TRIALS)
     problems += counted
-    grid = {} if counted else sweep_grid(base, overrides)
+    grid = {} if counted else sweep_grid(base, overrides, MAX_TRIALS)
     problems += grid_problems(doc, base, grid)
     repeats = base.sweep.repeats if base.sweep else 1
     pinned = {k: v for k, v in overrides.items() if base.sweep and k in base.sweep.grid}

@@ -43,9 +43,12 @@ def count_problems(doc: SourceDoc, model: ProtocolBase, pinned: Collection[str],
     found = list(_sizes(doc, entries))
     repeats = model.sweep.repeats if model.sweep is not None else 1
     samples = model.vary.samples if model.vary is not None else 1
-    points = math.prod(_count(spec) for spec in entries.values())
+    counts = [_count(spec) for spec in entries.values()]
+    if found or 0 in counts:  # an empty list is reported by the cross-reference checks
+        return found
+    points = math.prod(counts)
     trials = points * repeats * samples
-    if found or trials <= max_trials:
+    if trials <= max_trials:
         return found
     biggest = max(entries, key=lambda n: _count(entries[n]))
     spec = entries[biggest]
@@ -62,11 +65,15 @@ def count_problems(doc: SourceDoc, model: ProtocolBase, pinned: Collection[str],
                         f"of {max_trials} trials")]
 
 
-def sweep_grid(model: ProtocolBase, pinned: Collection[str]) -> dict[str, list[Any]]:
-    """The sweep grid as value lists, without the parameters pinned by ``--set`` (count it
-    with :func:`count_problems` first)."""
+def sweep_grid(model: ProtocolBase, pinned: Collection[str], max_trials: int) -> dict[str, list[Any]]:
+    """The sweep grid as value lists, without the parameters pinned by ``--set``; empty when
+    it has no points or more than ``max_trials`` (:func:`count_problems` says so)."""
+    entries = _entries(model, pinned)
+    counts = [_count(spec) for spec in entries.values()]
+    if 0 in counts or math.prod(counts) > max_trials:
+        return {}
     return {n: spec.values() if isinstance(spec, SweepRange) else list(spec)
-            for n, spec in _entries(model, pinned).items()}
+            for n, spec in entries.items()}
 
 
 def grid_problems(doc: SourceDoc, model: ProtocolBase, grid: Mapping[str, list[Any]]) -> list[Problem]:

@@ -196,3 +196,9 @@ def test_a_limit_on_quoted_sweep_values_is_found() -> None:
                                                "rig.yaml")]
     assert problems == ["p.yaml:11:40: steps[1] (pull): speed_mm_s = 50 exceeds the limit of "
                         "30 mm/s (limits.max_arm_speed_mm_s) (at v = 5.0e1)"]
+
+
+def test_an_empty_list_beside_an_uncountable_range_is_one_problem() -> None:
+    text = ("name: p\nparameters: {x: 0, y: 0}\nsweep: {grid: {x: {start: 0, stop: 1.0e308, "
+            "step: 1}, y: []}}\nsteps:\n  - {kind: wait, duration_s: 1}\n")
+    assert _problems(text) == ["p.yaml:3:58: sweep.grid.y: the list of values is empty"]
