@@ -28,6 +28,7 @@ from softgrip_lab.protocol.sweeps import count_problems, grid_problems, name_pro
 from softgrip_lab.protocol.vary import vary_problems
 
 MAX_TRIALS = 100_000
+MAX_SET_CHARS = 200
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,10 @@ def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
     for pair in pairs:
         name, sep, text = pair.partition("=")
         if not sep or not name.strip():
-            raise ConfigError(f"--set {pair!r}: expected NAME=VALUE")
+            raise ConfigError(f"--set {pair[:60]!r}: expected NAME=VALUE")
+        if len(text) > MAX_SET_CHARS:  # a 5000-digit number is no parameter value
+            raise ConfigError(f"--set {name.strip()[:60]}: the value is {len(text)} characters "
+                              f"long; the limit is {MAX_SET_CHARS} characters")
         try:
             value = yaml.safe_load(text) if text.strip() else ""
         except yaml.YAMLError as exc:

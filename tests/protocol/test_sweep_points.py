@@ -202,3 +202,12 @@ def test_an_empty_list_beside_an_uncountable_range_is_one_problem() -> None:
     text = ("name: p\nparameters: {x: 0, y: 0}\nsweep: {grid: {x: {start: 0, stop: 1.0e308, "
             "step: 1}, y: []}}\nsteps:\n  - {kind: wait, duration_s: 1}\n")
     assert _problems(text) == ["p.yaml:3:58: sweep.grid.y: the list of values is empty"]
+
+
+def test_a_5000_digit_override_is_refused_in_one_line() -> None:
+    from softgrip_lab.errors import ConfigError
+    from softgrip_lab.protocol.loader import parse_overrides
+
+    with pytest.raises(ConfigError, match=r"^--set mu: the value is 5000 characters long; the "
+                       r"limit is 200 characters$"):
+        parse_overrides(["mu=" + "9" * 5000])
