@@ -1,5 +1,6 @@
 """Protocol limits against the rig's: a protocol may tighten them, never loosen them, and may
-not ask for more than they allow (a pull faster or longer, a ramp higher), at any sweep point.
+not ask for more than they allow (a pull faster or longer, a ramp higher, a pull along Z on the
+planar twin), at any sweep point.
 
 Every point is covered without visiting the points: a step field and a limit each depend only
 on the swept parameters they reference, so a step asks too much somewhere iff, for some values
@@ -100,13 +101,15 @@ class _Step:
         self.first = next(loaded.variants(("steps", i)), (None, None))[1]
         self._all: list[tuple[Combo, Any]] | None = None
 
-    def values(self, name: str) -> list[tuple[Combo, Any]]:
-        """(swept values, value of field ``name``) over every distinct resolution."""
+    def values(self, name: str, number: bool = True) -> list[tuple[Combo, Any]]:
+        """(swept values, value of field ``name``, a number with ``number``) over every
+        distinct resolution."""
         raw = self.raw.get(name) if isinstance(self.raw, dict) else None
         whole = WHOLE_REF.match(raw) if isinstance(raw, str) else None
         if whole and whole.group(1) in self.loaded.grid:  # the swept value itself: linear
             p = whole.group(1)
-            return [({p: v}, _as_number(v)) for v in distinct(self.loaded.grid[p])]
+            read = _as_number if number else (lambda v: v)
+            return [({p: v}, read(v)) for v in distinct(self.loaded.grid[p])]
         if not references(raw) & set(self.loaded.grid):  # no sweep changes it
             return [({}, getattr(self.first, name))]
         if self._all is None:
@@ -138,14 +141,42 @@ def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, P
                 break
 
 
+def _twin_arm(rig: RigFile) -> bool:
+    """True when the arm moves the twin's object: the sim arm, or the stub on a rig with a
+    simulated device (see :func:`~softgrip_lab.devices.builtin.stub_arm`)."""
+    arm = rig.devices.arm.driver
+    return arm == "sim" or (arm == "stub" and any(
+        spec.driver.startswith("sim") for role, spec in rig.devices if role != "arm"))
+
+
+def _planar_pulls(loaded: LoadedProtocol, i: int, rig: RigFile, rig_path: str) -> Iterator[Problem]:
+    """A pull along Z on a rig whose arm is the twin's: its world is the plate's plane, so the
+    object would stay gripped while the move "completes"."""
+    step = _Step(loaded, i)
+    if step.first is None or step.first.kind != "pull":
+        return
+    for combo, axis in step.values("axis", number=False):
+        if axis in ("+Z", "-Z"):
+            line, col = loaded.doc.locate(("steps", i, "axis"))
+            yield Problem(loaded.path, line, col,
+                          f"steps[{i}] (pull): axis = {axis} cannot be pulled on rig '{rig.name}' "
+                          f"({rig_path}): its arm is the twin's (devices.arm: "
+                          f"{rig.devices.arm.driver}), which moves in the plate's plane only "
+                          f"(+X, -X, +Y, -Y); a real arm pulls along Z{_at(combo)}")
+            return
+
+
 def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[Problem]:
     """Every limit a protocol loosens or goes beyond, at every sweep point (the duty ceiling is
     clamped to the duty limit instead: see :func:`~softgrip_lab.engine.trial.gains_for`)."""
     variants = list(loaded.variants(("limits",))) or [({}, ProtocolLimits())]
     found = list(_loosened(loaded, variants, rig, rig_path))
     raw = loaded.doc.data.get("steps")
+    twin = _twin_arm(rig)
     for i in range(len(raw) if isinstance(raw, list) else 0):
         found.extend(_step_problems(loaded, i, variants, rig.limits))
+        if twin:
+            found.extend(_planar_pulls(loaded, i, rig, rig_path))
     return found
 
 
