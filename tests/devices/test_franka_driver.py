@@ -1,128 +1,226 @@
-"""The franky arm driver against a stand-in for the franky API (no real arm here).
+"""The franky arm driver against the franky stand-in (softgrip_lab.testing.franky_standin).
 
-The stand-in integrates the commanded Cartesian velocity in time, the way the robot would move;
-it checks that the driver reaches the distance along the right axis, stops, and reports errors.
+The stand-in follows franky's documents: a velocity motion holds its twist only for its duration
+(1 s by default), asynchronous moves are followed with join_motion, which re-raises the error a
+motion ended with, and reactions replace the motion mid-move. Its time is a virtual clock that
+the tests advance, so nothing here depends on how busy the machine is.
 """
 
 from __future__ import annotations
 
 import sys
 import threading
-import time
-import types
+from types import SimpleNamespace
 
 import pytest
 
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.engine.rig import SupervisedArm
+from softgrip_lab.errors import ConfigError, DeviceError, TrialFailed
+from softgrip_lab.steps.timing import PullStep
+from softgrip_lab.testing.franky_standin import Fault, make_franky
 
-
-class _Expr:
-    def __init__(self, *_: object) -> None:
-        pass
-
-    def __pow__(self, _: object) -> _Expr:
-        return _Expr()
-
-    def __add__(self, _: object) -> _Expr:
-        return _Expr()
-
-    def __gt__(self, _: object) -> _Expr:
-        return _Expr()
-
-
-def _fake_franky(fail_connect: bool = False) -> types.ModuleType:
-    fr = types.ModuleType("franky")
-
-    class Twist:
-        def __init__(self, linear, angular):
-            self.linear = list(linear)
-
-    class CartesianVelocityMotion:
-        def __init__(self, twist):
-            self.twist, self.reactions = twist, []
-
-        def add_reaction(self, r):
-            self.reactions.append(r)
-
-    class CartesianVelocityStopMotion:
-        pass
-
-    class Robot:
-        def __init__(self, host):
-            if fail_connect:
-                raise RuntimeError("libfranka: Connection timeout")
-            self._lock = threading.Lock()
-            self._p0, self._v, self._t0 = [0.3, 0.0, 0.4], [0.0, 0.0, 0.0], time.monotonic()
-            self.relative_dynamics_factor = 1.0
-            self.moves: list[object] = []
-
-        def recover_from_errors(self):
-            return True
-
-        def _pos(self):
-            dt = time.monotonic() - self._t0
-            return [p + v * dt for p, v in zip(self._p0, self._v)]
-
-        @property
-        def current_cartesian_state(self):
-            with self._lock:
-                t = self._pos()
-            return types.SimpleNamespace(pose=types.SimpleNamespace(
-                end_effector_pose=types.SimpleNamespace(translation=t)))
-
-        def move(self, motion, asynchronous=False):
-            with self._lock:
-                self.moves.append(motion)
-                self._p0, self._t0 = self._pos(), time.monotonic()
-                self._v = motion.twist.linear if isinstance(motion, CartesianVelocityMotion) else [0, 0, 0]
-
-    fr.Robot, fr.Twist, fr.CartesianVelocityMotion = Robot, Twist, CartesianVelocityMotion
-    fr.CartesianVelocityStopMotion = CartesianVelocityStopMotion
-    fr.Measure = types.SimpleNamespace(FORCE_X=_Expr(), FORCE_Y=_Expr())
-    fr.Reaction = lambda cond, motion: (cond, motion)
-    return fr
+HOST = "172.16.0.2"
+REFLEX = ('libfranka: Move command aborted: motion aborted by reflex! ["cartesian_reflex"]\n'
+          "control_command_success_rate: 0.99 packets lost in a row in the last sample: 0")
 
 
 @pytest.fixture
 def franky(monkeypatch):
-    fr = _fake_franky()
+    fr = make_franky()
     monkeypatch.setitem(sys.modules, "franky", fr)
     return fr
 
 
-def _wait(cond, timeout=5.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.005)
-    return False
-
-
-def test_pull_covers_the_distance_along_minus_y_and_stops(franky) -> None:
+def _arm(**kw):
     from softgrip_lab.devices.franka import FrankyArm
 
-    arm = FrankyArm("172.16.0.2", dynamics_factor=0.05, stop_force_N=20)
-    assert arm._robot.relative_dynamics_factor == 0.05
-    arm.start_move("-Y", 50.0, 10.0)
+    return FrankyArm(HOST, **kw)
+
+
+def _run(arm, fr, step_s=0.01, limit_s=10.0):
+    """Advance robot time until the driver says the move is over; the (t, pos, moving) trace."""
+    clock, trace = fr.standin.clock, []
+    while clock.now() < limit_s:
+        moving = arm.is_moving()
+        trace.append((clock.now(), arm.position_mm(), moving))
+        if not moving:
+            break
+        clock.advance(step_s)
+    return trace
+
+
+def test_a_120_mm_pull_at_50_mm_s_completes_and_ends_only_at_the_end(franky) -> None:
+    arm = _arm(dynamics_factor=0.1, stop_force_N=20)
+    arm.start_move("-Y", 50.0, 120.0)
+    trace = _run(arm, franky)
+    t_end, (x, y, z), moving = trace[-1]
+    assert not moving and y == pytest.approx(-120.0, abs=0.05) and x == z == pytest.approx(0.0)
+    # Moving on every earlier sample, and still short of the distance until the nominal 2.4 s
+    assert all(m for _, _, m in trace[:-1])
+    assert all(p[1] > -119.0 for t, p, _ in trace if t < 2.3)
+    # Ends after its stop ramp (0.05 / (0.1 * 9 m/s^2) = 56 ms) and franky's 50 ms at zero
+    assert t_end == pytest.approx(2.4 + 0.056 + 0.05, abs=0.015)
+    # Constant 50 mm/s between the ramps
+    at = {round(t, 2): p[1] for t, p, _ in trace}
+    assert (at[1.0] - at[2.0]) / 1.0 == pytest.approx(50.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("axis, vector", [("+X", (1, 0, 0)), ("-X", (-1, 0, 0)), ("+Y", (0, 1, 0)),
+                                          ("+Z", (0, 0, 1)), ("-Z", (0, 0, -1))])
+def test_each_axis_moves_in_the_base_frame(franky, axis, vector) -> None:
+    arm = _arm()
+    arm.start_move(axis, 20.0, 10.0)
+    *_, (_, pos, moving) = _run(arm, franky)
+    assert not moving and pos == pytest.approx(tuple(10.0 * v for v in vector), abs=1e-6)
+
+
+def test_a_reflex_mid_move_is_the_arms_message_not_a_timeout(franky) -> None:
+    arm = _arm()
+    robot = franky.standin.robots[-1]
+    robot.faults.append(Fault(1.0, REFLEX))
+    arm.start_move("-Y", 50.0, 120.0)
+    with pytest.raises(DeviceError, match=r"franka: the arm aborted the move: libfranka: Move "
+                                          r"command aborted: motion aborted by reflex") as err:
+        _run(arm, franky)
+    assert isinstance(err.value.__cause__, franky.ControlException)
+    assert franky.standin.clock.now() == pytest.approx(1.0, abs=0.011)  # seen at once
+    assert not arm.is_moving()
+    # The arm now refuses moves until its errors are recovered
+    with pytest.raises(DeviceError, match=r"move refused: .*Reflex"):
+        arm.start_move("-Y", 50.0, 10.0)
+
+
+def _pull(arm, fr, step):
+    """Run a pull step through the rig's supervised arm on the stand-in's clock."""
+    clock = fr.standin.clock
+    ctx = SimpleNamespace(now=0.0, arm=SupervisedArm(arm, clock, "devices.arm (franky)"))
+    run = step.run(ctx)
+    for _ in range(10_000):
+        next(run)
+        clock.advance(0.1)
+        ctx.now = clock.now()
+
+
+def test_a_reflex_fails_the_pull_step_with_its_message(franky) -> None:
+    arm = _arm()
+    franky.standin.robots[-1].faults.append(Fault(1.0, REFLEX))
+    step = PullStep(kind="pull", axis="-Y", speed_mm_s=50.0, distance_mm=120.0)
+    with pytest.raises(DeviceError, match=r"devices.arm \(franky\) at t = 1.00 s: franka: the "
+                                          r"arm aborted the move: .*aborted by reflex"):
+        _pull(arm, franky, step)
+
+
+def test_the_pull_step_finishes_on_the_real_duration(franky) -> None:
+    step = PullStep(kind="pull", axis="-Y", speed_mm_s=50.0, distance_mm=120.0)
+    arm = _arm()
+    with pytest.raises(StopIteration):
+        _pull(arm, franky, step)
+    assert arm.position_mm()[1] == pytest.approx(-120.0, abs=0.05)
+    assert franky.standin.clock.now() == pytest.approx(2.6)  # well within the 5.8 s timeout
+
+
+def _resisting_after(fr, mm: float, newtons: float):
+    """An object that pulls back with ``newtons`` (along Y) once the arm went ``mm`` along -Y."""
+    y0 = fr.standin.robots[-1].current_cartesian_state.pose.end_effector_pose.translation[1]
+    return lambda p: (0.0, newtons if (y0 - p[1]) * 1000.0 > mm else 0.0, 0.0)
+
+
+def test_a_force_limit_reaction_mid_move_is_reported(franky) -> None:
+    arm = _arm(stop_force_N=20)
+    robot = franky.standin.robots[-1]
+    robot.external_force = _resisting_after(franky, 40.0, 25.0)
+    arm.start_move("-Y", 50.0, 120.0)
+    with pytest.raises(DeviceError, match=r"force-limit reaction: the force on the arm exceeded "
+                                          r"stop_force_N = 20 N; the arm stopped after 4\d\.\d "
+                                          r"of 120 mm"):
+        _run(arm, franky)
+    assert type(robot.moves[-1]).__name__ == "CartesianVelocityStopMotion"  # franky's reaction
+    assert franky.standin.clock.now() < 1.0 and not robot.is_in_control
+    y = arm.position_mm()[1]
+    franky.standin.clock.advance(1.0)
+    assert arm.position_mm()[1] == y  # it stays stopped
+
+
+def test_a_reaction_whose_callback_comes_late_is_still_reported(franky) -> None:
+    franky.standin.hold_callbacks = True  # franky runs callbacks on another thread, later
+    arm = _arm(stop_force_N=20, reaction_grace_s=60.0)
+    franky.standin.robots[-1].external_force = _resisting_after(franky, 40.0, 25.0)
+    arm.start_move("-Y", 50.0, 120.0)
+    late = threading.Timer(0.05, franky.standin.deliver_callbacks)
+    late.start()
+    try:
+        with pytest.raises(DeviceError, match="force-limit reaction"):
+            _run(arm, franky)
+    finally:
+        late.join()
+
+
+def test_a_reaction_whose_callback_never_comes_is_an_unexpected_stop(franky) -> None:
+    franky.standin.hold_callbacks = True
+    arm = _arm(stop_force_N=20, reaction_grace_s=0.0)
+    franky.standin.robots[-1].external_force = _resisting_after(franky, 40.0, 25.0)
+    step = PullStep(kind="pull", axis="-Y", speed_mm_s=50.0, distance_mm=120.0)
+    with pytest.raises(DeviceError, match=r"unexpected stop: the move ended after 4\d\.\d of "
+                                          r"120 mm without a stop command"):
+        _pull(arm, franky, step)
+    assert franky.standin.clock.now() < 1.5  # not the step's timeout
+
+
+def test_stop_mid_move_stops_and_the_next_move_runs(franky) -> None:
+    arm = _arm()
+    robot = franky.standin.robots[-1]
+    arm.start_move("+X", 50.0, 120.0)
+    franky.standin.clock.advance(1.0)
     assert arm.is_moving()
-    assert _wait(lambda: not arm.is_moving())
-    x, y, z = arm.position_mm()
-    assert y == pytest.approx(-10.0, abs=1.0) and abs(x) < 1e-9 and abs(z) < 1e-9
-    moved = arm._robot.moves
-    assert moved[0].twist.linear == [0.0, -0.05, 0.0] and moved[0].reactions  # force stop armed
-    assert type(moved[-1]).__name__ == "CartesianVelocityStopMotion"
-    time.sleep(0.05)
-    assert arm.position_mm()[1] == pytest.approx(y)  # really stopped
-
-
-def test_stop_interrupts_a_move(franky) -> None:
-    from softgrip_lab.devices.franka import FrankyArm
-
-    arm = FrankyArm("172.16.0.2")
-    arm.start_move("+X", 10.0, 100.0)
     arm.stop()
-    assert not arm.is_moving() and arm.position_mm()[0] < 5.0
+    assert not arm.is_moving() and not robot.is_in_control
+    x = arm.position_mm()[0]
+    assert x == pytest.approx(50.0 - 0.05 * 0.056 / 2 + 0.05 * 0.056 / 2, abs=2.0)
+    assert type(robot.moves[-1]).__name__ == "CartesianVelocityStopMotion"
+    franky.standin.clock.advance(1.0)
+    assert arm.position_mm()[0] == x
+    arm.start_move("-X", 50.0, 10.0)  # no stored error left behind
+    *_, (_, pos, moving) = _run(arm, franky)
+    assert not moving and pos[0] == pytest.approx(x - 10.0, abs=1e-6)
+
+
+def test_close_stops_and_releases_the_arm(franky) -> None:
+    arm = _arm()
+    robot = franky.standin.robots[-1]
+    arm.start_move("-Y", 50.0, 120.0)
+    franky.standin.clock.advance(0.5)
+    arm.close()
+    assert not robot.is_in_control
+    y = robot.current_cartesian_state.pose.end_effector_pose.translation[1]
+    franky.standin.clock.advance(1.0)
+    assert robot.current_cartesian_state.pose.end_effector_pose.translation[1] == y
+    with pytest.raises(DeviceError, match="the arm was closed"):
+        arm.start_move("-Y", 50.0, 10.0)
+    arm.close()  # twice is fine
+
+
+def test_a_move_shorter_than_the_ramp_ends_short_and_at_once(franky) -> None:
+    arm = _arm()
+    step = PullStep(kind="pull", axis="-Y", speed_mm_s=50.0, distance_mm=1.0)
+    # 20 ms at 0.9 m/s^2 reaches 18 mm/s: 2 * 0.5 * 0.9 * 0.02^2 = 0.36 mm up and down again
+    with pytest.raises(DeviceError, match="unexpected stop: the move ended after 0.4 of 1 mm"):
+        _pull(arm, franky, step)
+
+
+def test_bad_axis_and_speed_are_refused(franky) -> None:
+    arm = _arm()
+    with pytest.raises(ConfigError, match=r"unknown axis 'Y'"):
+        arm.start_move("Y", 50.0, 10.0)
+    with pytest.raises(ConfigError, match=r"speed_mm_s = 0 mm/s and distance_mm = 10 mm"):
+        arm.start_move("-Y", 0.0, 10.0)
+
+
+def test_a_stuck_stop_is_reported(franky) -> None:
+    arm = _arm(stop_timeout_s=0.001)
+    arm.start_move("-Y", 50.0, 120.0)
+    franky.standin.clock.advance(1.0)
+    with pytest.raises(DeviceError, match="did not stop within 0.001 s"):
+        arm.stop()
 
 
 def test_missing_franky_says_how_to_install(monkeypatch) -> None:
@@ -130,14 +228,15 @@ def test_missing_franky_says_how_to_install(monkeypatch) -> None:
     from softgrip_lab.devices.franka import franky_arm
 
     with pytest.raises(ConfigError, match=r"pip install 'softgrip-lab\[franka\]'"):
-        franky_arm({"driver": "franky", "host": "172.16.0.2"}, None)
+        franky_arm({"driver": "franky", "host": HOST}, None)
 
 
-def test_connection_failure_is_a_device_error(monkeypatch) -> None:
-    monkeypatch.setitem(sys.modules, "franky", _fake_franky(fail_connect=True))
+def test_connection_failure_is_a_device_error(franky) -> None:
     from softgrip_lab.devices.franka import FrankyArm
 
-    with pytest.raises(DeviceError, match="franka at 10.0.0.9: cannot connect: libfranka: Connection timeout"):
+    franky.standin.connect_error = "libfranka: Connection timeout"
+    with pytest.raises(DeviceError, match="franka at 10.0.0.9: cannot connect: libfranka: "
+                                          "Connection timeout"):
         FrankyArm("10.0.0.9")
 
 
@@ -146,3 +245,10 @@ def test_rig_entry_without_host_is_refused(franky) -> None:
 
     with pytest.raises(ConfigError, match="missing 'host'"):
         franky_arm({"driver": "franky"}, None)
+
+
+def test_rig_entry_sets_the_dynamics_factor(franky) -> None:
+    from softgrip_lab.devices.franka import franky_arm
+
+    franky_arm({"driver": "franky", "host": HOST, "dynamics_factor": 0.05}, None)
+    assert franky.standin.robots[-1].relative_dynamics_factor.velocity == 0.05

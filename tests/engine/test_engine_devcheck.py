@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import sys
+
 from softgrip_lab.engine.devcheck import check_devices
 from softgrip_lab.engine.rigfile import load_rig_text
+from softgrip_lab.testing.franky_standin import make_franky
 
 
 def test_the_simulated_rig_checks_out() -> None:
@@ -19,6 +22,20 @@ def test_unknown_and_unavailable_drivers_are_reported_not_raised() -> None:
     assert not by_role["valves"].ok and "unknown driver 'boardd'" in by_role["valves"].detail
     assert not by_role["arm"].ok and "missing 'host'" in by_role["arm"].detail
     assert by_role["bending"].ok
+
+
+def test_a_franky_arm_is_opened_and_read_on_the_standin(monkeypatch) -> None:
+    fr = make_franky()
+    monkeypatch.setitem(sys.modules, "franky", fr)
+    rig = load_rig_text("devices:\n  arm: {driver: franky, host: 172.16.0.2}\n", "r.yaml")
+    arm = {c.role: c for c in check_devices(rig)}["arm"]
+    assert arm.ok and arm.detail == "at (0.0, 0.0, 0.0) mm"
+    assert [r.fci_hostname for r in fr.standin.robots] == ["172.16.0.2"]
+    assert not fr.standin.robots[0].is_in_control
+    fr.standin.connect_error = "libfranka: Connection timeout"
+    arm = {c.role: c for c in check_devices(rig)}["arm"]
+    assert not arm.ok and arm.detail == (
+        "franka at 172.16.0.2: cannot connect: libfranka: Connection timeout")
 
 
 def test_cli_exit_code_and_table(tmp_path, run_sglab, repo) -> None:
