@@ -17,8 +17,9 @@ Why this rather than a relative :class:`franky.CartesianMotion` under a velocity
 * franky documents a relative pose target in the end-effector frame, and our axes are the
   base frame's.
 
-A move shorter than the start ramp (speed / (dynamics_factor x 9 m/s^2): 0.06 s at 50 mm/s and
-0.1) is cut short by franky; the rig then reports an unexpected stop.
+A move shorter than the start ramp (speed / (dynamics_factor x the translation acceleration
+limit, 13 m/s^2 on an FR3): 38 ms at 50 mm/s and 0.1) is cut short by franky; the rig then
+reports an unexpected stop.
 
 No worker thread follows the move: :meth:`FrankyArm.is_moving` asks franky
 (``join_motion(timeout=0)``), which re-raises the exception a motion ended with, so a reflex or

@@ -58,8 +58,8 @@ def test_a_120_mm_pull_at_50_mm_s_completes_and_ends_only_at_the_end(franky) -> 
     # Moving on every earlier sample, and still short of the distance until the nominal 2.4 s
     assert all(m for _, _, m in trace[:-1])
     assert all(p[1] > -119.0 for t, p, _ in trace if t < 2.3)
-    # Ends after its stop ramp (0.05 / (0.1 * 9 m/s^2) = 56 ms) and franky's 50 ms at zero
-    assert t_end == pytest.approx(2.4 + 0.056 + 0.05, abs=0.015)
+    # Ends after its stop ramp (0.05 m/s / (0.1 x 13 m/s^2) = 38 ms) and franky's 50 ms at zero
+    assert t_end == pytest.approx(2.4 + 0.038 + 0.05, abs=0.015)
     # Constant 50 mm/s between the ramps
     at = {round(t, 2): p[1] for t, p, _ in trace}
     assert (at[1.0] - at[2.0]) / 1.0 == pytest.approx(50.0, rel=1e-6)
@@ -116,7 +116,7 @@ def test_the_pull_step_finishes_on_the_real_duration(franky) -> None:
     with pytest.raises(StopIteration):
         _pull(arm, franky, step)
     assert arm.position_mm()[1] == pytest.approx(-120.0, abs=0.05)
-    assert franky.standin.clock.now() == pytest.approx(2.6)  # well within the 5.8 s timeout
+    assert franky.standin.clock.now() == pytest.approx(2.5)  # well within the 5.8 s timeout
 
 
 def _resisting_after(fr, mm: float, newtons: float):
@@ -175,7 +175,8 @@ def test_stop_mid_move_stops_and_the_next_move_runs(franky) -> None:
     arm.stop()
     assert not arm.is_moving() and not robot.is_in_control
     x = arm.position_mm()[0]
-    assert x == pytest.approx(50.0 - 0.05 * 0.056 / 2 + 0.05 * 0.056 / 2, abs=2.0)
+    # 1 s at 50 mm/s (the start ramp's loss and the stop ramp's gain cancel)
+    assert x == pytest.approx(50.0, abs=0.05)
     assert type(robot.moves[-1]).__name__ == "CartesianVelocityStopMotion"
     franky.standin.clock.advance(1.0)
     assert arm.position_mm()[0] == x
@@ -201,9 +202,9 @@ def test_close_stops_and_releases_the_arm(franky) -> None:
 
 def test_a_move_shorter_than_the_ramp_ends_short_and_at_once(franky) -> None:
     arm = _arm()
-    step = PullStep(kind="pull", axis="-Y", speed_mm_s=50.0, distance_mm=1.0)
-    # 20 ms at 0.9 m/s^2 reaches 18 mm/s: 2 * 0.5 * 0.9 * 0.02^2 = 0.36 mm up and down again
-    with pytest.raises(DeviceError, match="unexpected stop: the move ended after 0.4 of 1 mm"):
+    step = PullStep(kind="pull", axis="-Y", speed_mm_s=100.0, distance_mm=1.0)
+    # 10 ms at 1.3 m/s^2 reach 13 mm/s: 0.5 x 1.3 x 0.01^2 = 0.065 mm up, as much down again
+    with pytest.raises(DeviceError, match="unexpected stop: the move ended after 0.1 of 1 mm"):
         _pull(arm, franky, step)
 
 

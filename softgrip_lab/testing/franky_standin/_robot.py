@@ -92,8 +92,9 @@ class Robot:
         if self.standin.connect_error:
             raise NetworkException(self.standin.connect_error)
         self.fci_hostname, self._clock = fci_hostname, self.standin.clock
-        self.translation_velocity_limit = DynamicsLimit(3.0, "translation velocity [m/s]")
-        self.translation_acceleration_limit = DynamicsLimit(9.0, "translation acceleration [m/s²]")
+        # An FR3's maxima (franky's source with libfranka >= 0.10; the guide lists a Panda's 3, 9)
+        self.translation_velocity_limit = DynamicsLimit(1.7, "translation velocity [m/s]")
+        self.translation_acceleration_limit = DynamicsLimit(13.0, "translation acceleration [m/s²]")
         self._rdf, self._pose, self._vel = RelativeDynamicsFactor(1.0), HOME, (0.0, 0.0, 0.0)
         self._lock, self._t_us = threading.RLock(), self._clock.now_us
         self._motion: Motion | None = None

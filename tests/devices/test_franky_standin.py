@@ -1,0 +1,129 @@
+"""The franky stand-in does what franky's documents say (no driver involved)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from softgrip_lab.testing.franky_standin import Fault, make_franky
+
+
+@pytest.fixture
+def fr():
+    return make_franky()
+
+
+def _robot(fr, factor=0.1):
+    robot = fr.Robot("172.16.0.2")
+    robot.relative_dynamics_factor = factor
+    return robot
+
+
+def _y(robot) -> float:
+    return robot.current_cartesian_state.pose.end_effector_pose.translation[1]
+
+
+def _sampled(robot, fr, motion, step_s=0.001):
+    """Start ``motion`` asynchronously and sample (t, y, vy) every ``step_s`` until it ends."""
+    robot.move(motion, asynchronous=True)
+    rows = []
+    while robot.is_in_control:
+        state = robot.current_cartesian_state
+        rows.append((fr.standin.clock.now(), state.pose.end_effector_pose.translation[1],
+                     state.velocity.end_effector_twist.linear[1]))
+        fr.standin.clock.advance(step_s)
+    return np.array(rows)
+
+
+def test_a_velocity_motion_without_duration_stops_after_one_second(fr) -> None:
+    robot = _robot(fr)
+    y0 = _y(robot)
+    robot.move(fr.CartesianVelocityMotion(fr.Twist([0.0, -0.05, 0.0])))
+    assert (y0 - _y(robot)) * 1e3 == pytest.approx(50.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("duration_ms, factor", [(2400, 0.1), (500, 0.05), (3000, 1.0)])
+def test_the_distance_is_speed_times_duration(fr, duration_ms, factor) -> None:
+    robot = _robot(fr, factor)
+    y0 = _y(robot)
+    rows = _sampled(robot, fr, fr.CartesianVelocityMotion(
+        fr.Twist([0.0, 0.05, 0.0]), duration=fr.Duration(duration_ms)))
+    t, v = rows[:, 0], rows[:, 2]
+    integrated = np.sum(np.diff(t) * (v[1:] + v[:-1]) / 2)  # not from the stand-in's positions
+    assert integrated == pytest.approx(0.05 * duration_ms / 1000, rel=1e-3)
+    assert _y(robot) - y0 == pytest.approx(0.05 * duration_ms / 1000, rel=1e-9)
+    assert rows[:, 2].max() == pytest.approx(0.05)
+    # The ramp takes speed / (factor x acceleration limit); the stop ramp starts at the duration
+    t_ramp = 0.05 / (factor * robot.translation_acceleration_limit.get())
+    assert rows[-1, 0] == pytest.approx(duration_ms / 1000 + t_ramp + 0.05, abs=2e-3)
+
+
+def test_durations_are_franky_durations(fr) -> None:
+    with pytest.raises(TypeError):
+        fr.CartesianVelocityMotion(fr.Twist([0.0, 0.05, 0.0]), duration=2.4)
+    assert fr.Duration(2400).to_sec() == 2.4
+
+
+def test_join_motion_times_out_then_ends_and_raises_the_motions_error_once(fr) -> None:
+    robot = _robot(fr)
+    robot.faults.append(Fault(0.5, "libfranka: Move command aborted: motion aborted by reflex!"))
+    robot.move(fr.CartesianVelocityMotion(fr.Twist([0.05, 0.0, 0.0])), asynchronous=True)
+    assert robot.join_motion(timeout=0.2) is False and robot.is_in_control
+    with pytest.raises(fr.ControlException, match="aborted by reflex"):
+        robot.join_motion(timeout=1.0)
+    assert robot.join_motion(timeout=0.0) is True and robot.has_errors
+    assert robot.state.current_errors.cartesian_reflex
+    with pytest.raises(fr.ControlException, match="Reflex"):
+        robot.move(fr.CartesianVelocityMotion(fr.Twist([0.05, 0.0, 0.0])))
+    robot.recover_from_errors()
+    robot.move(fr.CartesianVelocityMotion(fr.Twist([0.05, 0.0, 0.0])))
+    assert robot.poll_motion() is True
+
+
+def test_move_raises_an_error_not_yet_joined(fr) -> None:
+    robot = _robot(fr)
+    robot.move(fr.CartesianVelocityMotion(fr.Twist([0.05, 0.0, 0.0])), asynchronous=True)
+    robot.stop()  # libfranka's stop aborts the motion with a ControlException
+    robot.recover_from_errors()
+    with pytest.raises(fr.ControlException):
+        robot.move(fr.CartesianVelocityStopMotion())
+
+
+def test_control_types_and_motion_objects_are_checked(fr) -> None:
+    robot = _robot(fr)
+    motion = fr.CartesianVelocityMotion(fr.Twist([0.05, 0.0, 0.0]))
+    with pytest.raises(TypeError):
+        motion.add_reaction(fr.Reaction(fr.Measure.FORCE_Z > 5.0,
+                                        fr.CartesianMotion(fr.Affine([0.0, 0.0, 0.01]))))
+    robot.move(motion, asynchronous=True)
+    with pytest.raises(fr.InvalidMotionTypeException):
+        robot.move(fr.CartesianMotion(fr.Affine([0.0, 0.0, 0.01]), fr.ReferenceType.Relative))
+    with pytest.raises(fr.MotionReuseException):
+        robot.move(motion)
+
+
+def test_a_reaction_replaces_the_motion_and_calls_back(fr) -> None:
+    robot = _robot(fr)
+    robot.external_force = lambda p: (0.0, 0.0, 10.0 if fr.standin.clock.now() > 0.3 else 0.0)
+    fired = []
+    motion = fr.CartesianVelocityMotion(fr.Twist([0.05, 0.0, 0.0]), duration=fr.Duration(2000))
+    reaction = fr.Reaction((fr.Measure.FORCE_X ** 2 + fr.Measure.FORCE_Z ** 2) ** 0.5 > 5.0,
+                           fr.CartesianVelocityStopMotion())
+    reaction.register_callback(lambda state, rel, abs_: fired.append(rel.to_sec()))
+    motion.add_reaction(reaction)
+    robot.move(motion)
+    assert fired == [pytest.approx(0.301)]
+    t_stop = 0.05 / (0.1 * robot.translation_acceleration_limit.get())
+    assert fr.standin.clock.now() == pytest.approx(0.301 + t_stop + 0.010, abs=2e-3)
+    assert type(robot.moves[-1]).__name__ == "CartesianVelocityStopMotion"
+
+
+def test_a_relative_pose_motion_moves_in_the_flange_frame_under_the_velocity_limit(fr) -> None:
+    robot = _robot(fr, factor=1.0)
+    y0, v_max = _y(robot), robot.translation_velocity_limit.get()
+    rows = _sampled(robot, fr, fr.CartesianMotion(
+        fr.Affine([0.0, 0.1, 0.0]), fr.ReferenceType.Relative,
+        relative_dynamics_factor=fr.RelativeDynamicsFactor(0.05 / v_max, 0.1, 0.1)))
+    # Franka's home flange points down (180 deg about X): flange +Y is base -Y
+    assert _y(robot) - y0 == pytest.approx(-0.1, abs=1e-9)
+    assert rows[:, 2].min() == pytest.approx(-0.05)
