@@ -26,7 +26,9 @@ No worker thread follows the move: :meth:`FrankyArm.is_moving` asks franky
 any arm error becomes a :class:`DeviceError` with libfranka's own message as soon as it happens,
 and a move that ends short ends ``is_moving`` at once. With ``stop_force_N`` a franky reaction
 replaces the motion by a stop motion when the force in the XY plane exceeds it; the reaction's
-callback marks the move, and ``is_moving`` reports it. :meth:`FrankyArm.stop` takes over with a
+callback marks the move (franky runs callbacks later, on another thread, so a move that ended
+short waits up to ``reaction_grace_s`` for it), and ``is_moving`` reports it.
+:meth:`FrankyArm.stop` takes over with a
 :class:`franky.CartesianVelocityStopMotion` (``Robot.stop()`` would abort the motion with a
 ControlException) and waits for it. Rig file::
 
@@ -109,7 +111,8 @@ class FrankyArm:
         now = self._translation()
         return tuple(1000.0 * (a - b) for a, b in zip(now, self._origin))  # type: ignore[return-value]
 
-    def _motion(self, axis: str, speed_mm_s: float, distance_mm: float) -> tuple[Any, threading.Event]:
+    def _motion(self, axis: str, speed_mm_s: float,
+                distance_mm: float) -> tuple[Any, threading.Event]:
         index, sign = AXES[axis]
         linear = [0.0, 0.0, 0.0]
         linear[index] = sign * speed_mm_s / 1000.0

@@ -14,6 +14,19 @@ def _lift(value: Any) -> Measure:
     return value if isinstance(value, Measure) else Measure(lambda env: float(value), repr(value))
 
 
+def _arith(op: Callable[[float, float], float], sym: str,
+           swap: bool = False) -> Callable[[Measure, Any], Measure]:
+    def method(self: Measure, other: Any) -> Measure:
+        return self._op(other, op, sym, swap)
+    return method
+
+
+def _compare(op: Callable[[float, float], bool], sym: str) -> Callable[[Measure, Any], Condition]:
+    def method(self: Measure, other: Any) -> Condition:
+        return self._cmp(other, op, sym)
+    return method
+
+
 class Measure:
     """A value of the robot state; arithmetic gives measures, comparisons give conditions."""
 
@@ -35,23 +48,22 @@ class Measure:
         b = _lift(other)
         return Condition(lambda env: op(self(env), b(env)), f"{self!r} {sym} {b!r}")
 
-    def __add__(self, o: Any) -> Measure: return self._op(o, operator.add, "+")
-    def __radd__(self, o: Any) -> Measure: return self._op(o, operator.add, "+", True)
-    def __sub__(self, o: Any) -> Measure: return self._op(o, operator.sub, "-")
-    def __rsub__(self, o: Any) -> Measure: return self._op(o, operator.sub, "-", True)
-    def __mul__(self, o: Any) -> Measure: return self._op(o, operator.mul, "*")
-    def __rmul__(self, o: Any) -> Measure: return self._op(o, operator.mul, "*", True)
-    def __truediv__(self, o: Any) -> Measure: return self._op(o, operator.truediv, "/")
-    def __rtruediv__(self, o: Any) -> Measure: return self._op(o, operator.truediv, "/", True)
-    def __pow__(self, o: Any) -> Measure: return self._op(o, operator.pow, "^")
-    def __rpow__(self, o: Any) -> Measure: return self._op(o, operator.pow, "^", True)
-    def __neg__(self) -> Measure: return Measure(lambda env: -self(env), f"-({self!r})")
-    def __gt__(self, o: Any) -> Condition: return self._cmp(o, operator.gt, ">")  # type: ignore[override]
-    def __ge__(self, o: Any) -> Condition: return self._cmp(o, operator.ge, ">=")  # type: ignore[override]
-    def __lt__(self, o: Any) -> Condition: return self._cmp(o, operator.lt, "<")  # type: ignore[override]
-    def __le__(self, o: Any) -> Condition: return self._cmp(o, operator.le, "<=")  # type: ignore[override]
+    def __neg__(self) -> Measure:
+        return Measure(lambda env: -self(env), f"-({self!r})")
 
-    # The documented measures, as properties of the class (``Measure.FORCE_X``)
+    __add__, __radd__ = _arith(operator.add, "+"), _arith(operator.add, "+", True)
+    __sub__, __rsub__ = _arith(operator.sub, "-"), _arith(operator.sub, "-", True)
+    __mul__, __rmul__ = _arith(operator.mul, "*"), _arith(operator.mul, "*", True)
+    __truediv__ = _arith(operator.truediv, "/")
+    __rtruediv__ = _arith(operator.truediv, "/", True)
+    __pow__, __rpow__ = _arith(operator.pow, "^"), _arith(operator.pow, "^", True)
+    # Comparisons give conditions, not bools, as franky's do
+    __gt__ = _compare(operator.gt, ">")  # type: ignore[assignment]
+    __ge__ = _compare(operator.ge, ">=")  # type: ignore[assignment]
+    __lt__ = _compare(operator.lt, "<")  # type: ignore[assignment]
+    __le__ = _compare(operator.le, "<=")  # type: ignore[assignment]
+
+    # The documented measures, class attributes as in franky (``Measure.FORCE_X``)
     FORCE_X: Measure
     FORCE_Y: Measure
     FORCE_Z: Measure

@@ -187,7 +187,8 @@ class CartesianMotion(Motion):
             return prof
         peak = min(limits.velocity, math.sqrt(length * limits.acceleration))
         cruise = (length - peak * peak / limits.acceleration) / peak
-        prof.ramp_to(tuple(c / length * peak for c in d), limits.acceleration)  # type: ignore[arg-type]
+        cruise_v = tuple(c / length * peak for c in d)
+        prof.ramp_to(cruise_v, limits.acceleration)  # type: ignore[arg-type]
         prof.hold(cruise)
         prof.ramp_to(ZERO, limits.acceleration)
         return prof

@@ -23,7 +23,8 @@ from softgrip_lab.testing.franky_standin._values import (
 )
 
 TICK_US = 1000  # franky's control rate: 1 kHz
-HOME = Affine((0.307, 0.0, 0.487), (1.0, 0.0, 0.0, 0.0))  # flange pointing down, as at Franka's home
+# Franka's home pose: the flange points down (180 deg about X)
+HOME = Affine((0.307, 0.0, 0.487), (1.0, 0.0, 0.0, 0.0))
 
 
 class VirtualClock:

@@ -56,7 +56,7 @@ class Duration:
 
 
 class RelativeDynamicsFactor:
-    """``franky.RelativeDynamicsFactor``: fractions of the velocity, acceleration and jerk limits."""
+    """``franky.RelativeDynamicsFactor``: fractions of the velocity, acceleration, jerk limits."""
 
     def __init__(self, velocity: float = 1.0, acceleration: float | None = None,
                  jerk: float | None = None) -> None:
@@ -74,7 +74,8 @@ class RelativeDynamicsFactor:
     def __mul__(self, other: RelativeDynamicsFactor) -> RelativeDynamicsFactor:
         """Factors on different layers multiply (docs: Executing Motions)."""
         return RelativeDynamicsFactor(self.velocity * other.velocity,
-                                      self.acceleration * other.acceleration, self.jerk * other.jerk)
+                                      self.acceleration * other.acceleration,
+                                      self.jerk * other.jerk)
 
 
 class DynamicsLimit:
@@ -124,7 +125,8 @@ def quat_rotate(q: tuple[float, float, float, float], v: Vec3) -> Vec3:
 
 
 class Affine:
-    """``franky.Affine(translation, quaternion)``: a pose; ``a * b`` applies ``b`` in ``a``'s frame."""
+    """``franky.Affine(translation, quaternion)``: a pose; ``a * b`` applies ``b`` in ``a``'s
+    frame."""
 
     def __init__(self, translation: Sequence[float] = (0.0, 0.0, 0.0),
                  quaternion: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> None:
