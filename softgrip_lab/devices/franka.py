@@ -28,9 +28,8 @@ and a move that ends short ends ``is_moving`` at once. With ``stop_force_N`` a f
 replaces the motion by a stop motion when the force in the XY plane exceeds it; the reaction's
 callback marks the move (franky runs callbacks later, on another thread, so a move that ended
 short waits up to ``reaction_grace_s`` for it), and ``is_moving`` reports it.
-:meth:`FrankyArm.stop` takes over with a
-:class:`franky.CartesianVelocityStopMotion` (``Robot.stop()`` would abort the motion with a
-ControlException) and waits for it. Rig file::
+:meth:`FrankyArm.stop` takes over with a :class:`franky.CartesianVelocityStopMotion`
+(``Robot.stop()`` would abort the motion with a ControlException) and waits for it. Rig file::
 
     arm: {driver: franky, host: 172.16.0.2, dynamics_factor: 0.1, stop_force_N: 20}
 """

@@ -146,13 +146,20 @@ def test_a_reaction_whose_callback_comes_late_is_still_reported(franky) -> None:
     arm = _arm(stop_force_N=20, reaction_grace_s=60.0)
     franky.standin.robots[-1].external_force = _resisting_after(franky, 40.0, 25.0)
     arm.start_move("-Y", 50.0, 120.0)
-    late = threading.Timer(0.05, franky.standin.deliver_callbacks)
-    late.start()
+    done = threading.Event()
+
+    def executor() -> None:  # like franky's callback thread, at its own pace
+        while not done.wait(0.01):
+            franky.standin.deliver_callbacks()
+
+    thread = threading.Thread(target=executor)
+    thread.start()
     try:
         with pytest.raises(DeviceError, match="force-limit reaction"):
             _run(arm, franky)
     finally:
-        late.join()
+        done.set()
+        thread.join()
 
 
 def test_a_reaction_whose_callback_never_comes_is_an_unexpected_stop(franky) -> None:
