@@ -127,3 +127,14 @@ def test_a_relative_pose_motion_moves_in_the_flange_frame_under_the_velocity_lim
     # Franka's home flange points down (180 deg about X): flange +Y is base -Y
     assert _y(robot) - y0 == pytest.approx(-0.1, abs=1e-9)
     assert rows[:, 2].min() == pytest.approx(-0.05)
+
+
+def test_motion_callbacks_see_every_step_and_the_commanded_twist(fr) -> None:
+    robot = _robot(fr)
+    steps = []
+    motion = fr.CartesianVelocityMotion(fr.Twist([0.0, -0.05, 0.0]), duration=fr.Duration(2400))
+    motion.register_callback(lambda state, dt, rel, abs_, signal: steps.append(
+        signal.O_dP_EE[1] * dt.to_sec()))
+    robot.move(motion)
+    # franky 2.0.0 on franky-sim: -120.00 mm in 2488-2492 steps (bench/franky_sim_check.py)
+    assert sum(steps) * 1e3 == pytest.approx(-120.0, abs=0.05) and 2480 <= len(steps) <= 2495

@@ -10,7 +10,8 @@ What it models, on a virtual clock that only moves when a test advances it or a 
   again"), then holds zero for 50 ms and ends. Without a duration it stops after 1 s.
 * ``CartesianVelocityStopMotion`` ramps down and ends; ``CartesianMotion`` goes to a pose,
   relative targets in the end-effector frame, under velocity and acceleration limits times the
-  product of the robot's, the motion's and the waypoint's ``relative_dynamics_factor``.
+  product of the robot's and the motion's ``relative_dynamics_factor``. The limits are an FR3's
+  (1.7 m/s, 13 m/s^2). Motion callbacks get the commanded twist as ``signal.O_dP_EE``.
 * ``Robot.move(motion, asynchronous=True)`` returns at once; a new motion of the same control
   type takes over a running one, another type raises ``InvalidMotionTypeException``; a motion
   object runs once (``MotionReuseException``).
