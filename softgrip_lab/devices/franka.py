@@ -8,7 +8,9 @@ motions with a duration first appear in 1.0.0, hence the pin ``franky-control>=1
 A pull is one :class:`franky.CartesianVelocityMotion` whose ``duration`` is distance / speed.
 franky holds a velocity motion's twist only for its duration (default 1 s: "After 1000ms, stop
 the robot again", guide "Trajectory Control"); from 1.0.0 to 2.0.0 the hold ends ``duration``
-after the start and the stop ramp mirrors the start ramp, so the arm covers speed x duration.
+after the start and the stop ramp mirrors the start ramp, so the arm covers speed x duration
+(franky 2.0.0 on franky-sim commands 120.00 mm for 120 mm at 50 mm/s; the simulated arm tracks
+it to 112.2 mm, which the rig would flag as an unexpected stop: ``bench/franky_sim_check.py``).
 Why this rather than a relative :class:`franky.CartesianMotion` under a velocity limit:
 
 * the pull speed is the experiment's variable; a twist commands it in m/s whatever the
