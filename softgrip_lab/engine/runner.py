@@ -16,7 +16,7 @@ from softgrip_lab.data.reader import read_csv_tolerant
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
 from softgrip_lab.data.writer import FinalStatus, RunWriter, make_run_dir
-from softgrip_lab.engine.design_gate import design_problems
+from softgrip_lab.engine.design_gate import preflight
 from softgrip_lab.engine.execute import ProtocolRecipe, TrialJob
 from softgrip_lab.engine.interrupts import checkpoint, deferred_signals
 from softgrip_lab.engine.operator import require_operator
@@ -24,8 +24,7 @@ from softgrip_lab.engine.pool import Executor, InlineExecutor, ProcessExecutor
 from softgrip_lab.engine.rig import close_open_rigs
 from softgrip_lab.engine.rigfile import RigFile, load_rig, rig_summary
 from softgrip_lab.engine.trial import Operator, TrialOutcome, finger_settings
-from softgrip_lab.engine.vary import check_variation
-from softgrip_lab.errors import ConfigError, RunInterrupted, ValidationFailed, VentFailed
+from softgrip_lab.errors import ConfigError, RunInterrupted, VentFailed
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
 
 
@@ -203,7 +202,7 @@ def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | 
                              opts.observer)
     executor.start()  # worker processes come up while the checks run
     try:
-        warnings = _check_run(loaded, rig, rig_path)
+        warnings = preflight(loaded, rig, rig_path)
         checkpoint("checks")
     except BaseException:
         executor.close()
@@ -215,15 +214,6 @@ def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | 
                            record_video=opts.record_video)
 
     return start_and_drive(executor, open_run, loaded, None)
-
-
-def _check_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[str]:
-    """Check the protocol against the rig before anything is written; the warnings."""
-    errors, warnings = design_problems(loaded, rig, rig_path)
-    if errors:
-        raise ValidationFailed(errors)
-    check_variation(rig, loaded)
-    return warnings
 
 
 def _create_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | None,
