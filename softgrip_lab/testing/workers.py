@@ -1,6 +1,7 @@
 """A machine that loses its worker processes: the executor and resume tests' stand-in.
 
-:data:`LONG_AND_SHORT` is a sweep whose trial 1 is long and the others short; run with two
+:data:`LONG_AND_SHORT` is a sweep whose trial 1 is long (17,000 ticks: still running when
+trial 0's result is back, with a margin of hundreds of milliseconds) and the others short; run with two
 workers and :class:`KillEveryWorker` as the observer, trial 1 dies with its worker (a trial
 lost to the infrastructure) while the others complete.
 """
@@ -17,7 +18,7 @@ LONG_AND_SHORT = """
 name: long_and_short
 parameters: {hold_s: 1}
 sweep:
-  grid: {hold_s: [1, 300, 1, 1]}
+  grid: {hold_s: [1, 1700, 1, 1]}
 steps:
   - {kind: wait, id: hold, duration_s: "${hold_s}"}
 measures:
