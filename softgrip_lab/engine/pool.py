@@ -9,14 +9,10 @@ does (vented, ``trial_end``) on SIGTERM, which the kernel also sends when the ru
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import multiprocessing as mp
 import os
-import signal
 import sys
 import threading
-import weakref
 from collections.abc import Iterable, Iterator
 from multiprocessing.connection import Connection, wait
 from multiprocessing.process import BaseProcess
@@ -25,9 +21,7 @@ from typing import Any, Protocol
 from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.devices.registry import drivers
 from softgrip_lab.engine.execute import TrialJob, TrialResult, execute_trial, lost_trial
-from softgrip_lab.engine.interrupts import interrupted
-from softgrip_lab.engine.rig import close_open_rigs
-from softgrip_lab.errors import RunInterrupted
+from softgrip_lab.engine.worker import PARENT_ENDS, worker_main
 
 #: A worker that dies before it starts a trial (it never made the trial's folder) hands the
 #: trial to a fresh worker, up to this many times.
@@ -52,96 +46,14 @@ class Executor(Protocol):
         ...
 
 
-#: A worker idle for this long checks that its parent is still alive (where the parent-death
-#: signal is not available; on Linux the kernel tells it at once).
-_PARENT_POLL_S = 1.0
-
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
-
-_PARENT_ENDS: weakref.WeakSet[Connection] = weakref.WeakSet()
-"""This process's ends of its workers' pipes: a forked worker closes its copies, so that its
-pipe reports EOF when the parent dies."""
-
-
-def _worker_main(conn: Connection, parent: int | None) -> None:
-    """A worker process: run the jobs sent over ``conn`` until told to stop (None), its parent
-    dies, or SIGTERM (the parent's stop, or the parent's death) ends it after the trial vented."""
-    for end in list(_PARENT_ENDS):  # a fork's copies of the parent's ends
-        end.close()
-    # Ctrl-C (and a closed terminal) reach the whole process group: the parent alone decides.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGHUP, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _stop_worker)
-    try:
-        _serve(conn, _die_with_parent(parent))
-    except RunInterrupted:  # the trial vented and wrote its trial_end on the way out
-        close_open_rigs()
-
-
-def _stop_worker(signum: int, frame: Any) -> None:
-    """SIGTERM in a worker: end the trial the way an interrupt does (vent, trial_end), exit."""
-    raise interrupted(signum)
-
-
-def _die_with_parent(parent: int | None) -> int:
-    """Ask the kernel for SIGTERM when the parent dies (Linux); the parent's pid."""
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
-    if parent is None:  # started by a fork server: that is the parent, and must die with ours
-        _release_fork_server()
-        return os.getppid()
-    if os.getppid() != parent:  # the parent died before the request above
-        raise RunInterrupted("the parent process is gone")
-    return parent
-
-
-def _release_fork_server() -> None:
-    """Close this worker's copy of the fork server's "client alive" pipe end: while a worker
-    holds it, the server outlives the run, and so (its children) do the workers."""
-    from multiprocessing import forkserver
-
-    server = forkserver._forkserver  # type: ignore[attr-defined]
-    fd = getattr(server, "_forkserver_alive_fd", None)
-    if fd is not None:
-        with contextlib.suppress(OSError):
-            os.close(fd)
-        server._forkserver_alive_fd = None
-
-
-def _serve(conn: Connection, parent: int) -> None:
-    """Receive jobs and send back results while the parent lives."""
-    while True:
-        while not conn.poll(_PARENT_POLL_S):
-            if os.getppid() != parent:
-                return
-        try:
-            job = conn.recv()
-        except (EOFError, OSError):  # the parent is gone
-            return
-        if job is None:
-            return
-        try:
-            result = execute_trial(job)
-        except Exception as exc:  # noqa: BLE001 - a bug in one trial must not end the sweep
-            close_open_rigs()  # a trial that raised before its own cleanup: vent it here
-            # a full disk or a lack of memory is the machine's fault, not the trial's
-            result = lost_trial(job, f"worker error: {type(exc).__name__}: {exc}",
-                                infra=isinstance(exc, (OSError, MemoryError)))
-        try:
-            conn.send(result)
-        except OSError:  # the parent is gone (a broken pipe): nobody to tell
-            return
-
-
 class _Worker:
     """One worker process with its pipe and the job it is running."""
 
     def __init__(self, ctx: Any) -> None:
         self.conn, child = ctx.Pipe()
-        _PARENT_ENDS.add(self.conn)
+        PARENT_ENDS.add(self.conn)
         parent = os.getpid() if ctx.get_start_method() == "fork" else None
-        self.process: BaseProcess = ctx.Process(target=_worker_main, args=(child, parent),
+        self.process: BaseProcess = ctx.Process(target=worker_main, args=(child, parent),
                                                 daemon=True)
         self.process.start()
         child.close()
@@ -183,7 +95,7 @@ def _context() -> Any:
         if threading.active_count() == 1:
             return mp.get_context("fork")
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["softgrip_lab.engine.execute", "softgrip_lab.devices.builtin"])
+        ctx.set_forkserver_preload(["softgrip_lab.engine.worker", "softgrip_lab.devices.builtin"])
         return ctx
     return mp.get_context("spawn")
 
