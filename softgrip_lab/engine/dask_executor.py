@@ -14,7 +14,13 @@ import signal
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-from softgrip_lab.engine.execute import TrialJob, TrialResult, execute_trial, lost_trial
+from softgrip_lab.engine.execute import (
+    TrialJob,
+    TrialResult,
+    execute_trial,
+    infrastructure_error,
+    lost_trial,
+)
 from softgrip_lab.errors import ConfigError
 
 #: Trials submitted ahead of the finished ones per worker: enough to keep workers busy without
@@ -119,4 +125,5 @@ class DaskExecutor:
         try:
             return future.result()
         except Exception as exc:  # noqa: BLE001 - KilledWorker, a worker's exception, ...
-            return lost_trial(job, f"dask task failed: {type(exc).__name__}: {exc}")
+            return lost_trial(job, f"dask task failed: {type(exc).__name__}: {exc}",
+                              infra=infrastructure_error(exc))

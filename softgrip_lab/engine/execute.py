@@ -127,6 +127,17 @@ def is_infrastructure(reason: object) -> bool:
     return isinstance(reason, str) and reason.startswith(INFRA_PREFIX)
 
 
+#: Errors of the machine or the cluster, not of the trial (by name: Dask's are optional).
+_INFRA_ERRORS = frozenset({"KilledWorker", "CommClosedError", "CancelledError",
+                           "FutureCancelledError"})
+
+
+def infrastructure_error(exc: BaseException) -> bool:
+    """True for an error that says nothing about the trial: a full disk, no memory, a lost
+    Dask worker or connection."""
+    return isinstance(exc, (OSError, MemoryError)) or type(exc).__name__ in _INFRA_ERRORS
+
+
 def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:
     """The result of a trial whose worker died or raised: failed, no measures. ``infra``: the
     infrastructure lost it (the reason says so, and ``--retry-failed`` may redo it)."""

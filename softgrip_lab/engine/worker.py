@@ -17,7 +17,7 @@ import weakref
 from multiprocessing.connection import Connection
 from typing import Any
 
-from softgrip_lab.engine.execute import execute_trial, lost_trial
+from softgrip_lab.engine.execute import execute_trial, infrastructure_error, lost_trial
 from softgrip_lab.engine.interrupts import interrupted
 from softgrip_lab.engine.rig import close_open_rigs
 from softgrip_lab.errors import RunInterrupted
@@ -95,9 +95,8 @@ def _serve(conn: Connection, parent: int) -> None:
             result = execute_trial(job)
         except Exception as exc:  # noqa: BLE001 - a bug in one trial must not end the sweep
             close_open_rigs()  # a trial that raised before its own cleanup: vent it here
-            # a full disk or a lack of memory is the machine's fault, not the trial's
             result = lost_trial(job, f"worker error: {type(exc).__name__}: {exc}",
-                                infra=isinstance(exc, (OSError, MemoryError)))
+                                infra=infrastructure_error(exc))
         try:
             conn.send(result)
         except OSError:  # the parent is gone (a broken pipe): nobody to tell

@@ -239,3 +239,34 @@ def test_ctrl_c_with_workers_ends_every_trial_without_a_traceback(tmp_path) -> N
         assert end["event"] == "trial_end", trial
     end = json.loads((out / "trials" / "001" / "events.jsonl").read_text().splitlines()[-1])
     assert end["status"] == "aborted" and "interrupted" in end["reason"]
+
+
+class BlockTrialOne:
+    """An observer that puts a file where trial 1's folder goes, as a full or broken disk
+    would refuse it: the worker's OSError is the machine's fault, not the trial's."""
+
+    def trial_started(self, tp) -> None:
+        """Block trial 1's folder before its job is handed out."""
+        if tp.index == 1:
+            (self.run_dir / "trials").mkdir(exist_ok=True)
+            (self.run_dir / "trials" / "001").write_text("in the way")
+
+    def step_started(self, tp, label: str, t_s: float) -> None:
+        """Not reported by workers."""
+
+    def trial_finished(self, tp, outcome, done: int) -> None:
+        """Nothing."""
+
+
+def test_a_worker_s_os_error_is_an_infrastructure_failure_a_bug_is_not(tmp_path) -> None:
+    from softgrip_lab.engine.execute import infrastructure_error, is_infrastructure
+
+    observer = BlockTrialOne()
+    observer.run_dir = tmp_path / "run"
+    run = run_loaded(load_protocol_text(SWEEP), RigFile(), "<built-in sim>", tmp_path / "run",
+                     options=RunOptions(workers=2, observer=observer))
+    reasons = dict(zip(run.summary["trial"], run.summary["reason"].fillna("")))
+    assert reasons[1].startswith("infrastructure failure: worker error: FileExistsError")
+    assert is_infrastructure(reasons[1]) and not any(is_infrastructure(reasons[i]) for i in (0, 2))
+    assert infrastructure_error(OSError(28, "No space left on device"))
+    assert not infrastructure_error(ValueError("a bug in a measure"))
