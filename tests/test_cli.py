@@ -626,8 +626,12 @@ def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, run_sg
     shutil.copytree(out, copy)
     proc = run_sglab("report", copy, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    rows = read_csv(copy / "summary.csv")
-    assert rows and rows[0]["trial"] == "0" and rows[0]["status"] == "aborted", rows
+    # the report shows it aborted, but leaves it out of summary.csv: --resume redoes it
+    from softgrip_lab.report.view import load_view
+
+    rows = load_view(copy).summary
+    assert rows["trial"].iloc[0] == 0 and rows["status"].iloc[0] == "aborted", rows
+    assert "0" not in [r["trial"] for r in read_csv(copy / "summary.csv")]
 
 
 def test_realtime_prompt_keeps_run_dir_last_on_stdout(tmp_path, run_sglab, realtime_rig):
