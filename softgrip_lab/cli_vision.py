@@ -1,4 +1,8 @@
-"""``sglab vision``: bending from a recorded video, and an annotated snapshot of a live camera."""
+"""``sglab vision``: bending from a recorded video, and an annotated snapshot of a live camera.
+
+OpenCV (the ``[lab]`` extra) is imported only when a command runs, so that without it the
+command says how to install it instead of failing on an import.
+"""
 
 from __future__ import annotations
 
@@ -6,18 +10,31 @@ import csv
 import math
 from collections.abc import Iterator
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 
 from softgrip_lab.devices.interfaces import FINGERS
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.errors import ConfigError, DeviceError
-from softgrip_lab.vision.bending import FrameMeasurement, measure_frame
 from softgrip_lab.vision.config import VisionSettings
-from softgrip_lab.vision.overlay import draw_overlay
+
+if TYPE_CHECKING:
+    import cv2
+
+    from softgrip_lab.vision.bending import FrameMeasurement
 
 VIDEO_SUFFIXES = (".avi", ".mp4", ".mkv", ".mov")
+
+
+def opencv() -> ModuleType:
+    """The cv2 module; ConfigError with the install hint when OpenCV is not installed."""
+    try:
+        import cv2
+    except ImportError as exc:
+        raise ConfigError("sglab vision needs OpenCV: pip install 'softgrip-lab[lab]'") from exc
+    return cv2
 
 
 def vision_settings(rig: RigFile) -> VisionSettings:
@@ -28,6 +45,7 @@ def vision_settings(rig: RigFile) -> VisionSettings:
 
 def frames(video: Path) -> Iterator[np.ndarray]:
     """Every frame of a video file or image sequence, in order."""
+    cv2 = opencv()
     api = cv2.CAP_IMAGES if "%" in video.name else cv2.CAP_ANY
     cap = cv2.VideoCapture(str(video), api)
     if not cap.isOpened():
@@ -46,6 +64,7 @@ class OverlaySink:
     """Annotated frames into a video file (by suffix) or numbered PNGs in a folder."""
 
     def __init__(self, out: Path, fps: float) -> None:
+        self._cv2 = opencv()
         self.out, self.fps = out, fps
         self._writer: cv2.VideoWriter | None = None
         if out.suffix.lower() not in VIDEO_SUFFIXES:
@@ -53,6 +72,7 @@ class OverlaySink:
 
     def write(self, index: int, frame: np.ndarray) -> None:
         """Add one annotated frame."""
+        cv2 = self._cv2
         if self.out.suffix.lower() not in VIDEO_SUFFIXES:
             cv2.imwrite(str(self.out / f"frame_{index:05d}.png"), frame)
             return
@@ -80,6 +100,10 @@ def _row(index: int, t_s: float, m: FrameMeasurement) -> list[object]:
 def measure_video(video: Path, rig: RigFile, out_csv: Path | None, overlay: Path | None,
                   fps: float) -> tuple[int, dict[str, int]]:
     """Measure every frame; write the CSV (and the overlay). Returns (frames, misses per finger)."""
+    opencv()  # before any file is opened
+    from softgrip_lab.vision.bending import measure_frame
+    from softgrip_lab.vision.overlay import draw_overlay
+
     settings = vision_settings(rig)
     sink = OverlaySink(overlay, fps) if overlay is not None else None
     misses = dict.fromkeys(FINGERS, 0)
@@ -112,6 +136,9 @@ def snapshot(rig: RigFile, out: Path) -> FrameMeasurement:
     """One annotated frame of the rig's live camera, written to ``out``."""
     from softgrip_lab.engine.clock import RealTimeClock
     from softgrip_lab.engine.rig import RigEnv, _make, scene_of  # the same assembly as a run
+
+    cv2 = opencv()
+    from softgrip_lab.vision.overlay import draw_overlay
 
     if rig.devices.bending.driver != "camera":
         raise ConfigError("vision snapshot: the rig's bending sensor is not a camera "

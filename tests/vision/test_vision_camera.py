@@ -204,3 +204,26 @@ def test_a_rig_file_selects_the_camera_with_its_settings(sequence: str) -> None:
     missing = text.replace(sequence, "/nonexistent/frame_%04d.png")
     with pytest.raises(DeviceError, match="image sequence /nonexistent/frame_%04d.png: cannot"):
         build_rig(load_rig_text(missing, "cam.yaml"), None, seed=0)
+
+
+def test_vision_measure_without_opencv_gives_the_install_hint(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    from click.testing import CliRunner
+
+    from softgrip_lab.cli import cli
+
+    monkeypatch.setitem(sys.modules, "cv2", None)  # ``import cv2`` now raises ImportError
+    for name in [m for m in sys.modules if m == "softgrip_lab.cli_vision"
+                 or m.startswith(("softgrip_lab.vision.markers", "softgrip_lab.vision.overlay",
+                                  "softgrip_lab.vision.bending"))]:
+        monkeypatch.delitem(sys.modules, name)
+    video = tmp_path / "fingers.avi"
+    video.write_bytes(b"")
+    result = CliRunner().invoke(cli, ["vision", "measure", str(video)])
+    assert isinstance(result.exception, SystemExit), result.exception
+    assert result.exit_code == 2
+    assert "OpenCV" in result.stderr and "pip install 'softgrip-lab[lab]'" in result.stderr
+    assert "Traceback" not in result.output and "ModuleNotFoundError" not in result.output
+    assert not (tmp_path / "fingers.csv").exists()
