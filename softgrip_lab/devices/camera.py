@@ -186,7 +186,10 @@ class CameraBending:
                  clock: Clock = time.monotonic) -> None:
         self.camera, self.vision = camera, vision or VisionSettings()
         self._clock = clock
+        t0 = time.monotonic()
         cap, src = open_capture(camera)
+        self.open_s = time.monotonic() - t0
+        """How long opening the source took (s)."""
         pace = src.kind != "device" and camera.realtime
         self._grabber = FrameGrabber(cap, src, 1.0 / camera.fps if pace else 0.0, clock)
         self._lock = threading.Lock()
@@ -197,6 +200,12 @@ class CameraBending:
     def eof(self) -> bool:
         """True once a file or image sequence has ended."""
         return self._grabber.eof
+
+    @property
+    def first_frame_timeout_s(self) -> float:
+        """How long a first frame may take: ``max_age_s`` plus the time the source took to open
+        (a device slow to open is slow to stream too)."""
+        return self.camera.max_age_s + self.open_s
 
     @property
     def last_error(self) -> str | None:
@@ -251,8 +260,9 @@ class CameraBending:
         self._grabber.wait_for(lambda: self._grabber.newest() is not None, timeout_s)
         newest = self._grabber.newest()
         if newest is None:
-            why = self._grabber.last_error or f"no frame within {timeout_s:g} s"
-            raise DeviceError(f"{self._grabber.source.label}: {why}")
+            why = self._grabber.last_error or f"{self._grabber.source.label}: no frame within " \
+                f"{timeout_s:.3g} s"
+            raise DeviceError(why)
         frame, _, index = newest
         return frame.copy(), self._measure(frame, index)
 

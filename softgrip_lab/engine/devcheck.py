@@ -25,11 +25,24 @@ class DeviceCheck:
     latency_ms: float
 
 
+def _bending(device: Any) -> str:
+    """Each finger's bending; a camera's from its first frame, waited for (DeviceError if none
+    comes within ``max_age_s`` plus the open time), never "ok" before a frame was seen."""
+    snapshot = getattr(device, "snapshot", None)
+    if snapshot is None:
+        values, reasons = device.read_bending(), {}
+    else:
+        _, m = snapshot(float(getattr(device, "first_frame_timeout_s", 0.0)))
+        values, reasons = m.bending(), m.reasons()
+    return ", ".join(f"{f} {f'{v:.1f} deg' if v is not None else '-'}"
+                     + (f" ({reasons[f]})" if v is None and reasons.get(f) else "")
+                     for f, v in values.items())
+
+
 def _probe(role: str, device: Any) -> str:
     """One read (or, for the valves, a vent) and a short description of the answer."""
     if role == "bending":
-        values = device.read_bending()
-        return ", ".join(f"{f} {'-' if v is None else f'{v:.1f} deg'}" for f, v in values.items())
+        return _bending(device)
     if role == "valves":
         device.vent()
         return "vented"
