@@ -28,6 +28,11 @@ from softgrip_lab.sim import faults as sim_faults
 from softgrip_lab.sim.world import SimWorld
 
 COUNTS = 1_000_000.0  # counts per N and per N m of the emulated Net F/T
+# The emulated board is a thread of this process: its reply waits for the same CPUs and GIL
+# as the driver, so a busy host delays it (D round trip on 2 cores at a load of 5: p99 17-40 ms,
+# max 28-80 ms; bench/hil_reply_time.py), which a real board's firmware never does. The
+# driver's 50 ms default stays for real hardware; the bench gives each try this much.
+REPLY_TIMEOUT_MS = 500
 _NO_LOAD = (0.0,) * 6
 
 
@@ -123,7 +128,8 @@ class HilBench:
         host, port = self.ft.address
         devices: dict[str, Any] = {
             "bending": {"driver": "sim"},
-            "valves": {"driver": "board", "port": self.board.url, "watchdog_ms": self.watchdog_ms},
+            "valves": {"driver": "board", "port": self.board.url, "watchdog_ms": self.watchdog_ms,
+                       "timeout_ms": REPLY_TIMEOUT_MS},
             "loadcell": {"driver": "netft_udp", "host": host, "port": port,
                          "counts_per_force": COUNTS, "counts_per_torque": COUNTS,
                          "max_age_s": 0.25, "range_N": list(GAMMA_RANGE[:3]),

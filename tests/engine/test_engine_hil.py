@@ -51,14 +51,29 @@ def test_light_touch_on_real_drivers_matches_pure_simulation(bench, tmp_path) ->
     assert bench.ft.commands  # the driver really spoke RDT to the emulated Net F/T
 
 
+class CablePuller:
+    """A world hook: once the trial's simulated time reaches ``at_s``, pull the board's cable
+    (trial time, not wall time: the machine's load cannot move it)."""
+
+    def __init__(self, bench: HilBench, at_s: float) -> None:
+        self.bench, self.at_s, self.stop = bench, at_s, threading.Event()
+
+    def __call__(self, world) -> None:
+        threading.Thread(target=self._watch, args=(world,), daemon=True).start()
+
+    def _watch(self, world) -> None:
+        while world.t_s < self.at_s:
+            if self.stop.wait(0.005):
+                return
+        self.bench.board.disconnect()
+
+
 def test_a_dead_serial_link_aborts_vents_and_keeps_the_data(bench, tmp_path) -> None:
     text = ("name: long_hold\nobject: {radius_mm: 20, x_mm: 0, y_mm: 150}\nsteps:\n"
             "  - kind: ramp\n    finger: F1\n    slope_deg_s: 8\n"
             "  - kind: wait\n    duration_s: 30\n")
-    killer = threading.Timer(2.0, bench.board.disconnect)
-    # pull the cable 2 s into the trial (rig setup time varies with the machine's load)
-    WORLD_HOOKS.append(lambda world: killer.start())
-    t0 = time.monotonic()
+    hook = CablePuller(bench, at_s=2.0)
+    WORLD_HOOKS.append(hook)
     run_dir = tmp_path / "run"
     # the host cannot confirm a vent over a dead link: the run stops loudly, the board's
     # firmware watchdog vents the fingers
@@ -66,10 +81,9 @@ def test_a_dead_serial_link_aborts_vents_and_keeps_the_data(bench, tmp_path) -> 
         with pytest.raises(VentFailed, match="watchdog vents within 300 ms"):
             run_loaded(load_protocol_text(text), bench.rig(SIM), "hil", run_dir, seed=0)
     finally:
-        WORLD_HOOKS.pop()
-    killer.join()
-    assert time.monotonic() - t0 < 10  # stopped at once, not waited out
-    deadline = time.monotonic() + 3.0  # the firmware watchdog vents 300 ms after the last command
+        WORLD_HOOKS.remove(hook)
+        hook.stop.set()
+    deadline = time.monotonic() + 30.0  # a poll, not a timing: the watchdog acts within 300 ms
     while any(bench.board.duties().values()) and time.monotonic() < deadline:
         time.sleep(0.02)
     assert all(d == 0.0 for d in bench.board.duties().values())
@@ -80,4 +94,5 @@ def test_a_dead_serial_link_aborts_vents_and_keeps_the_data(bench, tmp_path) -> 
     assert end["event"] == "trial_end" and end["status"] == "aborted"
     assert "link lost" in end["reason"]
     samples = pd.read_csv(run_dir / "trials" / "000" / "samples.csv")
-    assert samples["t_s"].iloc[-1] >= 1.5 and (samples["F1_duty_pct"] > 20).any()
+    assert samples["t_s"].iloc[-1] >= 1.9 and (samples["F1_duty_pct"] > 20).any()
+    assert end["t_s"] < 10  # stopped at the dead link, not after the 30 s wait
