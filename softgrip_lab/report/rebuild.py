@@ -10,10 +10,10 @@ memory. Unchanged text is not rewritten (the file, and anyone holding it open, k
 
 from __future__ import annotations
 
+import csv
+import io
 from pathlib import Path
 from typing import Any
-
-import pandas as pd
 
 from softgrip_lab.data.atomic import write_text_atomic
 from softgrip_lab.data.measures import evaluate_measures, run_d_bias
@@ -35,31 +35,40 @@ def _trial_outcome(events: list[dict[str, Any]]) -> tuple[dict[str, Any], str, s
     return start, str(end.get("status")), str(end.get("reason") or "")
 
 
-def _recorded(summary: pd.DataFrame) -> set[int]:
-    """The trials summary.csv has a row for (what resume counts as done)."""
-    if summary.empty or "trial" not in summary:
-        return set()
-    return set(pd.to_numeric(summary["trial"], errors="coerce").dropna().astype(int))
+def _recorded(run_dir: Path) -> dict[int, dict[str, str]]:
+    """summary.csv's rows by trial, as text (what resume counts as done; a line a kill cut
+    short is no row)."""
+    path = Path(run_dir) / "summary.csv"
+    text = path.read_text(encoding="utf-8") if path.is_file() else ""
+    text = text[: text.rfind("\n") + 1]
+    rows = csv.DictReader(io.StringIO(text, newline=""))
+    return {int(r["trial"]): r for r in rows if str(r.get("trial", "")).isdigit()}
 
 
-def _rows_to_rebuild(run: RunData) -> tuple[list[int] | None, str | None]:
+def _rows_to_rebuild(run: RunData, recorded: dict[int, dict[str, str]]
+                     ) -> tuple[list[int] | None, str | None]:
     """The trials whose rows the report may rewrite, or None and why summary.csv stays as is."""
     status = run.manifest.get("status")
     if status not in _ENDED:
         return None, (f"the run has not ended (manifest status {status!r}: still running, or "
                       "killed): summary.csv is left as the run wrote it, for --resume; trials "
                       "missing from it are rebuilt from their events in this report only")
-    recorded = _recorded(run.summary)
     if status == "completed" and not recorded:  # a finished run's lost table: every trial ended
         return list(run.trial_indexes), None
-    return [i for i in run.trial_indexes if i in recorded], None
+    return sorted(recorded), None
 
 
-def _row(run: RunData, loaded: LoadedProtocol, index: int, varied: list[str]
-         ) -> tuple[dict[str, Any], str, str]:
-    """One trial's summary row recomputed from its samples and events; its status and reason."""
-    events = run.events(index)
+def _row(run: RunData, loaded: LoadedProtocol, index: int, varied: list[str],
+         recorded: dict[str, str] | None) -> tuple[dict[str, Any], str, str]:
+    """One trial's summary row recomputed from its samples and events, and its status and
+    reason; the recorded row of a trial that never ended (its worker died) or has no folder is
+    kept as it is."""
+    on_disk = index in run.trial_indexes
+    events = run.events(index) if on_disk else []
     start, status, reason = _trial_outcome(events)
+    ended = any(e.get("event") == "trial_end" for e in events)
+    if recorded is not None and (not on_disk or not ended and recorded["status"] != "completed"):
+        return dict(recorded), recorded["status"], recorded.get("reason") or ""
     values = dict(start.get("values") or {})
     protocol = loaded.resolve(values)
     measures = evaluate_measures(protocol.measures, run.samples(index), events,
@@ -76,7 +85,8 @@ def rebuild_reports(run_dir: Path) -> list[str]:
     """Recompute the measures of an ended run's recorded trials into summary.csv (see the module
     docstring for when it is left alone); returns notes on what is missing."""
     run = load_run(run_dir)
-    indexes, why = _rows_to_rebuild(run)
+    recorded = _recorded(Path(run_dir))
+    indexes, why = _rows_to_rebuild(run, recorded)
     if indexes is None:
         return [str(why)]
     if run.protocol_text is None:
@@ -86,7 +96,7 @@ def rebuild_reports(run_dir: Path) -> list[str]:
     varied = list(run.manifest.get("varied", loaded.varied_names))
     rows, notes = [], []
     for index in indexes:
-        row, status, reason = _row(run, loaded, index, varied)
+        row, status, reason = _row(run, loaded, index, varied, recorded.get(index))
         rows.append(row)
         if status == "aborted":
             notes.append(f"trial {index}: {reason}")

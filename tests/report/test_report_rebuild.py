@@ -1,0 +1,101 @@
+"""``sglab report`` and summary.csv: it rewrites an ended run's rows from the trials' data, but
+never adds a trial the run did not record, never rewrites a running run's table, and keeps the
+recorded row of a trial that never ended (its worker died)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.report.rebuild import rebuild_reports
+
+SWEEP = """\
+name: rebuild
+parameters: {mu: 0}
+sweep:
+  grid: {mu: [0, 3]}
+object: {radius_mm: 20, x_mm: 0, y_mm: 150}
+steps:
+  - {kind: ramp, finger: F1, slope_deg_s: 20}
+  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
+  - {kind: wait, id: hold, duration_s: 2}
+measures:
+  grip_N: {signal: F_N, reduce: mean, from: {step: hold}}
+"""
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("rebuild") / "run"
+    run_loaded(load_protocol_text(SWEEP, "rebuild.yaml"), RigFile(), "<built-in sim>", out)
+    return out
+
+
+@pytest.fixture
+def copy(finished, tmp_path) -> Path:
+    out = tmp_path / "copy"
+    shutil.copytree(finished, out)
+    return out
+
+
+def _set_status(run: Path, status: str) -> None:
+    manifest = json.loads((run / "manifest.json").read_text())
+    manifest["status"] = status
+    (run / "manifest.json").write_text(json.dumps(manifest))
+
+
+def _drop_trial_end(run: Path, index: int) -> None:
+    events = run / "trials" / f"{index:03d}" / "events.jsonl"
+    kept = [ln for ln in events.read_text().splitlines(keepends=True) if '"trial_end"' not in ln]
+    events.write_text("".join(kept))
+
+
+def _lines(run: Path) -> list[str]:
+    return (run / "summary.csv").read_text().splitlines()
+
+
+def test_an_ended_run_missing_a_row_gets_no_row_for_it(copy) -> None:
+    _set_status(copy, "aborted")
+    lines = _lines(copy)
+    (copy / "summary.csv").write_text("\n".join(lines[:2]) + "\n")  # trial 1 was never recorded
+    notes = rebuild_reports(copy)
+    assert _lines(copy) == lines[:2]
+    assert any("1 of 2 trials are in summary.csv" in n for n in notes), notes
+
+
+def test_a_running_run_is_only_read(copy) -> None:
+    _set_status(copy, "running")
+    (copy / "summary.csv").unlink()
+    notes = rebuild_reports(copy)
+    assert not (copy / "summary.csv").exists()
+    assert any("has not ended" in n and "--resume" in n for n in notes), notes
+
+
+def test_the_row_of_a_trial_whose_worker_died_is_kept(copy) -> None:
+    _set_status(copy, "failed")
+    lines = _lines(copy)
+    lost = "1,,3,failed,,worker process died during the trial (exit code -9)"
+    (copy / "summary.csv").write_text("\n".join([*lines[:2], lost]) + "\n")
+    _drop_trial_end(copy, 1)
+    before = (copy / "summary.csv").read_bytes()
+    rebuild_reports(copy)
+    assert (copy / "summary.csv").read_bytes() == before
+
+
+def test_a_completed_row_whose_trial_has_no_end_is_marked_aborted(copy) -> None:
+    _drop_trial_end(copy, 1)
+    rebuild_reports(copy)
+    last = _lines(copy)[-1].split(",")
+    assert last[0] == "1" and last[3] == "aborted"
+
+
+def test_a_finished_run_with_its_summary_lost_gets_it_back(copy, finished) -> None:
+    (copy / "summary.csv").unlink()
+    rebuild_reports(copy)
+    assert (copy / "summary.csv").read_bytes() == (finished / "summary.csv").read_bytes()
