@@ -1,11 +1,12 @@
 """Rebuild a run's tables from its directory alone (finished, aborted or killed).
 
-summary.csv is the run's own record, and ``--resume`` redoes exactly the trials it lacks. So the
-report rewrites it only for a run that has ended (manifest status completed, failed or aborted),
-and then keeps its set of trials: a trial the run never recorded (one a kill or Ctrl-C cut short)
-is not added, or resume would take it for done. A run still going, or killed (manifest
-``running``), is only read; the report shows its missing trials, rebuilt from their events, in
-memory. Unchanged text is not rewritten (the file, and anyone holding it open, keep it).
+summary.csv is the run's own record, and ``--resume`` redoes exactly the trials it lacks, so a
+report must not add one (a trial a kill or Ctrl-C cut short would then count as done). An
+unfinished run, still going, killed (manifest ``running``) or stopped with trials left, is only
+read: the report shows its missing trials, rebuilt from their events, in memory. The table of a
+finished run (manifest completed, failed or aborted, every trial recorded) is recomputed from
+the trials' data, keeping its set of trials, and rewritten only if its text changes (the file,
+and anyone holding it open, keep it otherwise).
 """
 
 from __future__ import annotations
@@ -48,13 +49,18 @@ def _recorded(run_dir: Path) -> dict[int, dict[str, str]]:
 def _rows_to_rebuild(run: RunData, recorded: dict[int, dict[str, str]]
                      ) -> tuple[list[int] | None, str | None]:
     """The trials whose rows the report may rewrite, or None and why summary.csv stays as is."""
-    status = run.manifest.get("status")
+    status, n_trials = run.manifest.get("status"), run.manifest.get("n_trials")
     if status not in _ENDED:
         return None, (f"the run has not ended (manifest status {status!r}: still running, or "
                       "killed): summary.csv is left as the run wrote it, for --resume; trials "
                       "missing from it are rebuilt from their events in this report only")
     if status == "completed" and not recorded:  # a finished run's lost table: every trial ended
         return list(run.trial_indexes), None
+    if not isinstance(n_trials, int) or len(recorded) < n_trials:
+        return None, (f"the run is unfinished ({len(recorded)} of {n_trials} trials in "
+                      "summary.csv; sglab run --resume runs the rest): summary.csv is left as "
+                      "the run wrote it; the others are rebuilt from their events in this "
+                      "report only")
     return sorted(recorded), None
 
 
@@ -85,6 +91,8 @@ def rebuild_reports(run_dir: Path) -> list[str]:
     """Recompute the measures of an ended run's recorded trials into summary.csv (see the module
     docstring for when it is left alone); returns notes on what is missing."""
     run = load_run(run_dir)
+    if not isinstance(run.manifest, dict):
+        raise ConfigError(f"{Path(run_dir) / 'manifest.json'}: not a JSON object")
     recorded = _recorded(Path(run_dir))
     indexes, why = _rows_to_rebuild(run, recorded)
     if indexes is None:
@@ -101,9 +109,8 @@ def rebuild_reports(run_dir: Path) -> list[str]:
         if status == "aborted":
             notes.append(f"trial {index}: {reason}")
     expected = run.manifest.get("n_trials")
-    if expected is not None and len(rows) < int(expected):
-        notes.append(f"{len(rows)} of {expected} trials are in summary.csv; the rest never "
-                     "started or did not finish (sglab run --resume runs them)")
+    if isinstance(expected, int) and len(rows) < expected:
+        notes.append(f"{len(rows)} of {expected} trials have data; the rest never started")
     path = Path(run_dir) / "summary.csv"
     text = summary_text(rows, summary_columns(swept, loaded.model.measures, varied))
     if not path.is_file() or path.read_text(encoding="utf-8") != text:

@@ -60,13 +60,15 @@ def _lines(run: Path) -> list[str]:
     return (run / "summary.csv").read_text().splitlines()
 
 
-def test_an_ended_run_missing_a_row_gets_no_row_for_it(copy) -> None:
+def test_a_stopped_run_with_trials_left_is_only_read(copy) -> None:
     _set_status(copy, "aborted")
     lines = _lines(copy)
-    (copy / "summary.csv").write_text("\n".join(lines[:2]) + "\n")  # trial 1 was never recorded
+    summary = copy / "summary.csv"
+    summary.write_text("\n".join(lines[:2]) + "\n")  # trial 1 was never recorded
+    inode, before = summary.stat().st_ino, summary.read_bytes()
     notes = rebuild_reports(copy)
-    assert _lines(copy) == lines[:2]
-    assert any("1 of 2 trials are in summary.csv" in n for n in notes), notes
+    assert summary.stat().st_ino == inode and summary.read_bytes() == before
+    assert any("unfinished (1 of 2 trials in summary.csv" in n for n in notes), notes
 
 
 def test_a_running_run_is_only_read(copy) -> None:
