@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
 from softgrip_lab.engine.devcheck import check_devices
@@ -58,22 +56,6 @@ def _write_avi(path, frames) -> None:
     writer.release()
 
 
-class _StalledCapture:
-    """A capture that opened but whose every read blocks (a camera that never sends a frame),
-    then fails, as a V4L2 read does when the device goes away."""
-
-    def __init__(self, stall_s: float) -> None:
-        self.stall_s, self.reads = stall_s, 0
-
-    def read(self):
-        self.reads += 1
-        time.sleep(self.stall_s)
-        return False, None
-
-    def release(self) -> None:
-        """Nothing to release."""
-
-
 def test_a_camera_that_opens_but_sends_no_frame_fails(tmp_path) -> None:
     pytest.importorskip("cv2")
     empty = tmp_path / "empty.avi"  # a valid MJPG file with no frame: OpenCV opens it
@@ -86,8 +68,9 @@ def test_a_camera_that_opens_but_sends_no_frame_fails(tmp_path) -> None:
 def test_a_camera_whose_reads_stall_fails_after_max_age_plus_the_open_time(monkeypatch) -> None:
     pytest.importorskip("cv2")
     import softgrip_lab.devices.camera as camera
+    from softgrip_lab.testing.camera import StalledCapture
 
-    stalled = _StalledCapture(stall_s=1.0)
+    stalled = StalledCapture(stall_s=1.0)
     source = camera.Source("device", 7, "camera 7")
     monkeypatch.setattr(camera, "open_capture", lambda settings: (stalled, source))
     check = _bending_check(_camera_rig("7", 0.05))
