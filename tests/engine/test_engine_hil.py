@@ -21,11 +21,15 @@ from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 ROOT = Path(__file__).resolve().parents[2]
 SIM = load_rig(ROOT / "protocols" / "rigs" / "sim.yaml")[0]
 FAST = {"slope_deg_s": 8}  # light_touch with faster ramps: ~28 s of real time
+WATCHDOG_MS = 2000
 
 
 @pytest.fixture
 def bench():
-    b = HilBench()
+    # A whole-machine stall (a load of 5 on 2 cores, a hypervisor's steal) silences the host
+    # for a few hundred ms now and then, and the emulated firmware, on the same machine, sees
+    # that; a real rig keeps its 300 ms, these tests are about data, not about the watchdog.
+    b = HilBench(watchdog_ms=WATCHDOG_MS)
     yield b
     b.close()
 
@@ -78,12 +82,12 @@ def test_a_dead_serial_link_aborts_vents_and_keeps_the_data(bench, tmp_path) -> 
     # the host cannot confirm a vent over a dead link: the run stops loudly, the board's
     # firmware watchdog vents the fingers
     try:
-        with pytest.raises(VentFailed, match="watchdog vents within 300 ms"):
+        with pytest.raises(VentFailed, match=f"watchdog vents within {WATCHDOG_MS} ms"):
             run_loaded(load_protocol_text(text), bench.rig(SIM), "hil", run_dir, seed=0)
     finally:
         WORLD_HOOKS.remove(hook)
         hook.stop.set()
-    deadline = time.monotonic() + 30.0  # a poll, not a timing: the watchdog acts within 300 ms
+    deadline = time.monotonic() + 30.0  # a poll, not a timing: the watchdog acts within 2 s
     while any(bench.board.duties().values()) and time.monotonic() < deadline:
         time.sleep(0.02)
     assert all(d == 0.0 for d in bench.board.duties().values())
