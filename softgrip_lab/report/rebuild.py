@@ -1,16 +1,30 @@
-"""Rebuild a run's tables from its directory alone (finished, aborted or killed)."""
+"""Rebuild a run's tables from its directory alone (finished, aborted or killed).
+
+summary.csv is the run's own record, and ``--resume`` redoes exactly the trials it lacks, so a
+report must not add one (a trial a kill or Ctrl-C cut short would then count as done). An
+unfinished run, still going, killed (manifest ``running``) or stopped with trials left, is only
+read: the report shows its missing trials, rebuilt from their events, in memory. The table of a
+finished run (manifest completed, failed or aborted, every trial recorded) is recomputed from
+the trials' data, keeping its set of trials, and rewritten only if its text changes (the file,
+and anyone holding it open, keep it otherwise).
+"""
 
 from __future__ import annotations
 
+import csv
+import io
 from pathlib import Path
 from typing import Any
 
+from softgrip_lab.data.atomic import write_text_atomic
 from softgrip_lab.data.measures import evaluate_measures, run_d_bias
-from softgrip_lab.data.reader import load_run
+from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.summary import summary_columns, summary_row
-from softgrip_lab.data.writer import RunWriter
+from softgrip_lab.data.writer import summary_text
 from softgrip_lab.errors import ConfigError
-from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.protocol.loader import LoadedProtocol, load_protocol_text
+
+_ENDED = ("completed", "failed", "aborted")
 
 
 def _trial_outcome(events: list[dict[str, Any]]) -> tuple[dict[str, Any], str, str]:
@@ -22,32 +36,83 @@ def _trial_outcome(events: list[dict[str, Any]]) -> tuple[dict[str, Any], str, s
     return start, str(end.get("status")), str(end.get("reason") or "")
 
 
+def _recorded(run_dir: Path) -> dict[int, dict[str, str]]:
+    """summary.csv's rows by trial, as text (what resume counts as done; a line a kill cut
+    short is no row)."""
+    path = Path(run_dir) / "summary.csv"
+    text = path.read_text(encoding="utf-8") if path.is_file() else ""
+    text = text[: text.rfind("\n") + 1]
+    rows = csv.DictReader(io.StringIO(text, newline=""))
+    return {int(r["trial"]): r for r in rows if str(r.get("trial", "")).isdigit()}
+
+
+def _rows_to_rebuild(run: RunData, recorded: dict[int, dict[str, str]]
+                     ) -> tuple[list[int] | None, str | None]:
+    """The trials whose rows the report may rewrite, or None and why summary.csv stays as is."""
+    status, n_trials = run.manifest.get("status"), run.manifest.get("n_trials")
+    if status not in _ENDED:
+        return None, (f"the run has not ended (manifest status {status!r}: still running, or "
+                      "killed): summary.csv is left as the run wrote it, for --resume; trials "
+                      "missing from it are rebuilt from their events in this report only")
+    if status == "completed" and not recorded:  # a finished run's lost table: every trial ended
+        return list(run.trial_indexes), None
+    if not isinstance(n_trials, int) or len(recorded) < n_trials:
+        return None, (f"the run is unfinished ({len(recorded)} of {n_trials} trials in "
+                      "summary.csv; sglab run --resume runs the rest): summary.csv is left as "
+                      "the run wrote it; the others are rebuilt from their events in this "
+                      "report only")
+    return sorted(recorded), None
+
+
+def _row(run: RunData, loaded: LoadedProtocol, index: int, varied: list[str],
+         recorded: dict[str, str] | None) -> tuple[dict[str, Any], str, str]:
+    """One trial's summary row recomputed from its samples and events, and its status and
+    reason; the recorded row of a trial that never ended (its worker died) or has no folder is
+    kept as it is."""
+    on_disk = index in run.trial_indexes
+    events = run.events(index) if on_disk else []
+    start, status, reason = _trial_outcome(events)
+    ended = any(e.get("event") == "trial_end" for e in events)
+    if recorded is not None and (not on_disk or not ended and recorded["status"] != "completed"):
+        return dict(recorded), recorded["status"], recorded.get("reason") or ""
+    values = dict(start.get("values") or {})
+    protocol = loaded.resolve(values)
+    measures = evaluate_measures(protocol.measures, run.samples(index), events,
+                                 protocol.steps,  # type: ignore[attr-defined]
+                                 run_d_bias(run.manifest, protocol))
+    drawn = dict(start.get("varied") or {})
+    row = summary_row(index, start.get("repeat", ""), values, status, reason, measures,
+                      varied={k: drawn.get(k) for k in varied} if varied else None,
+                      sample=start.get("sample"))
+    return row, status, reason
+
+
 def rebuild_reports(run_dir: Path) -> list[str]:
-    """Recompute every trial's measures and rewrite summary.csv; returns notes on what is missing."""
+    """Recompute the measures of an ended run's recorded trials into summary.csv (see the module
+    docstring for when it is left alone); returns notes on what is missing."""
     run = load_run(run_dir)
+    if not isinstance(run.manifest, dict):
+        raise ConfigError(f"{Path(run_dir) / 'manifest.json'}: not a JSON object")
+    recorded = _recorded(Path(run_dir))
+    indexes, why = _rows_to_rebuild(run, recorded)
+    if indexes is None:
+        return [str(why)]
     if run.protocol_text is None:
         raise ConfigError(f"{run_dir}: no protocol.yaml; cannot recompute the measures")
     loaded = load_protocol_text(run.protocol_text, str(Path(run_dir) / "protocol.yaml"))
     swept = list(run.manifest.get("swept", loaded.swept_names))
     varied = list(run.manifest.get("varied", loaded.varied_names))
     rows, notes = [], []
-    for index in run.trial_indexes:
-        events = run.events(index)
-        start, status, reason = _trial_outcome(events)
-        values = dict(start.get("values") or {})
-        protocol = loaded.resolve(values)
-        measures = evaluate_measures(protocol.measures, run.samples(index), events,
-                                     protocol.steps,  # type: ignore[attr-defined]
-                                     run_d_bias(run.manifest, protocol))
-        drawn = dict(start.get("varied") or {})
-        rows.append(summary_row(index, start.get("repeat", ""), values, status, reason, measures,
-                                varied={k: drawn.get(k) for k in varied} if varied else None,
-                                sample=start.get("sample")))
+    for index in indexes:
+        row, status, reason = _row(run, loaded, index, varied, recorded.get(index))
+        rows.append(row)
         if status == "aborted":
             notes.append(f"trial {index}: {reason}")
     expected = run.manifest.get("n_trials")
-    if expected is not None and len(rows) < int(expected):
+    if isinstance(expected, int) and len(rows) < expected:
         notes.append(f"{len(rows)} of {expected} trials have data; the rest never started")
-    columns = summary_columns(swept, loaded.model.measures, varied)
-    RunWriter(Path(run_dir)).write_summary(rows, columns)
+    path = Path(run_dir) / "summary.csv"
+    text = summary_text(rows, summary_columns(swept, loaded.model.measures, varied))
+    if not path.is_file() or path.read_text(encoding="utf-8") != text:
+        write_text_atomic(path, text)
     return notes
