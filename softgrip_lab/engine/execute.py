@@ -112,7 +112,9 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
         protocol.measures, read_csv_tolerant(folder / "samples.csv"),
         read_jsonl_tolerant(folder / "events.jsonl"), protocol.steps,  # type: ignore[attr-defined]
         gains_for(rig_file, protocol).d_bias_pct,
-        warn=event_appender(folder / "events.jsonl", outcome.duration_s),
+        # a trial that did not complete explains its empty windows itself
+        warn=(event_appender(folder / "events.jsonl", outcome.duration_s)
+              if outcome.status == "completed" else None),
     )
     return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
 
