@@ -3,18 +3,28 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, Self, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.engine.faults import Fault
 from softgrip_lab.errors import ConfigError, ValidationFailed
-from softgrip_lab.protocol.messages import problems_from_validation_error
+from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
 from softgrip_lab.protocol.source import load_yaml
 from softgrip_lab.sim.params import SimParams
+from softgrip_lab.userfile import read_user_text
 
 FingerName = Literal["F1", "F2"]
+FINGERS: tuple[FingerName, ...] = get_args(FingerName)
 
 
 class _Model(BaseModel):
@@ -36,6 +46,17 @@ class RigDevices(_Model):
     valves: DriverSpec = Field(default_factory=lambda: DriverSpec(driver="sim"))
     loadcell: DriverSpec = Field(default_factory=lambda: DriverSpec(driver="sim"))
     arm: DriverSpec = Field(default_factory=lambda: DriverSpec(driver="stub"))
+
+    @field_validator("bending", "valves", "loadcell", "arm")
+    @classmethod
+    def _known_driver(cls, spec: DriverSpec, info: ValidationInfo) -> DriverSpec:
+        from softgrip_lab.devices.registry import driver_names  # the drivers load lazily
+
+        names = driver_names(str(info.field_name))
+        if spec.driver not in names:
+            hint = did_you_mean(spec.driver, names) or f"; available: {', '.join(names)}"
+            raise ValueError(f"unknown driver '{spec.driver}'{hint}")
+        return spec
 
 
 class RigLimits(_Model):
@@ -80,6 +101,22 @@ class PlantModel(_Model):
     b: list[float] = Field(min_length=1, max_length=6, description="B(z), descending powers (deg/%).")
     fit_pct: float | None = Field(None, description="Fit on held-out data (%), from sglab identify.")
     source: str | None = Field(None, description="Run directory the model was identified from.")
+
+    @model_validator(mode="after")
+    def _proper_and_monic(self) -> Self:
+        # The design checks and the twin need G(z) proper with a monic A(z): say so here, located.
+        if self.a[0] != 1:
+            raise ValueError(f"a[0] = {self.a[0]:g}: A(z) must be monic (a[0] = 1), e.g. "
+                             f"a: {PAPER_MODEL['a']}")
+        b = list(self.b)
+        while b and b[0] == 0:
+            b.pop(0)
+        if not b:
+            raise ValueError("b is all zeros: the model would have no gain from duty to bending")
+        if len(b) > len(self.a):
+            raise ValueError(f"b has degree {len(b) - 1} above A(z)'s degree {len(self.a) - 1}: "
+                             "the model must be proper (no more zeros than poles)")
+        return self
 
 
 PAPER_MODEL = {"a": [1.0, -0.7655, 0.03624], "b": [0.04074, 0.3601]}
@@ -131,6 +168,24 @@ class RigFile(_Model):
         "each at a trial time; docs/reliability.md.",
     )
 
+    @field_validator("model")
+    @classmethod
+    def _every_finger_modelled(cls, model: dict[str, PlantModel]) -> dict[str, PlantModel]:
+        missing = [f for f in FINGERS if f not in model]
+        if missing:
+            raise ValueError(f"no model for {', '.join(missing)}: give one for each finger "
+                             f"({', '.join(FINGERS)}), or leave model out for the paper's")
+        return model
+
+    @field_validator("fingers")
+    @classmethod
+    def _every_finger_set(cls, fingers: dict[str, FingerSettings]) -> dict[str, FingerSettings]:
+        missing = [f for f in FINGERS if f not in fingers]
+        if missing:
+            raise ValueError(f"no settings for {', '.join(missing)}: give e_tr_deg for each "
+                             f"finger ({', '.join(FINGERS)}), or leave fingers out")
+        return fingers
+
     @property
     def simulated(self) -> bool:
         """True when every tick runs on simulated time (no hardware is waited for)."""
@@ -154,10 +209,7 @@ def _validated(model: type[_Model], text: str, path: str, root: str) -> Any:
 
 def load_calibration(path: Path) -> CalibrationFile:
     """Read and validate a calibration file."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read calibration file: {exc.strerror or exc}") from exc
+    text = read_user_text(path, "calibration file")
     return _validated(CalibrationFile, text, str(path), "calibration")[0]
 
 
@@ -179,10 +231,7 @@ def load_rig(path: str | Path | None, protocol_path: str | Path | None = None) -
     if path is None:
         return RigFile(), "<built-in sim>"
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read rig file: {exc.strerror or exc}") from exc
+    text = read_user_text(p, "rig file")
     return load_rig_text(text, str(p)), str(p)
 
 

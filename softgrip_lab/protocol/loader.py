@@ -21,8 +21,9 @@ from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.protocol.checks import semantic_problems
 from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
 from softgrip_lab.protocol.models import ProtocolBase, SweepRange, protocol_model
-from softgrip_lab.protocol.source import MAX_BYTES, SourceDoc, load_yaml
+from softgrip_lab.protocol.source import SourceDoc, load_yaml
 from softgrip_lab.protocol.vary import vary_problems
+from softgrip_lab.userfile import read_user_text
 
 REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
 WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")
@@ -261,15 +262,5 @@ def load_protocol_text(
 
 def load_protocol(path: str | Path, overrides: Mapping[str, Any] | None = None) -> LoadedProtocol:
     """Read and validate a protocol file."""
-    p = Path(path)
-    try:
-        size = p.stat().st_size
-        if size > MAX_BYTES:  # refuse before reading: a 100 MB file must not be loaded at all
-            raise ValidationFailed([Problem(str(p), 1, 1, f"file is {size} bytes; the limit is "
-                                            f"{MAX_BYTES} bytes")])
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{p}: no such protocol file") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read: {exc}") from exc
-    return load_protocol_text(text, str(p), overrides)
+    text = read_user_text(path, "protocol file")
+    return load_protocol_text(text, str(path), overrides)

@@ -14,8 +14,8 @@ from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 from yaml.reader import ReaderError
 
 from softgrip_lab.errors import Problem, ValidationFailed
+from softgrip_lab.userfile import MAX_BYTES
 
-MAX_BYTES = 1_000_000
 MAX_DEPTH = 50
 MAX_NODES = 200_000
 

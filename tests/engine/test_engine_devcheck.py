@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from softgrip_lab.engine.devcheck import check_devices
-from softgrip_lab.engine.rigfile import load_rig_text
+from softgrip_lab.engine.rigfile import DriverSpec, load_rig_text
 
 
 def test_the_simulated_rig_checks_out() -> None:
@@ -14,7 +14,10 @@ def test_the_simulated_rig_checks_out() -> None:
 
 
 def test_unknown_and_unavailable_drivers_are_reported_not_raised() -> None:
-    rig = load_rig_text("devices:\n  valves: {driver: boardd}\n  arm: {driver: franky}\n", "r.yaml")
+    # A rig file refuses an unknown driver (test_bad_input.py); a rig built in code is checked
+    rig = load_rig_text("devices:\n  arm: {driver: franky}\n", "r.yaml")
+    devices = rig.devices.model_copy(update={"valves": DriverSpec(driver="boardd")})
+    rig = rig.model_copy(update={"devices": devices})
     by_role = {c.role: c for c in check_devices(rig)}
     assert not by_role["valves"].ok and "unknown driver 'boardd'" in by_role["valves"].detail
     assert not by_role["arm"].ok and "missing 'host'" in by_role["arm"].detail
