@@ -21,6 +21,8 @@ from softgrip_lab.errors import (
 )
 
 EXIT_FAILED, EXIT_INVALID, EXIT_VENT, EXIT_INTERRUPTED = 1, 2, 3, 130
+SEED = click.IntRange(0, 2**64 - 1)
+"""A run seed: what numpy's SeedSequence takes, refused by click before anything is made."""
 
 
 def _fail(message: str, code: int) -> NoReturn:
@@ -46,7 +48,40 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     os._exit(EXIT_INTERRUPTED)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def _crash_log(exc: BaseException) -> str:
+    """Write the traceback of an unexpected exception to a file; its path (or why not)."""
+    import tempfile
+    import time
+    import traceback
+
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    path = Path(tempfile.gettempdir()) / f"sglab-crash-{stamp}-{os.getpid()}.log"
+    text = "".join(traceback.format_exception(exc))
+    try:
+        path.write_text(f"sglab {__version__} {' '.join(sys.argv)}\n{text}", encoding="utf-8")
+    except OSError:
+        sys.stderr.write(text)  # nowhere to write it: the traceback itself, once
+        return "printed above"
+    return str(path)
+
+
+class _Guarded(click.Group):
+    """The command group with the last-resort guard: an exception nobody handled (a bug, never
+    a user's mistake) is one line naming a crash log with the traceback, exit 1."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        """Run the command; turn an unexpected exception into a one-line error."""
+        try:
+            return super().invoke(ctx)
+        except (click.ClickException, click.exceptions.Exit, click.Abort, RunInterrupted):
+            raise
+        except Exception as exc:  # noqa: BLE001 - the last resort, by design
+            first = (str(exc).splitlines() or [""])[0][:200]
+            _fail(f"internal error: {type(exc).__name__}: {first} (a bug in sglab, not in "
+                  f"your input; traceback: {_crash_log(exc)})", EXIT_FAILED)
+
+
+@click.group(cls=_Guarded, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="sglab")
 def cli() -> None:
     """Run declarative experiment protocols on a two-finger soft gripper (or its twin)."""
@@ -58,7 +93,8 @@ def cli() -> None:
               help="Rig file (default: rigs/sim.yaml beside the protocol, else the built-in twin).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Run directory (default: reports/<protocol name>/<UTC timestamp>/).")
-@click.option("--seed", type=int, default=None, help="Run seed; trial seeds derive from it [default: 0].")
+@click.option("--seed", type=SEED, default=None,
+              help="Run seed; trial seeds derive from it [default: 0].")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
               help="Override a parameter's default; a swept parameter is pinned to the value.")
 @click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True,
@@ -115,7 +151,7 @@ def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | N
 @click.argument("protocol", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--rig", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Rig file whose timing, gains and thresholds the rehearsal uses.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the rehearsal.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the rehearsal.")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="Override a parameter.")
 def plan(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...]) -> None:
     """Rehearse PROTOCOL on the rig's twin: timelines, durations, predicted failures.
@@ -270,6 +306,9 @@ def design(rig: Path | None, out: Path | None) -> None:
     from softgrip_lab.cli_design import design_checks, design_figures
 
     rig_file = _rig_or_exit(rig)
+    folder = out or Path("reports") / "design" / rig_file.name
+    if folder.exists() and not folder.is_dir():  # before any line is printed or file written
+        _fail(f"--out {folder}: exists and is not a folder; choose another --out", EXIT_INVALID)
     checks = design_checks(rig_file)
     for finger, check in checks.items():
         for loop in (check.tracking, check.force):
@@ -278,8 +317,11 @@ def design(rig: Path | None, out: Path | None) -> None:
         if check.tracking.stable_range and check.force.stable_range:
             k_t, k_f = check.tracking.stable_range[1], check.force.stable_range[1]
             click.echo(f"   stable for K_t < {k_t:.4g} and K_f < {k_f:.4g}")
-    folder = out or Path("reports") / "design" / rig_file.name
-    for path in design_figures(rig_file, folder):
+    try:
+        written = design_figures(rig_file, folder)
+    except OSError as exc:
+        _fail(f"--out {folder}: cannot write the figures: {exc.strerror or exc}", EXIT_FAILED)
+    for path in written:
         click.echo(f"wrote {path}", err=True)
     click.echo(str(folder))
     sys.exit(0 if all(c.ok for c in checks.values()) else EXIT_FAILED)

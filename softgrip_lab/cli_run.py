@@ -102,7 +102,8 @@ class RunRequest:
 
     def options(self, observer: ProgressObserver) -> RunOptions:
         """The runner's options."""
-        return RunOptions(self.seed or 0, self.workers, self.executor, self.scheduler, _operator,
+        seed = 0 if self.seed is None else self.seed  # None: not given (0 is a seed)
+        return RunOptions(seed, self.workers, self.executor, self.scheduler, _operator,
                           observer, self.record_video)
 
 
@@ -110,7 +111,8 @@ def _check_resume(req: RunRequest) -> None:
     """--resume takes protocol, rig, seed and --set values from the run; refuse others."""
     given = [name for name, value in (("PROTOCOL", req.protocol), ("--rig", req.rig),
                                       ("--out", req.out), ("--seed", req.seed),
-                                      ("--set", req.sets), ("--fault", req.faults)) if value]
+                                      ("--set", req.sets), ("--fault", req.faults))
+             if value is not None and value != ()]  # --seed 0 is given, too
     if given:
         raise ConfigError("--resume continues the run as it was started, with the protocol, rig, "
                           f"seed and --set values of its manifest: drop {', '.join(given)}")

@@ -46,6 +46,10 @@ class VentFailed(DeviceError):
     """Venting the valves failed: the rig may still be pressurised. Always stops the run."""
 
 
+class DiskFull(SglabError):
+    """The disk (or quota) holding the run directory is full: the run stops, and can be resumed."""
+
+
 class TrialFailed(SglabError):
     """A trial could not complete; ``reason`` is recorded in the run data and the sweep goes on."""
 

@@ -10,14 +10,19 @@ from typing import Any
 
 import pandas as pd
 
+from softgrip_lab.data.columns import NUMERIC_COLUMNS
 from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.errors import ConfigError
+from softgrip_lab.userfile import read_user_text
 
 # pandas < 3 parses floats up to one ulp off the repr we wrote unless asked to round-trip;
 # pandas 3 round-trips by default and deprecates the option.
 _FLOAT_OPTIONS: dict[str, Any] = (
     {"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}
 )
+
+
+_MEASURED = NUMERIC_COLUMNS - {"step"}  # step is a label to the reader: any text is fine
 
 
 @dataclass
@@ -31,7 +36,8 @@ class RunData:
 
     def samples(self, index: int) -> pd.DataFrame:
         """Samples of trial ``index``; an incomplete last line (killed run) is dropped."""
-        return read_csv_tolerant(self._trial_dir(index) / "samples.csv")
+        path = self._trial_dir(index) / "samples.csv"
+        return _numeric(read_csv_tolerant(path), path)
 
     def events(self, index: int) -> list[dict[str, Any]]:
         """Events of trial ``index``; an incomplete last line (killed run) is skipped."""
@@ -41,7 +47,7 @@ class RunData:
     def protocol_text(self) -> str | None:
         """The resolved protocol text, or None if ``protocol.yaml`` was never written."""
         path = self.dir / "protocol.yaml"
-        return path.read_text(encoding="utf-8") if path.is_file() else None
+        return read_user_text(path, "resolved protocol") if path.exists() else None
 
     def _trial_dir(self, index: int) -> Path:
         """Folder of trial ``index``; ConfigError if the run has no such trial."""
@@ -54,12 +60,15 @@ def load_run(run_dir: Path | str) -> RunData:
     """Load a run directory written by :class:`~softgrip_lab.data.writer.RunWriter`."""
     run = Path(run_dir)
     manifest_path = run / "manifest.json"
-    if not manifest_path.is_file():
+    if not manifest_path.exists():
         raise ConfigError(f"not a run directory: no manifest.json in {run}")
     try:
-        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+        manifest = json.loads(read_user_text(manifest_path, "run manifest"))
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{manifest_path}:{exc.lineno}:{exc.colno}: bad JSON: {exc.msg}") from exc
+    if not isinstance(manifest, dict):
+        raise ConfigError(f"{manifest_path}: manifest.json is corrupt: it holds a "
+                          f"{type(manifest).__name__}, not an object of fields")
     return RunData(
         dir=run,
         manifest=manifest,
@@ -85,14 +94,32 @@ def read_csv_tolerant(path: Path) -> pd.DataFrame:
     end = data.rfind(b"\n") + 1
     if end == 0:
         return pd.DataFrame()
-    return pd.read_csv(
-        io.BytesIO(data[:end]),
-        encoding="utf-8",
-        **_FLOAT_OPTIONS,
-        # Only what the writer emits for None/NaN; a step named "NA" or "None" stays text.
-        keep_default_na=False,
-        na_values=["", "nan"],
-    )
+    try:
+        return pd.read_csv(
+            io.BytesIO(data[:end]),
+            encoding="utf-8",
+            **_FLOAT_OPTIONS,
+            # Only what the writer emits for None/NaN; a step named "NA" or "None" stays text.
+            keep_default_na=False,
+            na_values=["", "nan"],
+        )
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: corrupt CSV: {str(exc).strip()[:200]}") from exc
+
+
+def _numeric(samples: pd.DataFrame, path: Path) -> pd.DataFrame:
+    """``samples`` after checking that every numeric column holds numbers (else where not)."""
+    for column in _MEASURED.intersection(samples.columns):
+        values = samples[column]
+        if pd.api.types.is_numeric_dtype(values) or pd.api.types.is_bool_dtype(values):
+            continue
+        bad = (pd.to_numeric(values, errors="coerce").isna() & values.notna()).to_numpy()
+        if not bad.any():  # no rows, or all empty
+            continue
+        row = int(bad.argmax())
+        raise ConfigError(f"{path}:{row + 2}: samples.csv is corrupt: {column} = "
+                          f"{str(values.iloc[row])[:40]!r} is not a number")
+    return samples
 
 
 def read_jsonl_tolerant(path: Path) -> list[dict[str, Any]]:
@@ -105,9 +132,13 @@ def read_jsonl_tolerant(path: Path) -> list[dict[str, Any]]:
         if not line.strip():
             continue
         try:
-            records.append(json.loads(line))
+            record = json.loads(line)
         except json.JSONDecodeError as exc:
             if number == len(lines):  # last piece, no newline after it: cut short by a kill
                 break
             raise ConfigError(f"{path}:{number}:{exc.colno}: bad JSON line: {exc.msg}") from exc
+        if not isinstance(record, dict):
+            raise ConfigError(f"{path}:{number}:1: events.jsonl is corrupt: the line holds a "
+                              f"{type(record).__name__}, not an event object")
+        records.append(record)
     return records

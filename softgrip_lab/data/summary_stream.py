@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.data.atomic import write_text_atomic
+from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.writer import summary_line, summary_text
 
 
@@ -33,8 +34,11 @@ class SummaryStream:
         """Record one finished trial's row and append it to the file at once."""
         line = summary_line(row, self.columns)
         self.rows[int(row["trial"])] = dict(row)
-        self._fh.write(line)
-        self._fh.flush()  # to the OS: a kill -9 keeps it (no fsync: thousands of trials)
+        try:
+            self._fh.write(line)
+            self._fh.flush()  # to the OS: a kill -9 keeps it (no fsync: thousands of trials)
+        except OSError as exc:
+            raise disk_full(exc, self.path, self.path.parent) from exc
 
     def sorted_rows(self) -> list[dict[str, Any]]:
         """Every row so far, by trial index."""
@@ -47,4 +51,7 @@ class SummaryStream:
         self._write_all()
 
     def _write_all(self) -> None:
-        write_text_atomic(self.path, summary_text(self.sorted_rows(), self.columns))
+        try:
+            write_text_atomic(self.path, summary_text(self.sorted_rows(), self.columns))
+        except OSError as exc:
+            raise disk_full(exc, self.path, self.path.parent) from exc

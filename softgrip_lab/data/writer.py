@@ -17,7 +17,8 @@ from typing import Any, Literal, Self
 import numpy as np
 
 from softgrip_lab.data.atomic import write_json_atomic, write_text_atomic
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.data.runlock import RunLock, disk_full
+from softgrip_lab.errors import ConfigError, DiskFull
 
 #: Samples reach the OS at least this often (wall time), so ``kill -9`` loses well under 1 s.
 FLUSH_INTERVAL_S = 0.5
@@ -42,6 +43,18 @@ def make_run_dir(
     now: datetime | None = None,
 ) -> Path:
     """Create and return the run folder: ``out`` if given, else ``root/<name>/<UTC stamp>/``."""
+    claim = claim_run_dir(out, protocol_name, root, now)
+    claim.release()  # the lock file stays: the folder is claimed for good
+    return claim.dir
+
+
+def claim_run_dir(
+    out: Path | None,
+    protocol_name: str,
+    root: Path = Path("reports"),
+    now: datetime | None = None,
+) -> RunLock:
+    """Create the run folder (as :func:`make_run_dir`) and hold its lock: its first file."""
     if out is not None:
         return _prepare_out_dir(Path(out))
     _check_protocol_name(protocol_name)
@@ -49,7 +62,7 @@ def make_run_dir(
     base = Path(root) / protocol_name
     try:
         base.mkdir(parents=True, exist_ok=True)
-        return _claim_new_dir(base, stamp)
+        return RunLock.create(_claim_new_dir(base, stamp))
     except OSError as exc:
         raise ConfigError(f"cannot create run folder under {base}: {exc.strerror}") from exc
 
@@ -67,19 +80,26 @@ def _claim_new_dir(base: Path, stamp: str) -> Path:
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-def _prepare_out_dir(out: Path) -> Path:
-    """Create an explicit ``--out`` folder, refusing one that already holds anything."""
-    if out.exists():
-        if not out.is_dir():
-            raise ConfigError(f"output path {out} exists and is not a folder; choose another --out")
-        if any(out.iterdir()):
-            raise ConfigError(f"output folder {out} is not empty; choose another --out")
-        return out
+def _is_empty(folder: Path) -> bool:
+    """True when ``folder`` holds nothing."""
+    return not any(folder.iterdir())
+
+
+def _prepare_out_dir(out: Path) -> RunLock:
+    """Create an explicit ``--out`` folder and claim it, refusing one that holds anything."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"output path {out} exists and is not a folder; choose another --out")
     try:
-        out.mkdir(parents=True)
+        out.mkdir(parents=True, exist_ok=True)
+        if not _is_empty(out):
+            raise ConfigError(f"output folder {out} is not empty; choose another --out")
+        # The emptiness check alone races another run; creating the lock file exclusively
+        # does not: of two runs, one creates it and the other is refused here.
+        return RunLock.create(out)
+    except FileExistsError:
+        raise ConfigError(f"output folder {out} is not empty; choose another --out") from None
     except OSError as exc:
         raise ConfigError(f"cannot create output folder {out}: {exc.strerror}") from exc
-    return out
 
 
 def _check_protocol_name(name: str) -> None:
@@ -206,18 +226,35 @@ class TrialWriter:
             raise
         self._write = self._samples.write
         self._closed = False
-        self._write(",".join([_format_str(c) for c in self.columns]) + "\n")
-        self._flush_samples()
+        self._full: DiskFull | None = None
+        try:
+            self._write(",".join([_format_str(c) for c in self.columns]) + "\n")
+            self._flush_samples()
+        except OSError as exc:
+            raise self._failed(exc, "samples.csv") from exc
 
     def append(self, row: Sequence[Any]) -> None:
         """Append one sample row (values in column order); the hot path."""
         if len(row) != self._ncols:
             raise ValueError(f"row has {len(row)} values, expected {self._ncols} columns")
         get = _FORMATTERS.get
-        self._write(",".join([get(type(v), _format_other)(v) for v in row]) + "\n")
-        # Checked every row, not every N: at a 10 Hz real rig N rows could be many seconds.
-        if time.monotonic() >= self._flush_due:
-            self._flush_samples()
+        try:
+            if self._full is not None:
+                raise self._full
+            self._write(",".join([get(type(v), _format_other)(v) for v in row]) + "\n")
+            # Checked every row, not every N: at a 10 Hz real rig N rows could be many seconds.
+            if time.monotonic() >= self._flush_due:
+                self._flush_samples()
+        except OSError as exc:
+            raise self._failed(exc, "samples.csv") from exc
+
+    def _failed(self, exc: OSError, name: str) -> OSError | DiskFull:
+        """A write error in words; once the disk is full, nothing more is written to this trial
+        (a trial_end written then would claim an ending that did not happen)."""
+        error = disk_full(exc, self.dir / name, self.dir.parent.parent)
+        if isinstance(error, DiskFull):
+            self._full = error
+        return error
 
     def event(self, kind: str, t_s: float, /, **data: Any) -> None:
         """Append one event line ``{"t_s", "event", **data}`` to ``events.jsonl``, flushed at once."""
@@ -226,13 +263,21 @@ class TrialWriter:
         if clash:  # ... but these two would overwrite the record's own fields.
             raise ValueError(f"event data may not use the keys {clash}")
         record = {"t_s": t_s, "event": kind, **data}
-        self._events.write(json.dumps(record, ensure_ascii=False, default=_json_default) + "\n")
-        self._events.flush()
+        if self._full is not None:
+            raise self._full
+        try:
+            self._events.write(json.dumps(record, ensure_ascii=False, default=_json_default) + "\n")
+            self._events.flush()
+        except OSError as exc:
+            raise self._failed(exc, "events.jsonl") from exc
 
     def flush(self) -> None:
         """Hand buffered samples and events to the OS now."""
-        self._flush_samples()
-        self._events.flush()
+        try:
+            self._flush_samples()
+            self._events.flush()
+        except OSError as exc:
+            raise self._failed(exc, "samples.csv") from exc
 
     def close(self) -> None:
         """Flush and close both files; safe to call more than once."""
@@ -241,6 +286,9 @@ class TrialWriter:
         self._closed = True
         try:
             self._samples.close()
+        except OSError as exc:
+            if self._full is None:  # already said: the trial stopped at the first full write
+                raise self._failed(exc, "samples.csv") from exc
         finally:
             self._events.close()
 
@@ -269,11 +317,17 @@ class TrialWriter:
 class RunWriter:
     """Writes one run directory: manifest.json, protocol.yaml, trials/<NNN>/, summary.csv."""
 
-    def __init__(self, run_dir: Path, utcnow: Callable[[], datetime] | None = None) -> None:
+    def __init__(self, run_dir: Path, utcnow: Callable[[], datetime] | None = None,
+                 lock: RunLock | None = None) -> None:
         self.dir = Path(run_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self._utcnow = utcnow
         self._manifest: dict[str, Any] | None = None
+        # A run's writer holds the folder's lock until finish(); a bare writer (tests, reports)
+        # takes none.
+        self._lock = lock
+        if lock is not None:
+            lock.reserve()
 
     @property
     def manifest(self) -> dict[str, Any]:
@@ -281,17 +335,18 @@ class RunWriter:
         return dict(self._require_manifest())
 
     @classmethod
-    def reopen(cls, run_dir: Path) -> RunWriter:
-        """A writer for an unfinished run (``--resume``): its manifest back to ``running``."""
-        writer = cls(run_dir)
-        writer._manifest = json.loads((writer.dir / "manifest.json").read_text(encoding="utf-8"))
+    def reopen(cls, run_dir: Path, manifest: Mapping[str, Any],
+               lock: RunLock | None = None) -> RunWriter:
+        """A writer for an unfinished run (``--resume``) from its checked manifest: ``running``."""
+        writer = cls(run_dir, lock=lock)
+        writer._manifest = dict(manifest)
         writer._manifest.update(end_utc=None, status="running", reason=None, pid=os.getpid())
         writer._save_manifest()
         return writer
 
     def write_protocol(self, text: str) -> None:
         """Write the resolved protocol text to ``protocol.yaml`` atomically."""
-        write_text_atomic(self.dir / "protocol.yaml", text)
+        self._atomic(write_text_atomic, "protocol.yaml", text)
 
     def start_manifest(self, **fields: Any) -> None:
         """Write ``manifest.json``: ``fields``, then start/end UTC, ``status: running``, reason."""
@@ -320,7 +375,15 @@ class RunWriter:
         manifest = self._require_manifest()
         manifest.update(fields)
         manifest.update(end_utc=self._now(), status=status, reason=reason)
-        self._save_manifest()
+        try:
+            self._save_manifest()
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Release the run directory's lock (and space reserve), if this writer holds it."""
+        if self._lock is not None:
+            self._lock.release()
 
     def trial(self, index: int, columns: Sequence[str]) -> TrialWriter:
         """Open ``trials/<NNN>/`` (zero-padded, from 000) for streaming."""
@@ -330,7 +393,7 @@ class RunWriter:
 
     def write_summary(self, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> None:
         """Rewrite ``summary.csv`` atomically: ``columns`` in order, missing values empty."""
-        write_text_atomic(self.dir / "summary.csv", summary_text(rows, columns))
+        self._atomic(write_text_atomic, "summary.csv", summary_text(rows, columns))
 
     def _now(self) -> str:
         """UTC timestamp text from the injected clock, or the system clock."""
@@ -344,7 +407,14 @@ class RunWriter:
 
     def _save_manifest(self) -> None:
         """Atomically rewrite manifest.json."""
-        write_json_atomic(self.dir / "manifest.json", self._require_manifest())
+        self._atomic(write_json_atomic, "manifest.json", self._require_manifest())
+
+    def _atomic(self, write: Callable[[Path, Any], None], name: str, content: Any) -> None:
+        """Replace file ``name`` atomically; a full disk is a :class:`DiskFull`."""
+        try:
+            write(self.dir / name, content)
+        except OSError as exc:
+            raise disk_full(exc, self.dir / name, self.dir) from exc
 
 
 def _reject_reserved(fields: Mapping[str, Any], method: str) -> None:

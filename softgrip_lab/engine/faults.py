@@ -18,11 +18,14 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Self, get_args
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from softgrip_lab.errors import ConfigError
+from softgrip_lab.protocol.loader import MAX_TRIALS
 from softgrip_lab.protocol.messages import did_you_mean
 
 if TYPE_CHECKING:
     from softgrip_lab.engine.rigfile import RigFile
 
+MAX_FAULTS = 100
+"""Most faults one rig may schedule (rig file and ``--fault`` options together)."""
 ROLE = {"camera": "bending", "valves": "valves", "loadcell": "loadcell", "arm": "arm"}
 """The rig-file device role each fault device stands for."""
 
@@ -36,8 +39,9 @@ class _Fault(BaseModel):
         None, gt=0, le=86_400, json_schema_extra={"unit": "s"},
         description="How long the fault lasts (s), at least one tick; null: to the end of the trial.",
     )
-    trials: list[Annotated[int, Field(ge=0)]] | None = Field(
-        None, min_length=1, description="Indices of the trials it is injected in; null: every trial."
+    trials: list[Annotated[int, Field(ge=0, lt=MAX_TRIALS)]] | None = Field(
+        None, min_length=1, max_length=MAX_TRIALS,
+        description="Indices of the trials it is injected in; null: every trial."
     )
 
     @property
@@ -168,16 +172,22 @@ def _option(where: str, option: str) -> dict[str, Any]:
 
 def _trials(where: str, text: str) -> list[int]:
     """``3``, ``1+4`` or ``0-2`` (inclusive) as a list of trial indices."""
-    out: list[int] = []
+    out: set[int] = set()
     for part in text.split("+"):
         low, dash, high = part.partition("-")
         try:
             first, last = int(low), int(high if dash else low)
         except ValueError:
-            raise ConfigError(f"{where}: trials = {text!r}: expected N, N+M or N-M "
+            raise ConfigError(f"{where}: trials = {text[:40]!r}: expected N, N+M or N-M "
                               "(trial indices from 0)") from None
-        out.extend(range(first, last + 1))
-    return out
+        if last >= MAX_TRIALS:  # checked before the range is built: 0-99999999 is 10^8 ints
+            raise ConfigError(f"{where}: trials = {text[:40]!r}: trial {last} is beyond the "
+                              f"largest sweep ({MAX_TRIALS} trials: 0 to {MAX_TRIALS - 1})")
+        if first > last:
+            raise ConfigError(f"{where}: trials = {text[:40]!r}: {first}-{last} is empty "
+                              "(write the smaller index first)")
+        out.update(range(first, last + 1))
+    return sorted(out)
 
 
 def _message(exc: ValidationError) -> str:
@@ -196,4 +206,7 @@ def with_faults(rig: RigFile, specs: Sequence[str]) -> RigFile:
     """The rig with the ``--fault`` specs appended to its fault schedule."""
     if not specs:
         return rig
+    if len(rig.faults) + len(specs) > MAX_FAULTS:
+        raise ConfigError(f"--fault: {len(specs)} given and {len(rig.faults)} in the rig file; "
+                          f"a rig takes at most {MAX_FAULTS} faults")
     return rig.model_copy(update={"faults": [*rig.faults, *(parse_fault_spec(s) for s in specs)]})

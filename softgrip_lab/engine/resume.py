@@ -18,23 +18,34 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from softgrip_lab.data.writer import RunWriter, trial_dir
+from softgrip_lab.data.manifest_check import check_manifest
+from softgrip_lab.data.runlock import LOCK_NAME, RunLock
+from softgrip_lab.data.writer import RunWriter, format_field, trial_dir
 from softgrip_lab.engine.rigfile import RigFile, load_rig
 from softgrip_lab.engine.runner import (
     Run,
     RunExecutor,
     RunOptions,
+    columns_of,
     drive,
     make_executor,
     rig_sha256,
 )
 from softgrip_lab.errors import ConfigError
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
+from softgrip_lab.userfile import read_user_text
+
+SUMMARY_MAX_BYTES = 1 << 28
+"""Largest summary.csv a resume reads (bytes): far above the longest sweep allowed."""
 
 
 @dataclass
 class ResumePlan:
-    """What a resumed run starts from: protocol, rig, the rows already done, the trials to run."""
+    """What a resumed run starts from: protocol, rig, the rows already done, the trials to run.
+
+    ``lock`` is the run directory's lock, held from the plan on so that nothing changes between
+    the checks and the resume; :func:`resume_run` hands it to the writer.
+    """
 
     run_dir: Path
     manifest: dict[str, Any]
@@ -42,28 +53,67 @@ class ResumePlan:
     rig: RigFile
     done_rows: list[dict[str, Any]]
     todo: list[TrialPoint]
+    lock: RunLock | None = None
 
 
 def _manifest(run_dir: Path) -> dict[str, Any]:
     path = run_dir / "manifest.json"
+    where = f"--resume {run_dir}"
+    text = read_user_text(path, "run manifest")
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"--resume {run_dir}: not a run directory (no manifest.json)") from None
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ConfigError(f"--resume {run_dir}: cannot read manifest.json: {exc}") from exc
+        manifest = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{path}:{exc.lineno}:{exc.colno}: manifest.json is corrupt: "
+                          f"bad JSON: {exc.msg}") from exc
+    return check_manifest(manifest, where)
 
 
-def _done_rows(run_dir: Path) -> list[dict[str, Any]]:
-    """summary.csv rows as written (text kept as is, so the rewrite is byte-identical)."""
+def _done_rows(run_dir: Path, loaded: LoadedProtocol, seed: int) -> list[dict[str, Any]]:
+    """summary.csv rows as written (text kept as is, so the rewrite is byte-identical), each
+    checked against the trial it claims to be: a row that is not one of this run's trials,
+    or is there twice, would mix data."""
     path = run_dir / "summary.csv"
-    if not path.is_file():
+    if not path.exists():
         return []
-    text = path.read_text(encoding="utf-8")
+    text = read_user_text(path, "summary table", max_bytes=SUMMARY_MAX_BYTES)
     if not text.endswith("\n"):  # a line cut by kill -9: that trial is not done
         text = text[: text.rfind("\n") + 1]
-    rows = list(csv.DictReader(io.StringIO(text, newline="")))
-    return [{**r, "trial": int(r["trial"])} for r in rows if r.get("trial", "").isdigit()]
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    expected = columns_of(loaded)
+    if text and reader.fieldnames != expected:
+        raise ConfigError(f"{path}:1: summary.csv is corrupt: its columns "
+                          f"{reader.fieldnames} are not this protocol's {expected}")
+    points = {tp.index: tp for tp in loaded.trials(seed)}
+    rows: dict[int, dict[str, Any]] = {}
+    for line, row in enumerate(reader, start=2):
+        index = _row_trial(path, line, row, points)
+        if index in rows:
+            raise ConfigError(f"{path}:{line}: summary.csv is corrupt: trial {index} has a "
+                              "second row; resuming would count it twice")
+        rows[index] = {**row, "trial": index}
+    return [rows[i] for i in sorted(rows)]
+
+
+def _row_trial(path: Path, line: int, row: dict[str, Any], points: dict[int, TrialPoint]) -> int:
+    """The trial index of a summary row, checked against the run's trial at that index."""
+    where = f"{path}:{line}: summary.csv is corrupt"
+    text = row.get("trial") or ""
+    if not text.isdigit() or int(text) not in points:
+        raise ConfigError(f"{where}: trial = {text[:20]!r} is not one of the run's trials "
+                          f"(0 to {len(points) - 1})")
+    tp = points[int(text)]
+    if None in row or any(v is None for v in row.values()):
+        raise ConfigError(f"{where}: the row has a different number of fields than the header")
+    if row.get("status") not in ("completed", "failed", "aborted"):
+        raise ConfigError(f"{where}: status = {row.get('status')!r} is not completed, failed "
+                          "or aborted")
+    shown = {"repeat": tp.repeat, **tp.values}
+    for name, value in shown.items():
+        want = value if isinstance(value, str) else format_field(value)
+        if row.get(name) != want:
+            raise ConfigError(f"{where}: trial {tp.index} has {name} = {row.get(name)!r}, but "
+                              f"the run's trial {tp.index} has {name} = {want}")
+    return tp.index
 
 
 def _same(what: str, path: str, recorded: str | None, now: str) -> None:
@@ -82,25 +132,42 @@ def _rig_of(manifest: dict[str, Any]) -> RigFile:
 
 
 def plan_resume(run_dir: Path) -> ResumePlan:
-    """Check the run can be resumed and work out which trials are left."""
+    """Check the run can be resumed and work out which trials are left; holds the run's lock."""
     run_dir = Path(run_dir)
+    if not (run_dir / "manifest.json").exists():
+        raise ConfigError(f"--resume {run_dir}: not a run directory (no manifest.json)")
+    legacy = not (run_dir / LOCK_NAME).exists()  # a run from before the lock
+    lock = RunLock.acquire(run_dir)
+    try:
+        return _plan(run_dir, legacy, lock)
+    except BaseException:
+        lock.release()
+        raise
+
+
+def _plan(run_dir: Path, legacy: bool, lock: RunLock) -> ResumePlan:
     manifest = _manifest(run_dir)
-    if manifest.get("status") == "running" and _owner_alive(manifest):
+    if legacy and manifest.get("status") == "running" and _owner_alive(manifest):
         raise ConfigError(f"--resume {run_dir}: the run is still running (pid {manifest['pid']})")
     path = manifest.get("protocol_path")
     if not path or not Path(path).is_file():
-        raise ConfigError(f"--resume {run_dir}: the protocol {path} is no longer there")
+        hint = "" if not path or Path(path).is_absolute() else (
+            " (the run recorded it relative to the folder it started in: resume from there)")
+        raise ConfigError(f"--resume {run_dir}: the protocol {path} is no longer there{hint}")
     loaded = load_protocol(path, manifest.get("overrides") or {})
     _same("protocol", path, manifest.get("protocol_sha256"), loaded.sha256)
     rig = _rig_of(manifest)
-    done = _done_rows(run_dir)
-    finished = {r["trial"] for r in done}
+    if manifest.get("n_trials", loaded.n_trials) != loaded.n_trials:
+        raise ConfigError(f"--resume {run_dir}: manifest.json field 'n_trials' = "
+                          f"{manifest['n_trials']}, but the protocol has {loaded.n_trials} trials")
     seed = int(manifest.get("seed", 0))
+    done = _done_rows(run_dir, loaded, seed)
+    finished = {r["trial"] for r in done}
     todo = [tp for tp in loaded.trials(seed) if tp.index not in finished]
     if not todo:
         raise ConfigError(f"--resume {run_dir}: nothing to resume: all {loaded.n_trials} trials "
                           "have ended (sglab report rebuilds its reports)")
-    return ResumePlan(run_dir, manifest, loaded, rig, done, todo)
+    return ResumePlan(run_dir, manifest, loaded, rig, done, todo, lock)
 
 
 def _owner_alive(manifest: dict[str, Any]) -> bool:
@@ -134,10 +201,15 @@ def _set_aside(run_dir: Path, todo: list[TrialPoint]) -> list[str]:
 def resume_run(plan: ResumePlan, options: RunOptions) -> Run:
     """Run the trials left; the manifest records the resume and is finished as for a new run."""
     rig, loaded = plan.rig, plan.loaded
-    executor = make_executor(options.workers, options.executor, options.scheduler, rig,
-                             options.operator, options.observer)
-    moved = _set_aside(plan.run_dir, plan.todo)
-    writer = RunWriter.reopen(plan.run_dir)
+    lock = plan.lock or RunLock.acquire(plan.run_dir)
+    try:
+        executor = make_executor(options.workers, options.executor, options.scheduler, rig,
+                                 options.operator, options.observer)
+        moved = _set_aside(plan.run_dir, plan.todo)
+        writer = RunWriter.reopen(plan.run_dir, plan.manifest, lock)
+    except BaseException:
+        lock.release()
+        raise
     resumes = [*plan.manifest.get("resumed", []), {
         "at_utc": datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
         "previous_status": plan.manifest.get("status"), "trials_left": len(plan.todo),

@@ -16,7 +16,7 @@ from pydantic import (
 )
 
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
-from softgrip_lab.engine.faults import Fault
+from softgrip_lab.engine.faults import MAX_FAULTS, Fault
 from softgrip_lab.errors import ConfigError, ValidationFailed
 from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
 from softgrip_lab.protocol.source import load_yaml
@@ -163,7 +163,7 @@ class RigFile(_Model):
     limits: RigLimits = Field(default_factory=RigLimits, description="Hard limits.")
     sim: SimParams = Field(default_factory=SimParams, description="Digital-twin parameters.")
     faults: list[Fault] = Field(
-        default_factory=list, max_length=100,
+        default_factory=list, max_length=MAX_FAULTS,
         description="Faults to inject (simulated devices, hardware-in-the-loop emulators), "
         "each at a trial time; docs/reliability.md.",
     )

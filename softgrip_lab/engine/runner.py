@@ -15,14 +15,15 @@ from softgrip_lab import __version__
 from softgrip_lab.data.reader import read_csv_tolerant
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
-from softgrip_lab.data.writer import FinalStatus, RunWriter, make_run_dir
+from softgrip_lab.data.manifest_check import absolute, manifest_checksums
+from softgrip_lab.data.writer import FinalStatus, RunWriter, claim_run_dir
 from softgrip_lab.engine.design_gate import design_problems
 from softgrip_lab.engine.execute import ProtocolRecipe, TrialJob
 from softgrip_lab.engine.pool import Executor, InlineExecutor, ProcessExecutor
 from softgrip_lab.engine.rigfile import RigFile, load_rig, rig_summary
 from softgrip_lab.engine.trial import Operator, TrialOutcome, finger_settings
 from softgrip_lab.engine.vary import check_variation
-from softgrip_lab.errors import ConfigError, RunInterrupted, ValidationFailed
+from softgrip_lab.errors import ConfigError, DiskFull, RunInterrupted, ValidationFailed
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
 
 
@@ -214,17 +215,24 @@ def _open_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | N
     if errors:
         raise ValidationFailed(errors)
     check_variation(rig, loaded)
-    writer = RunWriter(make_run_dir(out, loaded.name, root=root))
+    claim = claim_run_dir(out, loaded.name, root=root)
+    try:
+        writer = RunWriter(claim.dir, lock=claim)
+    except BaseException:
+        claim.release()
+        raise
     writer.write_protocol(loaded.resolved_yaml())
-    writer.start_manifest(
-        protocol=loaded.name, protocol_path=loaded.path, protocol_sha256=loaded.sha256,
+    fields = dict(
+        protocol=loaded.name, protocol_path=absolute(loaded.path), protocol_sha256=loaded.sha256,
         overrides=dict(ProtocolRecipe.of(loaded).overrides),
-        rig={**rig_summary(rig), "path": rig_path}, rig_sha256=rig_sha256(rig), seed=opts.seed,
+        rig={**rig_summary(rig), "path": absolute(rig_path)}, rig_sha256=rig_sha256(rig),
+        seed=opts.seed,
         version=__version__, parameters=loaded.parameters, swept=loaded.swept_names,
         varied=loaded.varied_names, n_trials=loaded.n_trials,
         fingers={f: s.model_dump() for f, s in finger_settings(rig, loaded.model).items()},
         warnings=warnings, executor={"kind": opts.executor, "workers": workers},
     )
+    writer.start_manifest(**fields, checksums=manifest_checksums(fields))
     for warning in warnings:
         print(warning, file=sys.stderr)
     return writer
@@ -251,7 +259,10 @@ def drive(runner: RunExecutor, loaded: LoadedProtocol, todo: Sequence[TrialPoint
 
 
 def _finish(runner: RunExecutor, status: FinalStatus, reason: str | None) -> None:
-    runner.summary.finalize()
+    try:
+        runner.summary.finalize()
+    except DiskFull as exc:  # the rows streamed so far stay; readers sort them
+        status, reason = "failed", reason or str(exc)
     runner.writer.finish(status, reason, trials_done=len(runner.summary.rows),
                          timing=runner.worst)
 

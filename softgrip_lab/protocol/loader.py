@@ -29,6 +29,8 @@ REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
 WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")
 UNSUBSTITUTED = frozenset({"parameters", "sweep"})
 MAX_TRIALS = 100_000
+MAX_SET_CHARS = 1000
+"""Longest ``--set NAME=VALUE`` accepted (characters)."""
 MAX_POINTS_CHECKED = 2_000
 
 
@@ -70,10 +72,13 @@ def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
     for pair in pairs:
         name, sep, text = pair.partition("=")
         if not sep or not name.strip():
-            raise ConfigError(f"--set {pair!r}: expected NAME=VALUE")
+            raise ConfigError(f"--set {pair[:60]!r}: expected NAME=VALUE")
+        if len(pair) > MAX_SET_CHARS:  # a 5000-digit number must not reach the YAML reader
+            raise ConfigError(f"--set {pair[:40]!r}...: {len(pair)} characters; the limit is "
+                              f"{MAX_SET_CHARS}")
         try:
             value = yaml.safe_load(text) if text.strip() else ""
-        except yaml.YAMLError as exc:
+        except (yaml.YAMLError, ValueError) as exc:
             raise ConfigError(f"--set {pair!r}: the value is not a YAML scalar") from exc
         if not isinstance(value, (int, float, str, bool)):
             raise ConfigError(f"--set {pair!r}: the value must be a number, string or boolean")

@@ -34,7 +34,7 @@ def test_safe_names_stay_inside_root(tmp_path: Path, name: str) -> None:
 def test_default_is_timestamped_under_root(tmp_path: Path) -> None:
     run = make_run_dir(None, "light_touch", root=tmp_path / "reports", now=NOW)
     assert run == tmp_path / "reports" / "light_touch" / "20240501T123456Z"
-    assert run.is_dir() and list(run.iterdir()) == []
+    assert run.is_dir() and [p.name for p in run.iterdir()] == [".sglab.lock"]  # the claim
 
 
 def test_existing_timestamp_gets_numbered_suffix(tmp_path: Path) -> None:

@@ -155,9 +155,11 @@ def test_cli_refuses_options_that_the_manifest_decides(uninterrupted, run_sglab,
     assert "--seed" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_a_run_that_is_still_running_is_not_resumed(protocol, tmp_path) -> None:
+def test_a_run_from_before_the_lock_that_is_still_running_is_not_resumed(protocol,
+                                                                          tmp_path) -> None:
     out = tmp_path / "run"
     _interrupted(protocol, out, at=1)
+    (out / ".sglab.lock").unlink()  # older runs had no lock: the manifest's pid decides
     manifest = json.loads((out / "manifest.json").read_text())
     with subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"]) as other:
         try:  # as if that process were still writing this run
