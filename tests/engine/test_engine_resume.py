@@ -3,15 +3,21 @@ ends with the data an uninterrupted run would have written; a changed protocol o
 
 from __future__ import annotations
 
+import errno
 import json
+import multiprocessing as mp
+import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
+from click.testing import CliRunner
 
+from softgrip_lab.cli import cli
 from softgrip_lab.engine.resume import plan_resume, resume_run
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import RunOptions, run_loaded
@@ -171,3 +177,160 @@ def test_a_run_from_before_the_lock_that_is_still_running_is_not_resumed(protoco
             other.kill()
     other.wait()
     assert [tp.index for tp in plan_resume(out).todo] == [1, 2, 3, 4, 5]  # its owner is gone
+
+
+# -- one writer at a time, checked manifests, any working folder (issue 13, section 4) ---------
+
+FORK = mp.get_context("fork") if hasattr(os, "fork") else None
+TIMEOUT_S = 120  # only a deadlock waits this long
+
+
+def _resume_when_told(out: str, planned, go) -> None:  # noqa: ANN001 - mp events
+    """Plan the resume (which takes the run's lock), say so, and resume once told."""
+    plan = plan_resume(Path(out))
+    planned.set()
+    go.wait(TIMEOUT_S)
+    sys.exit(0 if resume_run(plan, RunOptions()).status == "completed" else 1)
+
+
+@pytest.mark.skipif(FORK is None, reason="needs fork")
+def test_a_second_concurrent_resume_is_refused_and_the_first_completes(
+        run_files, protocol, tmp_path, uninterrupted) -> None:
+    out = tmp_path / "run"
+    _interrupted(protocol, out, at=2)
+    planned, go = FORK.Event(), FORK.Event()
+    first = FORK.Process(target=_resume_when_told, args=(str(out), planned, go))
+    first.start()
+    try:
+        assert planned.wait(TIMEOUT_S)
+        second = CliRunner().invoke(cli, ["run", "--resume", str(out), "-q", "--no-report"])
+    finally:
+        go.set()
+        first.join(TIMEOUT_S)
+    assert second.exit_code == 2, second.output
+    assert second.stderr.startswith(f"sglab: run directory {out} is in use by process {first.pid}")
+    assert first.exitcode == 0
+    assert run_files(out) == run_files(uninterrupted)
+
+
+def test_resume_works_from_another_folder(run_files, protocol, tmp_path, uninterrupted,
+                                          monkeypatch) -> None:
+    rig = tmp_path / "rig.yaml"
+    rig.write_text("name: sim\n")
+    monkeypatch.chdir(tmp_path)  # the run is started with paths relative to here
+    with pytest.raises(RunInterrupted):
+        run_loaded(load_protocol(protocol.name), RigFile(), rig.name, Path("run"),
+                   options=RunOptions(seed=3, observer=InterruptAt(1)))
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    assert manifest["protocol_path"] == str(protocol) and manifest["rig"]["path"] == str(rig)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    result = CliRunner().invoke(cli, ["run", "--resume", str(tmp_path / "run"), "-q",
+                                      "--no-report"])
+    assert result.exit_code == 0, result.output
+    assert run_files(tmp_path / "run") == run_files(uninterrupted)
+
+
+def test_a_summary_row_with_other_values_than_its_trial_is_refused(protocol, tmp_path) -> None:
+    out = tmp_path / "run"
+    _interrupted(protocol, out, at=2)
+    summary = out / "summary.csv"
+    lines = summary.read_text().splitlines(keepends=True)
+    lines[1] = lines[1].replace("0,0,0,", "0,0,4,", 1)  # trial 0 (mu = 0) now says mu = 4
+    summary.write_text("".join(lines))
+    with pytest.raises(ConfigError, match=r"summary.csv:2: summary.csv is corrupt: trial 0 has "
+                                          r"mu = '4', but the run's trial 0 has mu = 0"):
+        plan_resume(out)
+
+
+# -- a full disk: vent, manifest failed, exit 1, resumable -------------------------------------
+
+
+class _FillsUp:
+    """A file whose writes fail with ENOSPC after ``room`` writes, as on a full disk."""
+
+    def __init__(self, fh: Any, room: int) -> None:
+        self._fh, self._room = fh, room
+
+    def write(self, text: str) -> int:
+        """Write, until the disk is full."""
+        self._room -= 1
+        if self._room < 0:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return self._fh.write(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._fh, name)
+
+
+def _disk_fills_in_trial(monkeypatch, index: int) -> list[str]:
+    """Make trial ``index``'s samples.csv run out of space after 10 rows; returns the vents."""
+    import builtins
+
+    from softgrip_lab.data import writer as writer_module
+    from softgrip_lab.engine.rig import Rig
+
+    def fake_open(path, mode="r", *args, **kwargs):  # noqa: ANN001, ANN002, ANN003
+        fh = builtins.open(path, mode, *args, **kwargs)
+        full = Path(path).name == "samples.csv" and Path(path).parent.name == f"{index:03d}"
+        return _FillsUp(fh, 10) if full else fh
+
+    vents: list[str] = []
+    safe_state = Rig.safe_state
+
+    def vent(self) -> None:  # noqa: ANN001
+        vents.append("vent")
+        safe_state(self)
+
+    monkeypatch.setattr(writer_module, "open", fake_open, raising=False)
+    monkeypatch.setattr(Rig, "safe_state", vent)
+    return vents
+
+
+def test_a_full_disk_vents_fails_the_run_and_it_resumes_once_there_is_room(
+        run_files, protocol, tmp_path, uninterrupted, monkeypatch) -> None:
+    out = tmp_path / "run"
+    vents = _disk_fills_in_trial(monkeypatch, 2)
+    result = CliRunner().invoke(cli, ["run", str(protocol), "--out", str(out), "--seed", "3",
+                                      "-q", "--no-report"])
+    assert result.exit_code == 1, result.output
+    (line,) = result.stderr.splitlines()
+    assert line.startswith("sglab: no space left on device while writing ") and \
+        f"sglab run --resume {out}" in line
+    assert len(vents) == 3  # trials 0 and 1, and trial 2 where the disk filled up
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "no space left on device" in manifest["reason"]
+    assert manifest["trials_done"] == 2 and not (out / ".sglab.reserve").exists()
+    events = (out / "trials" / "002" / "events.jsonl").read_text()
+    assert "trial_end" not in events  # nothing claims how the cut trial ended
+    monkeypatch.undo()  # space freed
+    resumed = CliRunner().invoke(cli, ["run", "--resume", str(out), "-q", "--no-report"])
+    assert resumed.exit_code == 0, resumed.output
+    assert run_files(out) == run_files(uninterrupted)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or os.geteuid() != 0,
+                    reason="mounts a small tmpfs (root on Linux)")
+def test_a_really_full_tmpfs_still_records_the_failure(run_files, protocol, tmp_path,
+                                                       uninterrupted) -> None:
+    """No injection: a 320 kB file system, 256 kB of it the run's reserve."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=320k", "tmpfs", str(disk)],
+                      capture_output=True, check=False).returncode != 0:
+        pytest.skip("mount is not allowed here")
+    try:
+        out = disk / "run"
+        result = CliRunner().invoke(cli, ["run", str(protocol), "--out", str(out), "--seed", "3",
+                                          "-q", "--no-report"])
+        assert result.exit_code == 1, result.output
+        assert "no space left on device" in result.stderr
+        manifest = json.loads((out / "manifest.json").read_text())
+        assert manifest["status"] == "failed" and "no space left on device" in manifest["reason"]
+        subprocess.run(["mount", "-o", "remount,size=20m", str(disk)], check=True)
+        resumed = CliRunner().invoke(cli, ["run", "--resume", str(out), "-q", "--no-report"])
+        assert resumed.exit_code == 0, resumed.output
+        assert run_files(out) == run_files(uninterrupted)
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], check=False)
