@@ -20,6 +20,7 @@ from softgrip_lab.data.measures import MIN_IDENTIFY_SAMPLES, open_loop_data
 from softgrip_lab.data.reader import load_run
 from softgrip_lab.devices.interfaces import FINGERS
 from softgrip_lab.errors import ConfigError
+from softgrip_lab.userfile import read_user_text
 
 
 @dataclass
@@ -91,7 +92,10 @@ def calibration_data(result: Identification, existing: dict[str, Any]) -> dict[s
 
 def write_calibration(result: Identification, path: Path) -> None:
     """Merge the results into ``path`` (created if missing), atomically."""
-    existing = yaml.safe_load(path.read_text(encoding="utf-8")) if path.is_file() else {}
+    existing = yaml.safe_load(read_user_text(path, "calibration file")) if path.exists() else {}
+    if existing is not None and not isinstance(existing, dict):
+        raise ConfigError(f"{path}: not a calibration file (its top level is not a mapping); "
+                          "choose another --out")
     header = ("# softgrip-lab calibration, written by `sglab identify`; use it from a rig file\n"
               "# with `calibration: <this file>` (relative to the rig file).\n")
     body = yaml.safe_dump(calibration_data(result, existing or {}), sort_keys=False)
