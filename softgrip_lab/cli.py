@@ -12,6 +12,7 @@ from typing import Any, NoReturn
 import click
 
 from softgrip_lab import __version__
+from softgrip_lab.cli_guard import GuardedGroup
 from softgrip_lab.errors import (
     ConfigError,
     RunInterrupted,
@@ -48,40 +49,7 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     os._exit(EXIT_INTERRUPTED)
 
 
-def _crash_log(exc: BaseException) -> str:
-    """Write the traceback of an unexpected exception to a file; its path (or why not)."""
-    import tempfile
-    import time
-    import traceback
-
-    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-    path = Path(tempfile.gettempdir()) / f"sglab-crash-{stamp}-{os.getpid()}.log"
-    text = "".join(traceback.format_exception(exc))
-    try:
-        path.write_text(f"sglab {__version__} {' '.join(sys.argv)}\n{text}", encoding="utf-8")
-    except OSError:
-        sys.stderr.write(text)  # nowhere to write it: the traceback itself, once
-        return "printed above"
-    return str(path)
-
-
-class _Guarded(click.Group):
-    """The command group with the last-resort guard: an exception nobody handled (a bug, never
-    a user's mistake) is one line naming a crash log with the traceback, exit 1."""
-
-    def invoke(self, ctx: click.Context) -> Any:
-        """Run the command; turn an unexpected exception into a one-line error."""
-        try:
-            return super().invoke(ctx)
-        except (click.ClickException, click.exceptions.Exit, click.Abort, RunInterrupted):
-            raise
-        except Exception as exc:  # noqa: BLE001 - the last resort, by design
-            first = (str(exc).splitlines() or [""])[0][:200]
-            _fail(f"internal error: {type(exc).__name__}: {first} (a bug in sglab, not in "
-                  f"your input; traceback: {_crash_log(exc)})", EXIT_FAILED)
-
-
-@click.group(cls=_Guarded, context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=GuardedGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="sglab")
 def cli() -> None:
     """Run declarative experiment protocols on a two-finger soft gripper (or its twin)."""
@@ -192,12 +160,13 @@ def validate(protocols: tuple[Path, ...], rig: Path | None) -> None:
     from softgrip_lab.engine.vary import check_variation
     from softgrip_lab.protocol.loader import load_protocol
 
-    bad = 0
-    if rig is not None:
-        bad += _report_problems(str(rig), lambda: load_rig(rig))
+    bad_rig = rig is not None and _report_problems(str(rig), lambda: load_rig(rig))
+    bad = int(bad_rig)
 
     def check(path: Path) -> None:
         loaded = load_protocol(path)
+        if bad_rig:  # its problems are said once, above, not again for every protocol
+            return
         rig_file, rig_path = load_rig(rig, path)
         errors, warnings = design_problems(loaded, rig_file, rig_path)
         for warning in warnings:

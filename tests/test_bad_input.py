@@ -12,6 +12,7 @@ import os
 import re
 import stat
 from pathlib import Path
+from typing import Any
 
 import pytest
 from click.testing import CliRunner
@@ -66,8 +67,10 @@ LONG_SET = "mu=" + "9" * 5000
 
 #: (id, argv, message regex) -- every case must exit 2.
 CASES = [
-    ("binary rig", ["run", "p.yaml", "--rig", "bin.yaml"], r"bin\.yaml:3:118: not UTF-8 text: byte 0x80"),
-    ("latin-1 rig", ["validate", "p.yaml", "--rig", "latin1.yaml"], r"latin1\.yaml:1:10: not UTF-8"),
+    ("binary rig", ["run", "p.yaml", "--rig", "bin.yaml"],
+     r"bin\.yaml:3:118: not UTF-8 text: byte 0x80"),
+    ("latin-1 rig", ["validate", "p.yaml", "--rig", "latin1.yaml"],
+     r"latin1\.yaml:1:10: not UTF-8"),
     ("binary calibration", ["run", "p.yaml", "--rig", "with_bin_cal.yaml"],
      r"bin\.cal\.yaml:3:118: not UTF-8"),
     ("fifo calibration", ["run", "p.yaml", "--rig", "with_fifo_cal.yaml"],
@@ -87,26 +90,32 @@ CASES = [
      r"only_f1\.yaml:3:3: model: no model for F2"),
     ("A(z) not monic", ["validate", "p.yaml", "--rig", "not_monic.yaml"],
      r"not_monic\.yaml:3:7: model\.F1: a\[0\] = 0: A\(z\) must be monic"),
-    ("B(z) all zeros", ["run", "p.yaml", "--rig", "zero_b.yaml"], r"zero_b\.yaml:3:7: .*b is all zeros"),
+    ("B(z) all zeros", ["run", "p.yaml", "--rig", "zero_b.yaml"],
+     r"zero_b\.yaml:3:7: .*b is all zeros"),
     ("B(z) improper", ["run", "p.yaml", "--rig", "improper.yaml"], r"must be proper"),
     ("K_t infinite", ["run", "p.yaml", "--rig", "kt_inf.yaml"],
      r"kt_inf\.yaml:2:\d+: controller: K_t = inf is not a finite number"),
     ("e_tr infinite", ["validate", "p.yaml", "--rig", "etr_inf.yaml"],
      r"etr_inf\.yaml:2:\d+: fingers\.F1: e_tr_deg = inf is not a finite number"),
-    ("settings of one finger", ["run", "p.yaml", "--rig", "one_finger.yaml"], r"no settings for F2"),
+    ("settings of one finger", ["run", "p.yaml", "--rig", "one_finger.yaml"],
+     r"one_finger\.yaml:2:\d+: fingers: no settings \(e_tr_deg\) for F2"),
     ("unknown driver, validate --rig", ["validate", "p.yaml", "--rig", "bad_driver.yaml"],
      r"bad_driver\.yaml:2:\d+: devices\.valves: unknown driver 'bord'; did you mean 'board'\?"),
     ("unknown driver, design", ["design", "--rig", "bad_driver.yaml"], r"did you mean 'board'"),
     ("negative seed", ["run", "p.yaml", "--seed", "-1"], r"--seed.*-1 is not in the range"),
     ("huge seed", ["run", "p.yaml", "--seed", str(2**64)], r"--seed.*not in the range"),
-    ("5000-digit --set", ["run", "p.yaml", "--set", LONG_SET], r"--set .*5003 characters; the limit"),
-    ("--fault trials 0-99999999", ["run", "p.yaml", "--fault", "loadcell:timeout@1,trials=0-99999999"],
+    ("5000-digit --set", ["run", "p.yaml", "--set", LONG_SET],
+     r"--set .*5003 characters; the limit"),
+    ("--fault trials 0-99999999",
+     ["run", "p.yaml", "--fault", "loadcell:timeout@1,trials=0-99999999"],
      r"trial 99999999 is beyond the largest sweep \(100000 trials"),
     ("--fault trials reversed", ["run", "p.yaml", "--fault", "loadcell:timeout@1,trials=5-2"],
      r"5-2 is empty"),
     ("200 --fault options", ["run", "p.yaml", *FAULTS_200], r"a rig takes at most 100 faults"),
-    ("design --out /dev/full", ["design", "--out", "/dev/full"], r"/dev/full: exists and is not a folder"),
-    ("run --out /dev/full", ["run", "p.yaml", "--out", "/dev/full"], r"/dev/full exists and is not a folder"),
+    ("design --out /dev/full", ["design", "--out", "/dev/full"],
+     r"/dev/full: exists and is not a folder"),
+    ("run --out /dev/full", ["run", "p.yaml", "--out", "/dev/full"],
+     r"/dev/full exists and is not a folder"),
 ]
 
 
@@ -134,7 +143,7 @@ def test_bad_input_is_refused_in_one_located_line_and_nothing_is_written(
     errors = [line for line in _lines(result.output)
               if not line.startswith(("Usage:", "Try ", "0 of ", "1 of "))]
     assert any(re.search(message, line) for line in errors), result.output
-    assert len(set(errors)) == 1, errors  # one problem, said once (validate repeats a rig's)
+    assert len(errors) == 1, errors  # one problem, said once
     assert _written(tmp_path, before) == set()
 
 
@@ -251,7 +260,8 @@ CORRUPT = [
 @pytest.mark.parametrize(("argv", "corrupt", "message"), [c[1:] for c in CORRUPT],
                          ids=[c[0] for c in CORRUPT])
 def test_a_corrupt_run_directory_is_named_and_left_as_it_is(
-        stopped_run: Path, tmp_path: Path, argv: list[str], corrupt, message: str) -> None:  # noqa: ANN001
+        stopped_run: Path, tmp_path: Path, argv: list[str], corrupt: Any,
+        message: str) -> None:
     import shutil
 
     run = tmp_path / "run"

@@ -85,7 +85,8 @@ class RunLock:
                 except BlockingIOError:
                     raise _in_use(run, fd) from None
             os.ftruncate(fd, 0)
-            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            os.lseek(fd, 0, os.SEEK_SET)
+            os.write(fd, f"{os.getpid()}\n".encode())
         except OSError as exc:
             os.close(fd)
             raise disk_full(exc, run / LOCK_NAME, run) from exc

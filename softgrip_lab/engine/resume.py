@@ -3,7 +3,10 @@
 A trial counts as done when its row reached ``summary.csv``. Every other trial runs again from
 its start, with the seed it had (a pull-out destroys the grasp, so a trial cut short cannot be
 continued). What a cut-short trial had written is kept, moved to ``interrupted/NNN-<k>/``. The
-protocol and the rig must be the ones the run started with: their hashes are compared.
+protocol and the rig must be the ones the run started with: their hashes are compared. What else
+a resume relies on is checked too, so that two runs' data never mix: the manifest's fields
+against the checksums recorded at the start, each summary row against the trial it claims to
+be. The run directory's lock is taken before the checks and held to the end: one writer at a time.
 """
 
 from __future__ import annotations

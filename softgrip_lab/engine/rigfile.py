@@ -168,23 +168,16 @@ class RigFile(_Model):
         "each at a trial time; docs/reliability.md.",
     )
 
-    @field_validator("model")
+    @field_validator("model", "fingers")
     @classmethod
-    def _every_finger_modelled(cls, model: dict[str, PlantModel]) -> dict[str, PlantModel]:
-        missing = [f for f in FINGERS if f not in model]
+    def _every_finger(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
+        missing = [f for f in FINGERS if f not in value]
         if missing:
-            raise ValueError(f"no model for {', '.join(missing)}: give one for each finger "
-                             f"({', '.join(FINGERS)}), or leave model out for the paper's")
-        return model
-
-    @field_validator("fingers")
-    @classmethod
-    def _every_finger_set(cls, fingers: dict[str, FingerSettings]) -> dict[str, FingerSettings]:
-        missing = [f for f in FINGERS if f not in fingers]
-        if missing:
-            raise ValueError(f"no settings for {', '.join(missing)}: give e_tr_deg for each "
-                             f"finger ({', '.join(FINGERS)}), or leave fingers out")
-        return fingers
+            what = "model" if info.field_name == "model" else "settings (e_tr_deg)"
+            raise ValueError(f"no {what} for {', '.join(missing)}: give one for each finger "
+                             f"({', '.join(FINGERS)}), or leave {info.field_name} out for the "
+                             "paper's")
+        return value
 
     @property
     def simulated(self) -> bool:
