@@ -25,6 +25,8 @@ _TYPES: dict[str, tuple[type, ...]] = {
     "rig_sha256": (str,), "seed": (int,), "n_trials": (int,), "swept": (list,), "varied": (list,),
 }
 
+_KIND_WORDS = {str: "a string", int: "an integer", dict: "an object", list: "a list"}
+
 
 def absolute(path: str) -> str:
     """``path`` made absolute when it names a file (a resume may start in any folder);
@@ -47,14 +49,14 @@ def _type_problem(name: str, value: Any) -> str | None:
     """Why ``value`` cannot be field ``name``, or None."""
     kinds = _TYPES[name]
     if isinstance(value, bool) or not isinstance(value, kinds):
-        return f"field '{name}' = {str(value)[:60]!r} is not a {kinds[0].__name__}"
+        return f"field '{name}' = {str(value)[:60]!r} is not {_KIND_WORDS[kinds[0]]}"
     if name in ("seed", "n_trials") and value < 0:
         return f"field '{name}' = {value} is negative"
     return None
 
 
-def check_manifest(manifest: Any, where: str) -> dict[str, Any]:
-    """The manifest, checked: a mapping whose resume fields have their types and checksums."""
+def check_manifest(manifest: Any, where: str, checksums: bool = True) -> dict[str, Any]:
+    """The manifest, checked: a mapping whose resume fields have their types (and checksums)."""
     if not isinstance(manifest, dict):
         raise ConfigError(f"{where}: manifest.json is corrupt: it holds a "
                           f"{type(manifest).__name__}, not an object of fields")
@@ -62,7 +64,7 @@ def check_manifest(manifest: Any, where: str) -> dict[str, Any]:
         if name in manifest and (problem := _type_problem(name, manifest[name])) is not None:
             raise ConfigError(f"{where}: manifest.json is corrupt: {problem}")
     recorded = manifest.get("checksums")
-    if recorded is None:  # a run from before the checksums: the types are all we can check
+    if recorded is None or not checksums:  # a run from before the checksums: the types only
         return manifest
     if not isinstance(recorded, dict):
         raise ConfigError(f"{where}: manifest.json is corrupt: field 'checksums' is not an object")

@@ -11,6 +11,7 @@ from typing import Any
 import pandas as pd
 
 from softgrip_lab.data.columns import NUMERIC_COLUMNS
+from softgrip_lab.data.manifest_check import check_manifest
 from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.errors import ConfigError
 from softgrip_lab.userfile import read_user_text
@@ -66,9 +67,8 @@ def load_run(run_dir: Path | str) -> RunData:
         manifest = json.loads(read_user_text(manifest_path, "run manifest"))
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{manifest_path}:{exc.lineno}:{exc.colno}: bad JSON: {exc.msg}") from exc
-    if not isinstance(manifest, dict):
-        raise ConfigError(f"{manifest_path}: manifest.json is corrupt: it holds a "
-                          f"{type(manifest).__name__}, not an object of fields")
+    # The reports need its fields' types, not the checksums that guard a resume
+    manifest = check_manifest(manifest, str(run), checksums=False)
     return RunData(
         dir=run,
         manifest=manifest,
