@@ -231,7 +231,9 @@ class TrialWriter:
             self._write(",".join([_format_str(c) for c in self.columns]) + "\n")
             self._flush_samples()
         except OSError as exc:
-            raise self._failed(exc, "samples.csv") from exc
+            error = self._failed(exc, "samples.csv")
+            self.close()
+            raise error from exc
 
     def append(self, row: Sequence[Any]) -> None:
         """Append one sample row (values in column order); the hot path."""
