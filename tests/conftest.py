@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 
 import pytest
@@ -108,3 +108,14 @@ def run_text(tmp_path: Path):
         return run_loaded(loaded, rig or RigFile(), "test-rig", out, seed)
 
     return run
+
+
+@pytest.fixture
+def restore_signal_handlers() -> Iterator[None]:
+    """Put the SIGINT/SIGTERM handlers back after a test (``sglab run`` in-process sets them)."""
+    import signal
+
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    for s, handler in saved.items():
+        signal.signal(s, handler)

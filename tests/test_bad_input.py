@@ -62,6 +62,10 @@ def _files(tmp: Path) -> None:
     (tmp / "folder.yaml").mkdir()
 
 
+# ``sglab run`` in this process installs its Ctrl-C handlers: pytest's are put back after
+pytestmark = pytest.mark.usefixtures("restore_signal_handlers")
+
+
 FAULTS_200 = [a for _ in range(200) for a in ("--fault", "loadcell:timeout@1")]
 LONG_SET = "mu=" + "9" * 5000
 

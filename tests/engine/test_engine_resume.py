@@ -181,6 +181,10 @@ def test_a_run_from_before_the_lock_that_is_still_running_is_not_resumed(protoco
 
 # -- one writer at a time, checked manifests, any working folder (issue 13, section 4) ---------
 
+# ``sglab run`` in this process installs its Ctrl-C handlers: pytest's are put back after
+pytestmark = pytest.mark.usefixtures("restore_signal_handlers")
+
+
 FORK = mp.get_context("fork") if hasattr(os, "fork") else None
 TIMEOUT_S = 120  # only a deadlock waits this long
 
