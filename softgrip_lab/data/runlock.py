@@ -84,9 +84,10 @@ class RunLock:
                     fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 except BlockingIOError:
                     raise _in_use(run, fd) from None
-            os.ftruncate(fd, 0)
+            pid = f"{os.getpid()}\n".encode()
             os.lseek(fd, 0, os.SEEK_SET)
-            os.write(fd, f"{os.getpid()}\n".encode())
+            os.write(fd, pid)  # then cut: a reader never sees the file empty
+            os.ftruncate(fd, len(pid))
         except OSError as exc:
             os.close(fd)
             raise disk_full(exc, run / LOCK_NAME, run) from exc
