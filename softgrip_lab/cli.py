@@ -10,6 +10,7 @@ from typing import Any, NoReturn
 import click
 
 from softgrip_lab import __version__
+from softgrip_lab.cli_guard import GuardedGroup
 from softgrip_lab.engine import interrupts
 from softgrip_lab.errors import (
     ConfigError,
@@ -20,6 +21,8 @@ from softgrip_lab.errors import (
 )
 
 EXIT_FAILED, EXIT_INVALID, EXIT_VENT, EXIT_INTERRUPTED = 1, 2, 3, 130
+SEED = click.IntRange(0, 2**64 - 1)
+"""A run seed: what numpy's SeedSequence takes, refused by click before anything is made."""
 
 
 def _fail(message: str, code: int) -> NoReturn:
@@ -27,7 +30,7 @@ def _fail(message: str, code: int) -> NoReturn:
     sys.exit(code)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=GuardedGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="sglab")
 def cli() -> None:
     """Run declarative experiment protocols on a two-finger soft gripper (or its twin)."""
@@ -39,7 +42,8 @@ def cli() -> None:
               help="Rig file (default: rigs/sim.yaml beside the protocol, else the built-in twin).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Run directory (default: reports/<protocol name>/<UTC timestamp>/).")
-@click.option("--seed", type=int, default=None, help="Run seed; trial seeds derive from it [default: 0].")
+@click.option("--seed", type=SEED, default=None,
+              help="Run seed; trial seeds derive from it [default: 0].")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
               help="Override a parameter's default; a swept parameter is pinned to the value.")
 @click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True,
@@ -98,7 +102,7 @@ def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | N
 @click.argument("protocol", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--rig", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Rig file whose timing, gains and thresholds the rehearsal uses.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the rehearsal.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the rehearsal.")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="Override a parameter.")
 @click.option("--draws", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="vary: draws rehearsed per sweep point, spread over the samples.")
@@ -141,11 +145,13 @@ def validate(protocols: tuple[Path, ...], rig: Path | None) -> None:
     from softgrip_lab.engine.rigfile import load_rig
     from softgrip_lab.protocol.loader import load_protocol
 
-    bad = 0
-    if rig is not None:
-        bad += _report_problems(str(rig), lambda: load_rig(rig))
+    bad_rig = rig is not None and _report_problems(str(rig), lambda: load_rig(rig))
+    bad = int(bad_rig)
 
     def check(path: Path) -> None:
+        if bad_rig:  # its problems are said once, above, not again for every protocol
+            load_protocol(path)
+            return
         try:
             rig_file, rig_path = load_rig(rig, path)
         except SglabError:
@@ -262,12 +268,18 @@ def design(rig: Path | None, out: Path | None) -> None:
     from softgrip_lab.engine.design_gate import design_checks
 
     rig_file = _rig_or_exit(rig)
+    folder = out or design_folder(rig)
+    if folder.exists() and not folder.is_dir():  # before any line is printed or file written
+        _fail(f"--out {folder}: exists and is not a folder; choose another --out", EXIT_INVALID)
     checks = design_checks(rig_file)
     for line in design_lines(rig_file, checks):
         click.echo(line)
-    folder = out or design_folder(rig)
     label = f"{rig_file.name} ({rig})" if rig is not None else None
-    for path in design_figures(rig_file, folder, label):
+    try:
+        written = design_figures(rig_file, folder, label)
+    except OSError as exc:
+        _fail(f"--out {folder}: cannot write the figures: {exc.strerror or exc}", EXIT_FAILED)
+    for path in written:
         click.echo(f"wrote {path}", err=True)
     click.echo(str(folder))
     sys.exit(0 if all(c.ok for c in checks.values()) else EXIT_FAILED)

@@ -15,7 +15,8 @@ from softgrip_lab import __version__
 from softgrip_lab.data.reader import read_csv_tolerant
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
-from softgrip_lab.data.writer import FinalStatus, RunWriter, make_run_dir
+from softgrip_lab.data.manifest_check import absolute, manifest_checksums
+from softgrip_lab.data.writer import FinalStatus, RunWriter, claim_run_dir
 from softgrip_lab.engine.design_gate import preflight
 from softgrip_lab.engine.execute import ProtocolRecipe, TrialJob
 from softgrip_lab.engine.interrupts import checkpoint, deferred_signals
@@ -24,7 +25,7 @@ from softgrip_lab.engine.pool import Executor, InlineExecutor, ProcessExecutor
 from softgrip_lab.engine.rig import close_open_rigs
 from softgrip_lab.engine.rigfile import RigFile, load_rig, rig_summary
 from softgrip_lab.engine.trial import Operator, TrialOutcome, finger_settings
-from softgrip_lab.errors import ConfigError, RunInterrupted, VentFailed
+from softgrip_lab.errors import ConfigError, DiskFull, RunInterrupted, VentFailed
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
 
 
@@ -218,18 +219,25 @@ def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | 
 
 def _create_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | None,
                 root: Path, opts: RunOptions, workers: int, warnings: list[str]) -> RunWriter:
-    """Create the run directory, its protocol.yaml and its manifest."""
-    writer = RunWriter(make_run_dir(out, loaded.name, root=root))
+    """Claim the run directory (its lock is the claim), write protocol.yaml and the manifest."""
+    claim = claim_run_dir(out, loaded.name, root=root)
+    try:
+        writer = RunWriter(claim.dir, lock=claim)
+    except BaseException:
+        claim.release()
+        raise
     writer.write_protocol(loaded.resolved_yaml())
-    writer.start_manifest(
-        protocol=loaded.name, protocol_path=loaded.path, protocol_sha256=loaded.sha256,
+    fields = dict(
+        protocol=loaded.name, protocol_path=absolute(loaded.path), protocol_sha256=loaded.sha256,
         overrides=dict(ProtocolRecipe.of(loaded).overrides),
-        rig={**rig_summary(rig), "path": rig_path}, rig_sha256=rig_sha256(rig), seed=opts.seed,
+        rig={**rig_summary(rig), "path": absolute(rig_path)}, rig_sha256=rig_sha256(rig),
+        seed=opts.seed,
         version=__version__, parameters=loaded.parameters, swept=loaded.swept_names,
         varied=loaded.varied_names, n_trials=loaded.n_trials,
         fingers={f: s.model_dump() for f, s in finger_settings(rig, loaded.model).items()},
         warnings=warnings, executor={"kind": opts.executor, "workers": workers},
     )
+    writer.start_manifest(**fields, checksums=manifest_checksums(fields))
     for warning in warnings:
         print(warning, file=sys.stderr)
     return writer
@@ -299,7 +307,10 @@ def _aborted(runner: RunExecutor, exc: BaseException) -> BaseException:
 
 
 def _finish(runner: RunExecutor, status: FinalStatus, reason: str | None, **fields: Any) -> None:
-    runner.summary.finalize()
+    try:
+        runner.summary.finalize()
+    except DiskFull as exc:  # the rows streamed so far stay; readers sort them
+        status, reason = "failed", reason or str(exc)
     runner.writer.finish(status, reason, trials_done=len(runner.summary.rows),
                          timing=runner.worst, **fields)
 

@@ -22,10 +22,11 @@ from softgrip_lab.protocol.messages import did_you_mean, problems_from_validatio
 from softgrip_lab.protocol.models import ProtocolBase, protocol_model
 from softgrip_lab.protocol.points import UNSUBSTITUTED, point_problems, variants
 from softgrip_lab.protocol.points import substitute as _substitute
-from softgrip_lab.protocol.source import MAX_BYTES, SourceDoc, load_yaml
+from softgrip_lab.protocol.source import SourceDoc, load_yaml
 from softgrip_lab.protocol.strict import bool_message, bools_in
 from softgrip_lab.protocol.sweeps import count_problems, grid_problems, name_problems, sweep_grid
 from softgrip_lab.protocol.vary import vary_problems
+from softgrip_lab.userfile import read_user_text
 
 MAX_TRIALS = 100_000
 MAX_SET_CHARS = 200
@@ -58,7 +59,7 @@ def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
                               f"long; the limit is {MAX_SET_CHARS} characters")
         try:
             value = yaml.safe_load(text) if text.strip() else ""
-        except yaml.YAMLError as exc:
+        except (yaml.YAMLError, ValueError) as exc:
             raise ConfigError(f"--set {pair!r}: the value is not a YAML scalar") from exc
         if not isinstance(value, (int, float, str, bool)):
             raise ConfigError(f"--set {pair!r}: the value must be a number, string or boolean")
@@ -256,15 +257,5 @@ def draft_of(exc: ValidationFailed) -> LoadedProtocol | None:
 
 def load_protocol(path: str | Path, overrides: Mapping[str, Any] | None = None) -> LoadedProtocol:
     """Read and validate a protocol file."""
-    p = Path(path)
-    try:
-        size = p.stat().st_size
-        if size > MAX_BYTES:  # refuse before reading: a 100 MB file must not be loaded at all
-            raise ValidationFailed([Problem(str(p), 1, 1, f"file is {size} bytes; the limit is "
-                                            f"{MAX_BYTES} bytes")])
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise ConfigError(f"{p}: no such protocol file") from exc
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{p}: cannot read: {exc}") from exc
-    return load_protocol_text(text, str(p), overrides)
+    text = read_user_text(path, "protocol file")
+    return load_protocol_text(text, str(path), overrides)

@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import pytest
 
 from softgrip_lab.engine.rig import SupervisedArm
-from softgrip_lab.errors import ConfigError, DeviceError, TrialFailed
+from softgrip_lab.errors import ConfigError, DeviceError
 from softgrip_lab.steps.timing import PullStep
 from softgrip_lab.testing.franky_standin import Fault, make_franky
 
