@@ -37,8 +37,7 @@ class RunData:
 
     def samples(self, index: int) -> pd.DataFrame:
         """Samples of trial ``index``; an incomplete last line (killed run) is dropped."""
-        path = self._trial_dir(index) / "samples.csv"
-        return _numeric(read_csv_tolerant(path), path)
+        return read_samples(self._trial_dir(index) / "samples.csv")
 
     def events(self, index: int) -> list[dict[str, Any]]:
         """Events of trial ``index``; an incomplete last line (killed run) is skipped."""
@@ -105,6 +104,12 @@ def read_csv_tolerant(path: Path) -> pd.DataFrame:
         )
     except (pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: corrupt CSV: {str(exc).strip()[:200]}") from exc
+
+
+def read_samples(path: Path) -> pd.DataFrame:
+    """A samples.csv, tolerant of a cut-short last line; a non-number in a measured column is a
+    located ConfigError (corrupt, not cut short)."""
+    return _numeric(read_csv_tolerant(path), path)
 
 
 def _numeric(samples: pd.DataFrame, path: Path) -> pd.DataFrame:

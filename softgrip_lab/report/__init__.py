@@ -43,7 +43,8 @@ def write_reports(run_dir: Path | str) -> list[str]:
     with varied parameters (a ``vary:`` section) also spread.csv and sensitivity.csv.
 
     Works on partial runs: what is missing is reported in the returned notes (and on the
-    title page), never raised. Raises ConfigError only if ``run_dir`` is no run directory.
+    title page), never raised. Raises ConfigError, before writing anything, if ``run_dir`` is
+    no run directory or a file it reads is corrupt (located).
     """
     from softgrip_lab.report import figures, pdf
 
@@ -52,14 +53,14 @@ def write_reports(run_dir: Path | str) -> list[str]:
     view = _stats.load_view(run)
     stats = _stats.stats_frame(view.summary, view.swept, view.measures)
     fits = _stats.fits_frame(view.summary, view.swept, view.measures)
-    _write_csv(stats, run / "stats.csv")
-    _write_csv(fits, run / "fits.csv")
     robust = _robustness_tables(view) if view.varied else None
-    if robust is not None:
-        _write_csv(robust[0], run / "spread.csv")
-        _write_csv(robust[1], run / "sensitivity.csv")
-    pages = pdf.build_pages(view, stats, fits, robust)
+    pages = pdf.build_pages(view, stats, fits, robust)  # reads the trials: corrupt data raise
     try:
+        _write_csv(stats, run / "stats.csv")
+        _write_csv(fits, run / "fits.csv")
+        if robust is not None:
+            _write_csv(robust[0], run / "spread.csv")
+            _write_csv(robust[1], run / "sensitivity.csv")
         pdf.write_figures(pages, run / pdf.FIGURES_DIR)
         name = str(view.manifest.get("protocol") or (view.protocol or {}).get("name") or run.name)
         pdf.write_pdf(pages, run / pdf.PDF_NAME, f"softgrip-lab report: {name}")

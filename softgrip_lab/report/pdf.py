@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from softgrip_lab.data.atomic import write_bytes_atomic
+from softgrip_lab.errors import ConfigError
 from softgrip_lab.report import figures as F
 from softgrip_lab.report import pages as P
 from softgrip_lab.report import robustness as R
@@ -44,6 +45,8 @@ def _guard(view: S.RunView, what: str, build: Callable[[], list[Page]]) -> list[
     """Build pages; a failure becomes a note (and no page) instead of a failed report."""
     try:
         return build()
+    except ConfigError:  # the run's data are corrupt (located): no report may rest on them
+        raise
     except Exception as exc:  # noqa: BLE001 - the report says what it could not draw
         view.note(f"could not draw {what}: {type(exc).__name__}: {exc}")
         return []

@@ -17,9 +17,10 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
+from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant, read_samples
 from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.errors import ConfigError
+from softgrip_lab.userfile import read_user_text
 
 COMPLETED = "completed"
 _FIXED = ("trial", "repeat", "status", "reason")
@@ -64,7 +65,9 @@ class RunView:
             self.note(f"trial {index} has no samples.csv")
             return None
         try:
-            data = read_csv_tolerant(path)
+            data = read_samples(path)
+        except ConfigError:  # corrupt, not cut short: no report may rest on it (located)
+            raise
         except Exception as exc:  # noqa: BLE001 - a report states the problem and goes on
             self.note(f"trial {index}: samples.csv is unreadable ({type(exc).__name__}: {exc})")
             return None
@@ -74,16 +77,13 @@ class RunView:
         return data
 
     def events(self, index: int) -> list[dict[str, Any]]:
-        """Events of trial ``index``; empty (and a note) when missing or unreadable."""
+        """Events of trial ``index``; empty (and a note) when missing; a corrupt line raises."""
         path = trial_dir(self.dir, index) / "events.jsonl"
         if not path.is_file():
             self.note(f"trial {index} has no events.jsonl")
             return []
-        try:
-            return read_jsonl_tolerant(path)
-        except ConfigError as exc:
-            self.note(f"trial {index}: events.jsonl is unreadable ({exc})")
-            return []
+        # a line cut short by kill -9 is dropped; a corrupt one raises, located (ConfigError)
+        return read_jsonl_tolerant(path)
 
     @property
     def completed(self) -> pd.DataFrame:
@@ -146,9 +146,10 @@ def _read_protocol(run: Path, notes: list[str]) -> dict[str, Any] | None:
     if not path.is_file():
         notes.append("protocol.yaml is missing: no step timeline, no CDF page")
         return None
+    text = read_user_text(path, "protocol.yaml")  # not text: a located error, not a note
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
         notes.append(f"protocol.yaml is unreadable ({type(exc).__name__}): no step timeline")
         return None
     return data if isinstance(data, dict) else None

@@ -534,13 +534,13 @@ def test_missing_manifest_protocol_and_summary(run: Path) -> None:
     assert pdf_page_count(run / "report.pdf") == 3  # title, time series, failed trials
 
 
-def test_bad_event_line_is_noted(run: Path) -> None:
+def test_a_corrupt_event_line_is_an_error_located_and_no_report_rests_on_it(run: Path) -> None:
     path = run / "trials" / "006" / "events.jsonl"
     lines = path.read_text().splitlines(keepends=True)
     path.write_text(lines[0] + "{broken\n" + "".join(lines[1:]))
-    notes = write_reports(run)
-    assert any(n.startswith("trial 6: events.jsonl is unreadable") for n in notes), notes
-    assert (run / "report.pdf").is_file()
+    with pytest.raises(ConfigError, match=r"events\.jsonl:2:"):
+        write_reports(run)
+    assert not (run / "report.pdf").exists()
 
 
 def test_not_a_run_directory(tmp_path: Path) -> None:
