@@ -32,3 +32,10 @@ NUMERIC_COLUMNS: frozenset[str] = frozenset(
     c for c in SAMPLE_COLUMNS if not c.endswith("_mode")
 )
 """Columns a measure can reduce (everything but the mode names)."""
+
+FORCE_COLUMNS: tuple[str, ...] = ("t_s", "Fx_N", "Fy_N", "Fz_N", "F_N")
+"""The columns of ``trials/NNN/forces.csv``: every load-cell sample, at the load cell's own rate
+(trial time, the force in the load cell's frame, ``F_N`` its magnitude in the plate plane)."""
+
+FORCE_SIGNALS: frozenset[str] = frozenset(FORCE_COLUMNS[1:])
+"""Signals a measure reduces over forces.csv (when the trial has one) instead of samples.csv."""

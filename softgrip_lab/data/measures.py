@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from softgrip_lab.control.arx import ArxModel, fit_with_holdout
+from softgrip_lab.data.columns import FORCE_SIGNALS
 from softgrip_lab.protocol.models import ArxMeasure, Measure, WindowBound
 
 #: Fewer open-loop ticks than this give no model (10 s at Ts = 0.1 s): a measure is NaN,
@@ -116,27 +117,40 @@ def evaluate_measures(
     events: Sequence[Mapping[str, Any]],
     steps: Sequence[Any],
     d_bias_pct: float = 20.0,
+    forces: pd.DataFrame | None = None,
 ) -> dict[str, float]:
     """Every measure of a trial, by name; NaN where the window is empty or never happened.
 
     ``d_bias_pct``: the controller's dead-zone compensation, the default dead zone of an
-    identification measure.
+    identification measure. ``forces``: the trial's forces.csv; a measure of a force column
+    (Fx_N, Fy_N, Fz_N, F_N) reduces over it, within the same window, when it has rows
+    (samples.csv keeps the once-per-tick value the controller saw).
     """
     out: dict[str, float] = {}
     t = samples["t_s"].to_numpy(dtype=float) if len(samples) else np.empty(0)
     t_end = float(t[-1]) if t.size else 0.0
+    fast = forces if forces is not None and len(forces) and "t_s" in forces else None
+    t_fast = fast["t_s"].to_numpy(dtype=float) if fast is not None else np.empty(0)
     for name, m in measures.items():
         lo = bound_time(m.start, 0.0, events, steps)
         hi = bound_time(m.end, t_end, events, steps)
         if math.isnan(lo) or math.isnan(hi):
             out[name] = math.nan
             continue
-        mask = (t >= lo - 1e-9) & (t <= hi + 1e-9)
         if isinstance(m, ArxMeasure):
+            mask = _window(t, lo, hi)
             out[name] = identify_measure(m, samples[mask], d_bias_pct) if len(samples) else math.nan
-        elif m.signal not in samples:
+            continue
+        table, times = (fast, t_fast) if fast is not None and m.signal in FORCE_SIGNALS \
+            else (samples, t)
+        if m.signal not in table:
             out[name] = math.nan
-        else:
-            values = pd.to_numeric(samples[m.signal], errors="coerce").to_numpy(dtype=float)[mask]
-            out[name] = reduce(values, m)
+            continue
+        values = pd.to_numeric(table[m.signal], errors="coerce").to_numpy(dtype=float)
+        out[name] = reduce(values[_window(times, lo, hi)], m)
     return out
+
+
+def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The rows whose time lies in ``[lo, hi]`` (1 ns of slack for float time stamps)."""
+    return (t >= lo - 1e-9) & (t <= hi + 1e-9)

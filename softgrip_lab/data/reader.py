@@ -33,6 +33,11 @@ class RunData:
         """Samples of trial ``index``; an incomplete last line (killed run) is dropped."""
         return read_csv_tolerant(self._trial_dir(index) / "samples.csv")
 
+    def forces(self, index: int) -> pd.DataFrame:
+        """Load-cell samples of trial ``index`` at the sensor's rate (forces.csv: t_s, Fx_N,
+        Fy_N, Fz_N, F_N); empty for a run written before forces.csv existed."""
+        return read_csv_tolerant(self._trial_dir(index) / "forces.csv")
+
     def events(self, index: int) -> list[dict[str, Any]]:
         """Events of trial ``index``; an incomplete last line (killed run) is skipped."""
         return read_jsonl_tolerant(self._trial_dir(index) / "events.jsonl")

@@ -1,4 +1,4 @@
-"""Run directory writer: manifest, protocol, per-trial streamed samples and events, summary."""
+"""Run directory writer: manifest, protocol, per-trial streamed samples, forces and events, summary."""
 
 from __future__ import annotations
 
@@ -17,9 +17,12 @@ from typing import Any, Literal, Self
 import numpy as np
 
 from softgrip_lab.data.atomic import write_json_atomic, write_text_atomic
+from softgrip_lab.data.columns import FORCE_COLUMNS
+from softgrip_lab.data.forces_csv import ForceFile
 from softgrip_lab.errors import ConfigError
 
-#: Samples reach the OS at least this often (wall time), so ``kill -9`` loses well under 1 s.
+#: Samples and forces reach the OS at least this often (wall time): ``kill -9`` loses at most
+#: this much of them.
 FLUSH_INTERVAL_S = 0.5
 _BUFFER_BYTES = 1 << 16
 _SAFE_NAME = re.compile(r"[A-Za-z0-9._-]+")
@@ -186,9 +189,9 @@ def _json_default(value: Any) -> Any:
 
 
 class TrialWriter:
-    """Streams one trial's ``samples.csv`` and ``events.jsonl``; a context manager."""
+    """Streams one trial's ``samples.csv``, ``forces.csv`` and ``events.jsonl``; a context manager."""
 
-    def __init__(self, trial_dir: Path, columns: Sequence[str]) -> None:
+    def __init__(self, trial_dir: Path, columns: Sequence[str], keep_forces: bool = False) -> None:
         self.dir = Path(trial_dir)
         self.columns = _check_columns(columns)
         self._ncols = len(self.columns)
@@ -201,9 +204,17 @@ class TrialWriter:
             self._events = open(  # noqa: SIM115 - closed in close()
                 self.dir / "events.jsonl", "x", encoding="utf-8", newline=""
             )
+            try:
+                self._forces = ForceFile(self.dir / "forces.csv", 4 * _BUFFER_BYTES,
+                                         keep=keep_forces)
+            except BaseException:
+                self._events.close()
+                raise
         except BaseException:
             self._samples.close()
             raise
+        self.append_forces = self._forces.append
+        """Queue load-cell samples, an array ``(n, 4)`` of t_s, Fx, Fy, Fz (the hot path)."""
         self._write = self._samples.write
         self._closed = False
         self._write(",".join([_format_str(c) for c in self.columns]) + "\n")
@@ -219,6 +230,12 @@ class TrialWriter:
         if time.monotonic() >= self._flush_due:
             self._flush_samples()
 
+    def forces(self) -> Any:
+        """forces.csv as reading it back gives it (a DataFrame), from memory (``keep_forces``)."""
+        import pandas as pd  # only the measures need it, after the trial
+
+        return pd.DataFrame(self._forces.kept(), columns=list(FORCE_COLUMNS))
+
     def event(self, kind: str, t_s: float, /, **data: Any) -> None:
         """Append one event line ``{"t_s", "event", **data}`` to ``events.jsonl``, flushed at once."""
         # Positional-only, so data may use the names "kind" (e.g. a step's kind) and "t_s"...
@@ -230,19 +247,22 @@ class TrialWriter:
         self._events.flush()
 
     def flush(self) -> None:
-        """Hand buffered samples and events to the OS now."""
+        """Hand buffered samples, forces and events to the OS now."""
         self._flush_samples()
         self._events.flush()
 
     def close(self) -> None:
-        """Flush and close both files; safe to call more than once."""
+        """Flush and close the three files; safe to call more than once."""
         if self._closed:
             return
         self._closed = True
         try:
             self._samples.close()
         finally:
-            self._events.close()
+            try:
+                self._forces.close()
+            finally:
+                self._events.close()
 
     @property
     def closed(self) -> bool:
@@ -250,8 +270,9 @@ class TrialWriter:
         return self._closed
 
     def _flush_samples(self) -> None:
-        """Flush samples and schedule the next time-based flush."""
+        """Flush samples and forces, and schedule the next time-based flush."""
         self._samples.flush()
+        self._forces.flush()
         self._flush_due = time.monotonic() + FLUSH_INTERVAL_S
 
     def __enter__(self) -> Self:

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from softgrip_lab.data.columns import SAMPLE_COLUMNS
+from softgrip_lab.data.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
 from softgrip_lab.data.measures import evaluate_measures
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.summary import summary_row
@@ -96,7 +96,9 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
     seed = trial_seed(job.run_seed, tp.index)
     folder = trial_dir(job.run_dir, tp.index)
     drawn = {"sample": tp.sample, "varied": varied} if varied else {}
-    with TrialWriter(folder, SAMPLE_COLUMNS) as raw:
+    force_measures = any(getattr(m, "signal", None) in FORCE_SIGNALS
+                         for m in protocol.measures.values())
+    with TrialWriter(folder, SAMPLE_COLUMNS, keep_forces=force_measures) as raw:
         tw = observe(raw) if observe else raw
         tw.event("trial_start", 0.0, trial=tp.index, repeat=tp.repeat, seed=seed, values=tp.values,
                  **drawn)
@@ -107,6 +109,7 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
         protocol.measures, read_csv_tolerant(folder / "samples.csv"),
         read_jsonl_tolerant(folder / "events.jsonl"), protocol.steps,  # type: ignore[attr-defined]
         gains_for(rig_file, protocol).d_bias_pct,
+        raw.forces() if force_measures else None,  # as forces.csv reads back, kept in memory
     )
     return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
 

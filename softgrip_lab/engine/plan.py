@@ -95,7 +95,7 @@ def rehearse_point(loaded: LoadedProtocol, twin: RigFile, point: int, values: di
     contacts = {e["finger"]: e["t_s"] for e in writer.events if e["event"] == "contact"}
     measures = evaluate_measures(protocol.measures, writer.samples(), writer.events,
                                  protocol.steps,  # type: ignore[attr-defined]
-                                 gains_for(twin, protocol).d_bias_pct)
+                                 gains_for(twin, protocol).d_bias_pct, writer.forces())
     return PointPlan(values, outcome.status, outcome.reason, outcome.duration_s,
                      _spans(writer.events), contacts, measures)
 

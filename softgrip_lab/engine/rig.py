@@ -26,7 +26,7 @@ from softgrip_lab.errors import ConfigError, DeviceError, VentFailed
 from softgrip_lab.protocol.messages import did_you_mean
 from softgrip_lab.protocol.models import ObjectSpec
 from softgrip_lab.sim.arm import Vec3, axis_vector
-from softgrip_lab.sim.world import Scene, SimWorld, build_sim_world
+from softgrip_lab.sim.world import DEFAULT_FORCE_RATE_HZ, Scene, SimWorld, build_sim_world
 
 
 def scene_of(obj: ObjectSpec | None) -> Scene:
@@ -62,7 +62,8 @@ class RigEnv:
         """The trial's simulated world, created on first use (only simulated drivers ask)."""
         if self._world is None:
             assert isinstance(self.clock, (SimClock, RealTimeClock))
-            self._world = build_sim_world(self.rig.sim, self.scene, self.rig.Ts_s, self.seed, self.clock)
+            self._world = build_sim_world(self.rig.sim, self.scene, self.rig.Ts_s, self.seed,
+                                          self.clock, force_rate_hz(self.rig))
             for hook in WORLD_HOOKS:
                 hook(self._world)
         return self._world
@@ -73,14 +74,28 @@ class RigEnv:
         return self._world is not None
 
 
+def force_rate_hz(rig: RigFile) -> float:
+    """The twin's load-cell rate: ``devices.loadcell.rate_hz`` of a ``sim`` load cell, else
+    the default (the world then feeds emulators, which keep their own rate)."""
+    spec = rig.devices.loadcell
+    rate = getattr(spec, "rate_hz", DEFAULT_FORCE_RATE_HZ) if spec.driver == "sim" else \
+        DEFAULT_FORCE_RATE_HZ
+    if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0 < rate <= 100_000:
+        raise ConfigError(f"devices.loadcell.rate_hz must be a number of Hz in (0, 100000], "
+                          f"not {rate!r}")
+    return float(rate)
+
+
 @dataclass
 class Reading:
-    """One tick's sensor reading: bending per finger, wrench, arm and object positions."""
+    """One tick's sensor reading: bending per finger, wrench, arm and object positions, and
+    the load-cell samples received since the previous tick (``(n, 4)``: t_s, Fx, Fy, Fz)."""
 
     bending: dict[str, float]
     wrench: Wrench
     arm_mm: tuple[float, float, float]
     obj_mm: tuple[float, float]
+    forces: Any = None
 
 
 def seen(label: str, clock: Clock, exc: DeviceError) -> DeviceError:
@@ -169,7 +184,9 @@ class Rig:
             wrench = self.loadcell.read_wrench()
         except DeviceError as exc:
             raise self._seen("loadcell", exc) from exc
-        return Reading(bending, wrench, self.arm.position_mm(), obj)
+        drain = getattr(self.loadcell, "drain_samples", None)  # every sample, for forces.csv
+        return Reading(bending, wrench, self.arm.position_mm(), obj,
+                       drain() if drain is not None else None)
 
     def write(self, duty_pct: Mapping[str, float]) -> None:
         """Command the valves' duties (%); errors name the device and time."""

@@ -44,6 +44,7 @@ class _ObservedWriter:
 
     def __init__(self, tw: Any, tp: TrialPoint, observer: RunObserver) -> None:
         self.append = tw.append  # the hot path: no extra call per tick
+        self.append_forces = tw.append_forces
         self.dir = tw.dir
         self._tw, self._tp, self._observer = tw, tp, observer
 

@@ -177,6 +177,7 @@ class TickLoop:
         self._obj0 = (math.nan, math.nan)
         self.dropouts = DropoutCounter(rig.config.limits.max_dropout_ticks)
         self.limits = LimitChecker(effective_limits(rig.config.limits, protocol))
+        self._append_forces = getattr(writer, "append_forces", None)  # forces.csv
         rig.attach_log(writer.event)
 
     def _record_events(self, outs: Sequence[FingerOutput]) -> None:
@@ -204,6 +205,8 @@ class TickLoop:
         self.rig.write(duties)
         self._record_events(outs)
         self.writer.append(sample_row(t, self.steps.index, outs, m, self._obj0))
+        if m.forces is not None and self._append_forces is not None:
+            self._append_forces(m.forces)
         self.limits.check(t, m)
         self.dropouts.update(t, m.bending)
         return self.steps.advance()

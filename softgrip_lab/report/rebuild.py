@@ -38,7 +38,7 @@ def rebuild_reports(run_dir: Path) -> list[str]:
         protocol = loaded.resolve(values)
         measures = evaluate_measures(protocol.measures, run.samples(index), events,
                                      protocol.steps,  # type: ignore[attr-defined]
-                                     run_d_bias(run.manifest, protocol))
+                                     run_d_bias(run.manifest, protocol), run.forces(index))
         drawn = dict(start.get("varied") or {})
         rows.append(summary_row(index, start.get("repeat", ""), values, status, reason, measures,
                                 varied={k: drawn.get(k) for k in varied} if varied else None,

@@ -49,6 +49,18 @@ class ArmMotion:
         if self.moving():
             self._travelled = min(self._distance, self._travelled + self._speed * dt_s)
 
+    def path(self, duration_s: float, steps: int) -> list[Vec3]:
+        """Positions at the ends of ``steps`` equal sub-steps of the next ``duration_s``, without
+        moving; the last one is where :meth:`advance` (``duration_s``) takes the arm."""
+        o, d = self._origin, self._direction
+        reach = self._speed * duration_s if self.moving() else 0.0
+        out = []
+        for j in range(1, steps + 1):
+            s = min(self._distance, self._travelled + reach * (j / steps)) if reach else \
+                self._travelled
+            out.append((o[0] + d[0] * s, o[1] + d[1] * s, o[2] + d[2] * s))
+        return out
+
     def moving(self) -> bool:
         """True while the current move has distance left."""
         return self._travelled < self._distance

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import replace
+from typing import Any
+
+import numpy as np
 
 from softgrip_lab.devices.interfaces import FINGERS, Clock, Wrench
 from softgrip_lab.devices.loadcell.base import (
@@ -24,7 +27,10 @@ from softgrip_lab.devices.loadcell.base import (
 from softgrip_lab.errors import DeviceError
 from softgrip_lab.sim import faults as txt
 from softgrip_lab.sim.arm import ArmMotion, Vec3
+from softgrip_lab.sim.substeps import TwinSamples
 from softgrip_lab.sim.world import SimWorld
+
+_NO_SAMPLES = np.empty((0, 4))
 
 
 class SimBending:
@@ -127,6 +133,24 @@ class SimLoadCell:
         self._fault: str | None = None
         self._held = Wrench()
         self._error_frames = 0
+        self._taken = -1  # the last world sample whose load-cell samples were drained
+
+    def drain_samples(self) -> Any:
+        """Every load-cell sample since the previous call (at the world's ``force_rate_hz``):
+        ``np.asarray`` of it is ``(n, 4)``: t_s, Fx, Fy, Fz. None arrive while the sensor is
+        silent (a timeout fault)."""
+        blocks = self._world.force_samples(self._taken)
+        if not blocks:
+            return _NO_SAMPLES
+        self._taken = blocks[-1][0]
+        if self._fault == "timeout":
+            return _NO_SAMPLES
+        if self._fault == "overload":
+            return np.concatenate([np.asarray(b) for _, b in blocks]) + \
+                (0.0, 0.0, 0.0, txt.OVERLOAD_FZ_N)
+        if len(blocks) == 1:
+            return blocks[0][1]  # computed with its neighbours when forces.csv is written
+        return TwinSamples.concat([b for _, b in blocks])
 
     def read_wrench(self) -> Wrench:
         """The current sample's wrench (N, rig frame), noise included."""

@@ -4,9 +4,17 @@ Each sample k -> k+1 (duties held from the valve view): the plants step, the arm
 follows the arm or slides on the plate under the previous sample's finger forces, the contacts
 are recomputed at the new position, the wrap friction of an arm-moved object is updated (and a
 finger lets go once the object has slid out past its tip), then the noise of the new sample is
-drawn. All randomness comes from one generator seeded with the trial seed, in a fixed order: at
-creation the per-trial stiffness factors (F1, F2), then per sample the bending noise (F1, F2) and
-the force noise (X, Y, Z) -- 2 + 5 (k + 1) draws at sample k, whatever happens in the trial.
+drawn. While the arm moves an object a finger touches, the contact, slip and pull-out mechanics
+run in sub-steps of at most 1 ms instead (:mod:`softgrip_lab.sim.substeps`). The load cell
+samples at ``force_rate_hz`` (the rig file's ``devices.loadcell.rate_hz``, default 1000 Hz):
+n = rate * Ts samples per control sample, the last of them at the control sample itself (the
+value the controller reads); :meth:`SimWorld.force_samples` gives each sample's block.
+
+All randomness comes from one generator seeded with the trial seed, in a fixed order: at creation
+the per-trial stiffness factors (F1, F2), then per control sample k the bending noise (F1, F2)
+followed by the force noise (X, Y, Z) of each of the sample's load-cell samples in time order:
+1 load-cell sample at k = 0, n at every later k. That is 2 + (2 + 3) + k (2 + 3 n) draws after
+sample k, whatever happens in the trial.
 
 Physics runs in the rig frame (see :mod:`softgrip_lab.sim.geometry`). The load cell and the arm
 report and move in the measurement frame, the rig frame turned by ``sensor_yaw_deg`` about Z
@@ -20,6 +28,7 @@ only matters to a later 3-D model. docs/simulated-rig.md has every equation and 
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
@@ -41,6 +50,18 @@ from softgrip_lab.sim.contact import (
 from softgrip_lab.sim.geometry import FingerGeometry, Touch, touch
 from softgrip_lab.sim.params import FingerName, SimParams
 from softgrip_lab.sim.plant import ArxPlant
+from softgrip_lab.sim.substeps import (
+    SampleFrame,
+    TwinSamples,
+    lerp_touch,
+    normal_forces,
+    regime,
+    samples_per_tick,
+    substeps_per_sample,
+)
+
+DEFAULT_FORCE_RATE_HZ = 1000.0
+"""The twin's load-cell rate when the rig file gives no ``devices.loadcell.rate_hz``."""
 
 Mount = Literal["plate", "loadcell", "arm"]
 
@@ -163,21 +184,32 @@ class _Grip:
 class SimWorld:
     """The simulated rig's physical state; device views read and command it."""
 
-    def __init__(self, params: SimParams, scene: Scene, Ts_s: float, seed: int) -> None:
+    def __init__(self, params: SimParams, scene: Scene, Ts_s: float, seed: int,
+                 force_rate_hz: float = DEFAULT_FORCE_RATE_HZ) -> None:
         if not (math.isfinite(Ts_s) and Ts_s > 0.0):
             raise ConfigError(f"sample time must be > 0 s, got {Ts_s!r}")
         self.params, self.scene, self.Ts_s = params, scene, Ts_s
+        self.force_rate_hz = float(force_rate_hz)
+        self._n = samples_per_tick(self.force_rate_hz, Ts_s)
+        self._q = substeps_per_sample(self.force_rate_hz)
+        self._w = np.arange(1, self._n + 1) / self._n  # where each load-cell sample lies
         self._rng = np.random.default_rng(seed)
         factors = self._rng.lognormal(0.0, params.stiffness_jitter_sigma, size=len(FINGERS))
         self._fingers = {n: _Finger(n, params, float(f)) for n, f in zip(FINGERS, factors)}
         self._duty: dict[str, float] = {n: 0.0 for n in FINGERS}
         self._arm = ArmMotion()
         self._yaw = yaw_rotation(params.sensor_yaw_deg)
+        c, s = self._yaw  # rig -> sensor: rotate by -yaw (row vectors times this)
+        self._to_sensor = np.array([[c, -s], [s, c]])
         self._obj = (scene.x_mm, scene.y_mm)
         self._touched_at: tuple[float, float] | None = None
         self._k = 0
         self._update_contacts()
-        self._noise = self._draw_noise()
+        self._f_rig = self._finger_force()
+        self._frame = SampleFrame(self._n, Ts_s, params.force_noise_N, self._to_sensor,
+                                  scene.on_load_cell)
+        self._blocks: deque[tuple[int, TwinSamples]] = deque(maxlen=64)
+        self._emit(self._f_rig)
 
     # --- commands -------------------------------------------------------------------------
     def set_duty(self, duty_pct: Mapping[str, float]) -> None:
@@ -210,9 +242,25 @@ class SimWorld:
             self.step()
 
     def step(self) -> None:
-        """Integrate exactly one sample."""
+        """Integrate exactly one sample (in sub-steps while the arm moves a touched object)."""
+        y0 = [f.plant.y for f in self._fingers.values()]
         for name, finger in self._fingers.items():
             finger.plant.step(self._duty[name])
+        if self.scene.mount == "arm" and self.scene.present and self._arm.moving():
+            path = [self._object_at(p) for p in self._arm.path(self.Ts_s, self._n * self._q)]
+            ends = [touch(f.geometry, *path[-1], self.scene.radius_mm)
+                    for f in self._fingers.values()]
+            if self._touched_within(ends):
+                self._arm.advance(self.Ts_s)
+                self._k += 1
+                f0, forces = self._f_rig, self._substeps(y0, path, ends)
+                self._f_rig = self._finger_force()
+                self._emit(f0, forces)
+                return
+        self._coarse_step(y0)
+
+    def _coarse_step(self, y0: list[float]) -> None:
+        """One whole sample: object, contacts and friction once, forces from the contact law."""
         self._arm.advance(self.Ts_s)
         before = self._obj
         touched_before = [f.touch for f in self._fingers.values()]
@@ -221,14 +269,78 @@ class SimWorld:
         self._update_contacts()
         if self.scene.mount == "arm":
             self._update_friction(before, touched_before)
-        self._noise = self._draw_noise()
+        f0, self._f_rig = self._f_rig, self._finger_force()
+        moved = self._obj != before
+        self._emit(f0, None if moved or not self._regime_changed(y0) else self._law_forces(y0))
+
+    def _touched_within(self, ends: list[Touch | None]) -> bool:
+        """True when a finger touches the object now or will at the end of this sample."""
+        for finger, end in zip(self._fingers.values(), ends):
+            if finger.contact.in_contact or finger.grip is not None:
+                return True
+            if not finger.released and end is not None and finger.plant.y > end.y_touch_deg:
+                return True
+        return False
+
+    def _substeps(self, y0: list[float], path: list[tuple[float, float]],
+                  ends: list[Touch | None]) -> np.ndarray:
+        """The sample in ``len(path)`` sub-steps; the net force at each load-cell sample."""
+        fingers = list(self._fingers.values())
+        starts = [f.touch for f in fingers]
+        y1 = [f.plant.y for f in fingers]
+        start, m, q = self._obj, len(path), self._q
+        span = math.hypot(path[-1][0] - start[0], path[-1][1] - start[1])
+        out = np.empty((self._n, 2))
+        for j, pos in enumerate(path, start=1):
+            before, touched_before = self._obj, [f.touch for f in fingers]
+            self._obj = pos
+            lam = math.hypot(pos[0] - start[0], pos[1] - start[1]) / span if span else 1.0
+            w = j / m
+            for finger, a, b, ya, yb in zip(fingers, starts, ends, y0, y1):
+                finger.touch = lerp_touch(a, b, lam) if j < m else b
+                if finger.released and finger.touch is None:
+                    finger.released = False  # the object has left the finger's reach
+                finger.contact = finger_contact(ya + (yb - ya) * w,
+                                                None if finger.released else finger.touch,
+                                                finger.law)
+            self._update_friction(before, touched_before)
+            if j % q == 0:
+                out[j // q - 1] = self._finger_force()
+        self._touched_at = self._obj
+        return out
+
+    def _regime_changed(self, y0: list[float]) -> bool:
+        """True when a finger's contact law changed piece over the sample (the forces between
+        the samples are then not linear in time)."""
+        for finger, y in zip(self._fingers.values(), y0):
+            t = None if finger.released else finger.touch
+            if t is not None and (regime(finger.law, y - t.y_touch_deg)
+                                  != regime(finger.law, finger.plant.y - t.y_touch_deg)):
+                return True
+        return False
+
+    def _law_forces(self, y0: list[float]) -> np.ndarray:
+        """Net force (rig frame) at each load-cell sample of a sample with the object still:
+        the contact law at the interpolated bending, plus the wrap friction held."""
+        out = np.zeros((self._n, 2))
+        for finger, y in zip(self._fingers.values(), y0):
+            t = None if finger.released else finger.touch
+            if t is not None:
+                normal = normal_forces(finger.law, y + (finger.plant.y - y) * self._w, t)
+                out += np.multiply.outer(normal, t.normal)
+            if finger.grip is not None:
+                out += np.multiply(finger.friction.force, finger.grip.axis)
+        return out
+
+    def _object_at(self, arm: Vec3) -> tuple[float, float]:
+        """Where the object on the arm is when the arm is at ``arm`` (mm, rig frame)."""
+        c, s = self._yaw
+        return (self.scene.x_mm + c * arm[0] - s * arm[1], self.scene.y_mm + s * arm[0] + c * arm[1])
 
     def _next_object_position(self) -> tuple[float, float]:
         """Where the object is at the end of this sample."""
         if self.scene.mount == "arm" and self.scene.present:
-            ax, ay, _ = self._arm.position()
-            c, s = self._yaw
-            return (self.scene.x_mm + c * ax - s * ay, self.scene.y_mm + s * ax + c * ay)
+            return self._object_at(self._arm.position())
         if self.scene.slides:
             p = self.params
             friction = plate_friction_N(p.plate_friction, p.object_mass_kg)
@@ -274,9 +386,22 @@ class SimWorld:
             if g.travel_mm(self._obj) >= g.release_mm:
                 finger.let_go()
 
-    def _draw_noise(self) -> np.ndarray:
-        """This sample's unit normal draws: bending F1, F2, then force X, Y, Z."""
-        return self._rng.standard_normal(len(FINGERS) + 3)
+    def _emit(self, f0: tuple[float, float], forces: np.ndarray | None = None) -> None:
+        """This sample's noise draws (bending F1, F2, then X, Y, Z per load-cell sample) and its
+        load-cell samples: the noise-free net force (rig frame) goes linearly from ``f0`` to
+        the current one over the sample, unless ``forces`` gives it at each load-cell sample."""
+        n = 1 if self._k == 0 else self._n
+        z = self._rng.standard_normal(len(FINGERS) + 3 * n)
+        self._noise = z[:len(FINGERS)]
+        f1 = self._f_rig
+        df = (f1[0] - f0[0], f1[1] - f0[1])
+        samples = TwinSamples(self._frame, self.t_s - self.Ts_s, z[len(FINGERS):], f0, df, forces)
+        self._blocks.append((self._k, samples))
+        sigma, (nx, ny, nz) = self.params.force_noise_N, z[-3:].tolist()
+        fx, fy = f1 if self.scene.on_load_cell else (0.0, 0.0)
+        c, s = self._yaw  # rig -> sensor: rotate by -yaw
+        self._wrench = Wrench(c * fx + s * fy + sigma * nx, c * fy - s * fx + sigma * ny,
+                              sigma * nz, t_s=self.t_s)
 
     def _finger_force(self) -> tuple[float, float]:
         """Net force of both fingers on the object (N), noise free."""
@@ -295,13 +420,15 @@ class SimWorld:
         }
 
     def wrench(self) -> Wrench:
-        """Load-cell reading (sensor frame): the fingers' net force if it carries the object."""
-        fx, fy = self._finger_force() if self.scene.on_load_cell else (0.0, 0.0)
-        c, s = self._yaw  # rig -> sensor: rotate by -yaw
-        sx, sy = c * fx + s * fy, -s * fx + c * fy
-        sigma, z = self.params.force_noise_N, self._noise[len(FINGERS):]
-        return Wrench(sx + sigma * float(z[0]), sy + sigma * float(z[1]), sigma * float(z[2]),
-                      t_s=self.t_s)
+        """Load-cell reading (sensor frame) at the current sample: the fingers' net force if it
+        carries the object, with the noise of this load-cell sample."""
+        return self._wrench
+
+    def force_samples(self, after: int = -1) -> list[tuple[int, TwinSamples]]:
+        """The load-cell samples of every control sample after ``after`` (the newest 64 kept):
+        ``(k, samples)``; ``np.asarray(samples)`` is ``(n, 4)``: t_s, Fx, Fy, Fz (N, sensor
+        frame, noise included) over ``((k - 1) Ts, k Ts]`` (just t = 0 for k = 0)."""
+        return [(k, b) for k, b in self._blocks if k > after]
 
     def object_position(self) -> tuple[float, float]:
         """The object's centre (mm, rig frame)."""
@@ -338,9 +465,10 @@ def _grip(t: Touch, centre: tuple[float, float], axis: tuple[float, float]) -> _
 
 
 def build_sim_world(
-    params: SimParams, scene: Scene, Ts_s: float, seed: int, clock: SimClock | RealTimeClock
+    params: SimParams, scene: Scene, Ts_s: float, seed: int, clock: SimClock | RealTimeClock,
+    force_rate_hz: float = DEFAULT_FORCE_RATE_HZ,
 ) -> SimWorld:
     """Create a world and subscribe it to ``clock`` so it integrates as simulated time advances."""
-    world = SimWorld(params, scene, Ts_s, seed)
+    world = SimWorld(params, scene, Ts_s, seed, force_rate_hz)
     clock.subscribe(world.advance_to)
     return world

@@ -1,19 +1,28 @@
 """The streaming load-cell base: a reader thread keeps the newest sample; ``read_wrench`` checks it.
 
 The Gamma streams far faster than the control tick, so the tick never waits on the sensor: a
-daemon thread receives and decodes, and keeps only the newest sample (with the time it arrived)
+daemon thread receives and decodes, and keeps the newest sample (with the time it arrived)
 under a lock. ``read_wrench`` returns that sample after checking, in order: the reader is alive,
 no CAN error frame arrived since the last read, the sample is fresh (``max_age_s``), the status
 word is zero, and no axis exceeds the rated range. Each failed check raises
-:class:`~softgrip_lab.errors.DeviceError` with a message naming the cause.
+:class:`~softgrip_lab.errors.DeviceError` with a message naming the cause (and the sensor's
+address or CAN channel, :attr:`StreamingLoadCell.source`).
+
+Arrival times are taken on ``time.monotonic`` (or the ``clock`` given), never on the engine's
+trial clock: that one restarts at 0 when the trial starts, which would make a sample from the
+device setup look fresh. :meth:`StreamingLoadCell.drain_samples` hands every sample received
+since the previous call to forces.csv, its time converted to the trial clock.
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from softgrip_lab.devices.interfaces import Wrench
 from softgrip_lab.devices.loadcell.codec import Six, describe_netft_status
@@ -28,10 +37,16 @@ GAMMA_RANGE: Range6 = (32.0, 32.0, 100.0, 2.5, 2.5, 2.5)
 names no calibration; this is the Gamma's smallest range)."""
 
 
-def stale_message(age_s: float, max_age_s: float, why: str = "") -> str:
-    """The error text of a sample older than ``max_age_s``."""
+QUEUE_SAMPLES = 1 << 16
+"""Samples kept for :meth:`StreamingLoadCell.drain_samples` (about 9 s at 7 kHz); older ones
+are dropped when nobody drains them (a device check, a driver used on its own)."""
+
+
+def stale_message(age_s: float, max_age_s: float, why: str = "", source: str = "") -> str:
+    """The error text of a sample older than ``max_age_s`` (from ``source``, when named)."""
+    where = f" from {source}" if source else ""
     return (f"load cell: no data for {age_s * 1e3:.0f} ms "
-            f"(stale; limit {max_age_s * 1e3:.0f} ms){why}")
+            f"(stale; limit {max_age_s * 1e3:.0f} ms){where}{why}")
 
 
 def status_message(status: int, width: int = 8,
@@ -101,13 +116,19 @@ class StreamingLoadCell:
     and ``bias``.
     """
 
+    source = ""
+    """The sensor's address or CAN channel, named in the messages about its data."""
+
     def __init__(self, *, max_age_s: float = 0.05, ranges: Range6 = NO_RANGE,
-                 clock: Callable[[], float] | None = None, status_width: int = 8,
+                 clock: Callable[[], float] | None = None,
+                 trial_clock: Callable[[], float] | None = None, status_width: int = 8,
                  describe_status: Callable[[int], str] = describe_netft_status) -> None:
         self.max_age_s = max_age_s
         self.stats = LinkStats()
         self._ranges = ranges
         self._clock = clock or time.monotonic
+        self._trial_clock = trial_clock
+        self._queue: deque[tuple[float, Six]] = deque(maxlen=QUEUE_SAMPLES)
         self._status_width = status_width
         self._describe_status = describe_status
         self._lock = threading.Lock()
@@ -147,6 +168,7 @@ class StreamingLoadCell:
         """Keep ``values`` (N, N m, unbiased) as the newest sample, stamped now."""
         with self._fresh:
             self._sample = _Sample(values, status, self._clock())
+            self._queue.append((self._sample.t_s, values))
             self._link_error = None
             self._rejected_since = 0
             self.stats.samples += 1
@@ -191,7 +213,7 @@ class StreamingLoadCell:
         time.sleep(settle_s)
         if not self.wait_for_data(timeout_s, count=self.stats.samples + 2):
             raise DeviceError(f"load cell: no data within {timeout_s:g} s after the {command} "
-                              f"command{self._why()}")
+                              f"command{self._from()}{self._why()}")
 
     def read_wrench(self) -> Wrench:
         """The newest wrench (N, N m); raises :class:`DeviceError` when it cannot be trusted."""
@@ -214,14 +236,32 @@ class StreamingLoadCell:
         sample = self._sample
         limit_ms = self.max_age_s * 1e3
         if sample is None:
-            raise DeviceError(f"load cell: no data yet (limit {limit_ms:.0f} ms){self._why()}")
+            raise DeviceError(f"load cell: no data yet (limit {limit_ms:.0f} ms){self._from()}"
+                              f"{self._why()}")
         age = self._clock() - sample.t_s
         if age > self.max_age_s:
-            raise DeviceError(stale_message(age, self.max_age_s, self._why()))
+            raise DeviceError(stale_message(age, self.max_age_s, self._why(), self.source))
         if sample.status:
             raise DeviceError(status_message(sample.status, self._status_width,
                                              self._describe_status))
         return sample
+
+    def drain_samples(self) -> np.ndarray:
+        """Every sample received since the previous call, ``(n, 4)``: time (s, on the trial
+        clock when one was given) and Fx, Fy, Fz (N, biased as :meth:`read_wrench`)."""
+        with self._lock:
+            taken = list(self._queue)
+            self._queue.clear()
+            offset = self._offset
+            shift = (self._trial_clock() - self._clock()) if self._trial_clock else 0.0
+        if not taken:
+            return np.empty((0, 4))
+        block = np.array([(t, v[0], v[1], v[2]) for t, v in taken])
+        block -= (-shift, *offset[:3])
+        return block
+
+    def _from(self) -> str:
+        return f" from {self.source}" if self.source else ""
 
     def _why(self) -> str:
         if self._fatal is not None:

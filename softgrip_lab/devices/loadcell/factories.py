@@ -91,17 +91,16 @@ class Spec:
         return tuple(float(v) for v in items)  # type: ignore[return-value]
 
 
-def _clock_of(env: Any) -> Callable[[], float]:
-    """The engine's clock when it runs in real time (samples then carry trial time)."""
-    rig = getattr(env, "rig", None)
+def _trial_clock_of(env: Any) -> Callable[[], float] | None:
+    """The engine's clock: forces.csv times its samples on it. Never the clock staleness is
+    judged on (``time.monotonic``): the trial clock restarts at 0 when the trial starts."""
     clock = getattr(env, "clock", None)
-    if rig is not None and getattr(rig, "simulated", True) is False and clock is not None:
-        return clock.now
-    return time.monotonic
+    return None if clock is None else clock.now
 
 
 def _common(s: Spec, env: Any) -> dict[str, Any]:
-    return {"max_age_s": s.positive("max_age_s"), "clock": _clock_of(env),
+    return {"max_age_s": s.positive("max_age_s"), "clock": time.monotonic,
+            "trial_clock": _trial_clock_of(env),
             "ranges": s.triple("range_N") + s.triple("range_Nm"),
             "startup_timeout_s": s.positive("startup_timeout_s")}
 

@@ -49,6 +49,7 @@ class NetCanOem(PolledCanLoadCell):
         super().__init__(channel, interface, bitrate, rate_hz, status_width=4,
                          describe_status=describe_oem_status, **base)
         self.base_id = base_id
+        self.source = f"the NETCANOEM at base 0x{base_id:02x} on {self.channel}"
         self._pending: tuple[int, int, int, int] | None = None
         try:
             self._configure(calibration)

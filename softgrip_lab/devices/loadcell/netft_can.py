@@ -41,6 +41,7 @@ class NetFTCan(PolledCanLoadCell):
         super().__init__(channel, interface, bitrate, rate_hz, status_width=4,
                          describe_status=describe_netft_status, **base)
         self.base_id = base_id
+        self.source = f"the Net F/T at CAN base ID 0x{base_id:03x} on {self.channel}"
         self._scale = (counts_per_force, counts_per_torque)
         self._pending: tuple[int, int, int, int] | None = None
         self._start(f"netft-can-{channel}")

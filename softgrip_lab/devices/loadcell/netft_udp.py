@@ -37,6 +37,7 @@ class NetFTUdp(StreamingLoadCell):
                  startup_timeout_s: float = 1.0, **base: Any) -> None:
         super().__init__(status_width=8, **base)
         self.address = f"{host}:{port}"
+        self.source = f"the Net F/T at {self.address}"
         self._scale = (counts_per_force, counts_per_torque)
         self._last_seq: int | None = None
         self._sock = self._connect(host, port, recv_timeout_s)

@@ -1,0 +1,153 @@
+"""The twin between two control samples: sub-steps of the mechanics and the load cell's samples.
+
+The plant is identified per control sample (Ts), so the free bending is known at the samples
+only; in between it is taken linear (the valve's duty is held over the sample). Within a sample:
+
+* While the arm moves an object that a finger touches (or starts to touch), the contact, wrap
+  friction and pull-out mechanics integrate in sub-steps of at most :data:`MAX_SUBSTEP_S`: the
+  object follows the arm, each finger's contact law is evaluated at the interpolated bending,
+  its stick-slip element takes the sub-step's motion, and it lets go at the sub-step the object
+  has travelled past its release. The touch geometry is computed exactly at the control
+  samples (the expensive part) and interpolated linearly in between (it changes smoothly along
+  a pull; where the object enters or leaves a finger's reach the touch switches at mid-sample).
+* Otherwise nothing moves but the bending, and the forces between the samples follow from the
+  contact law at the interpolated bending: linear where every finger stays in one regime of its
+  law (free, conforming, wrapping), else evaluated at each load-cell sample. A free object
+  sliding on the plate moves once per sample (its quasi-static slide), with its forces
+  interpolated.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from softgrip_lab.errors import ConfigError
+from softgrip_lab.sim.contact import ContactLaw
+from softgrip_lab.sim.geometry import Touch
+
+MAX_SUBSTEP_S = 0.001
+"""Longest sub-step of the contact mechanics while the arm moves a touched object (s)."""
+
+
+def samples_per_tick(rate_hz: float, Ts_s: float) -> int:
+    """Load-cell samples per control sample; the rate must be a whole multiple of 1/Ts."""
+    n = rate_hz * Ts_s
+    if not (math.isfinite(n) and n >= 1.0 and abs(n - round(n)) < 1e-6 * max(1.0, n)):
+        raise ConfigError(f"devices.loadcell.rate_hz = {rate_hz:g} Hz gives {n:g} samples per "
+                          f"control period Ts_s = {Ts_s:g} s; it must be a whole multiple of "
+                          f"1/Ts = {1.0 / Ts_s:g} Hz")
+    return int(round(n))
+
+
+def substeps_per_sample(rate_hz: float) -> int:
+    """Sub-steps per load-cell sample, so that each lasts at most :data:`MAX_SUBSTEP_S`."""
+    return max(1, math.ceil(1.0 / (rate_hz * MAX_SUBSTEP_S) - 1e-9))
+
+
+def lerp_touch(a: Touch | None, b: Touch | None, lam: float) -> Touch | None:
+    """The touch a fraction ``lam`` of the way from ``a`` to ``b`` (the nearer one if either
+    is None: the object enters or leaves the finger's reach at mid-sample)."""
+    if a is None or b is None:
+        return a if lam < 0.5 else b
+    if lam <= 0.0:
+        return a
+    if lam >= 1.0:
+        return b
+    nx = a.normal[0] + lam * (b.normal[0] - a.normal[0])
+    ny = a.normal[1] + lam * (b.normal[1] - a.normal[1])
+    norm = math.hypot(nx, ny) or 1.0
+    return Touch(a.y_touch_deg + lam * (b.y_touch_deg - a.y_touch_deg),
+                 a.theta_rad + lam * (b.theta_rad - a.theta_rad),
+                 (a.point_mm[0] + lam * (b.point_mm[0] - a.point_mm[0]),
+                  a.point_mm[1] + lam * (b.point_mm[1] - a.point_mm[1])),
+                 (nx / norm, ny / norm), a.s_mm + lam * (b.s_mm - a.s_mm),
+                 (a.tip_mm[0] + lam * (b.tip_mm[0] - a.tip_mm[0]),
+                  a.tip_mm[1] + lam * (b.tip_mm[1] - a.tip_mm[1])),
+                 a.wrap_rad + lam * (b.wrap_rad - a.wrap_rad),
+                 a.lever_mm + lam * (b.lever_mm - a.lever_mm))
+
+
+def regime(law: ContactLaw, excess_deg: float) -> int:
+    """Which linear piece of the contact law a free excess lies on: 0 free, 1 conforming, 2 wrapping."""
+    if excess_deg <= 0.0:
+        return 0
+    return 1 if excess_deg <= law.wrap_onset_deg else 2
+
+
+def normal_forces(law: ContactLaw, y_deg: np.ndarray, t: Touch) -> np.ndarray:
+    """The contact law's normal force (N) at each free bending of ``y_deg`` against touch ``t``."""
+    excess = np.maximum(y_deg - t.y_touch_deg, 0.0)
+    onset = np.minimum(excess, law.wrap_onset_deg)
+    loaded = law.onset_force_fraction * onset + (excess - onset)
+    return law.stiffness_Nmm_per_deg * loaded / t.lever_mm
+
+
+class SampleFrame:
+    """What turns a control sample's noise draws and forces into load-cell samples: shared by
+    every :class:`TwinSamples` of one world."""
+
+    def __init__(self, n: int, Ts_s: float, sigma_N: float, to_sensor: np.ndarray,
+                 on_load_cell: bool) -> None:
+        self.n, self.sigma_N, self.to_sensor, self.on_load_cell = n, sigma_N, to_sensor, on_load_cell
+        self.w = np.arange(1, n + 1) / n
+        self.t_after = self.w * Ts_s  # load-cell sample times after the previous control sample
+
+
+class TwinSamples:
+    """The load-cell samples of one control sample, made into numbers only when needed, and
+    then many control samples at once (:meth:`concat`): the twin's 1 kHz stream would
+    otherwise cost a dozen numpy calls per tick.
+
+    ``z``: the sample's force noise draws (X, Y, Z per load-cell sample); the noise-free force
+    (rig frame) is ``f0 + w df`` at the fraction ``w`` of the way through the sample, or the
+    rows ``forces`` when given. ``t0``: the previous control sample's time.
+    """
+
+    __slots__ = ("frame", "t0", "z", "f0", "df", "forces")
+
+    def __init__(self, frame: SampleFrame, t0: float, z: np.ndarray,
+                 f0: tuple[float, float] = (0.0, 0.0), df: tuple[float, float] = (0.0, 0.0),
+                 forces: np.ndarray | None = None) -> None:
+        self.frame, self.t0, self.z, self.f0, self.df, self.forces = frame, t0, z, f0, df, forces
+
+    def __len__(self) -> int:
+        return len(self.z) // 3
+
+    def __array__(self, dtype: object = None, copy: object = None) -> np.ndarray:
+        return TwinSamples.concat([self])
+
+    @staticmethod
+    def concat(items: list[TwinSamples]) -> np.ndarray:
+        """The samples of ``items`` (of one world) as one array ``(N, 4)``: t_s, Fx, Fy, Fz."""
+        frame = items[0].frame
+        if any(len(it) != frame.n for it in items):  # the single sample at t = 0
+            return np.concatenate([TwinSamples._one(it) for it in items])
+        T, n = len(items), frame.n
+        out = np.empty((T, n, 4))
+        out[..., 1:] = np.stack([it.z for it in items]).reshape(T, n, 3)
+        out[..., 1:] *= frame.sigma_N
+        if frame.on_load_cell:
+            f = np.asarray([it.f0 for it in items])[:, None, :] + \
+                frame.w[None, :, None] * np.asarray([it.df for it in items])[:, None, :]
+            for i, it in enumerate(items):
+                if it.forces is not None:
+                    f[i] = it.forces
+            out[..., 1:3] += f @ frame.to_sensor
+        out[..., 0] = np.asarray([it.t0 for it in items])[:, None] + frame.t_after[None, :]
+        return out.reshape(T * n, 4)
+
+    @staticmethod
+    def _one(it: TwinSamples) -> np.ndarray:
+        """One control sample's samples, whatever its count."""
+        frame, n = it.frame, len(it)
+        if n == frame.n:
+            return TwinSamples.concat([it])
+        out = np.empty((n, 4))
+        out[:, 1:] = it.z.reshape(n, 3) * frame.sigma_N
+        if frame.on_load_cell:
+            f = np.asarray(it.forces if it.forces is not None else [it.f0])
+            out[:, 1:3] += f @ frame.to_sensor
+        out[:, 0] = it.t0 + frame.t_after[-1]  # the control sample's own time
+        return out
