@@ -36,37 +36,22 @@ def _digits(i: int, strip: bool, keep_one: bool) -> bytes:
 
 
 _R = range(1000)
-# one uint32 per 4 bytes of a field: [sign, int 10^5..10^3], [int 10^2..10^0, '.'],
-# [frac 10^-1..10^-3, pad], [frac 10^-4..10^-6, ',' or newline]
+# a value below 1000 in three uint32 words: [sign, 3 integer digits], ['.', 10^-1..10^-3],
+# [10^-4..10^-6, ',' or newline]
+_S0 = np.array([_word(sign + _digits(i, True, True)) for sign in (b"\0", b"-") for i in _R],
+               np.uint32)
+_S1 = np.array([_word(b"." + _digits(i, False, False)) for i in _R], np.uint32)
+_S2 = np.array([_word(_digits(i, False, False) + end) for end in (b",", b"\n") for i in _R],
+               np.uint32)
+# any value below 10^6 in four: [sign, 10^5..10^3], [10^2..10^0, '.'], [10^-1..10^-3, pad],
+# [10^-4..10^-6, ',' or newline]
 _W0 = np.array([_word(sign + _digits(i, True, False)) for sign in (b"\0", b"-") for i in _R],
                np.uint32)
 _W1 = np.array([_word(_digits(i, not full, True) + b".") for full in (False, True) for i in _R],
                np.uint32)
 _W2 = np.array([_word(_digits(i, False, False) + b"\0") for i in _R], np.uint32)
-_W3 = np.array([_word(_digits(i, False, False) + end) for end in (b",", b"\n") for i in _R],
-               np.uint32)
-
-
-def format_block(values: np.ndarray) -> bytes:
-    """CSV lines of a 2-D float array: every value with six decimals, a line per row."""
-    values = np.asarray(values, dtype=float)
-    if values.size == 0:
-        return b""
-    if not _fits(values):
-        return "".join(",".join(map(repr, row)) + "\n" for row in values.tolist()).encode()
-    q = np.rint(np.abs(values) * 1e6).astype(np.int64)
-    whole = q // 1_000_000
-    frac = q - whole * 1_000_000
-    hi = whole // 1000
-    f_hi = frac // 1000
-    words = np.empty((*values.shape, 4), np.uint32)
-    words[..., 0] = _W0.take(hi + ((values < 0) & (q != 0)) * 1000)
-    words[..., 1] = _W1.take(whole - hi * 1000 + (hi > 0) * 1000)
-    words[..., 2] = _W2.take(f_hi)
-    last = frac - f_hi * 1000
-    last[:, -1] += 1000  # the last field of a row ends the line
-    words[..., 3] = _W3.take(last)
-    return words.tobytes().translate(None, b"\0")
+_CHUNK_ROWS = 2048  # numpy's temporaries stay in the CPU cache: twice as fast as 32k rows
+_SMALL = 999.9999995  # the largest magnitude three integer digits hold
 
 
 def _fits(values: np.ndarray) -> bool:
@@ -81,28 +66,64 @@ def as_stored(values: np.ndarray) -> np.ndarray:
     return np.rint(values * 1e6) / 1e6 + 0.0  # q / 10^6 is the double nearest the decimal text
 
 
+def format_block(values: np.ndarray) -> bytes:
+    """CSV lines of a 2-D float array: every value with six decimals, a line per row."""
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return b""
+    if not _fits(values):
+        return "".join(",".join(map(repr, row)) + "\n" for row in values.tolist()).encode()
+    return b"".join(_format_chunk(values[i:i + _CHUNK_ROWS])
+                    for i in range(0, len(values), _CHUNK_ROWS))
+
+
+def _format_chunk(values: np.ndarray) -> bytes:
+    """:func:`format_block` of at most a few thousand rows that fit."""
+    small = float(np.abs(values).max()) <= _SMALL
+    q = np.rint(np.abs(values) * 1e6).astype(np.int32 if small else np.int64)
+    whole = q // 1_000_000
+    frac = q - whole * 1_000_000
+    f_hi = frac // 1000
+    last = frac - f_hi * 1000
+    last[:, -1] += 1000  # the last field of a row ends the line
+    negative = (values < 0) & (q != 0)
+    if small:
+        words = np.empty((*values.shape, 3), np.uint32)
+        words[..., 0] = _S0.take(whole + negative * 1000)
+        words[..., 1] = _S1.take(f_hi)
+        words[..., 2] = _S2.take(last)
+    else:
+        hi = whole // 1000
+        words = np.empty((*values.shape, 4), np.uint32)
+        words[..., 0] = _W0.take(hi + negative * 1000)
+        words[..., 1] = _W1.take(whole - hi * 1000 + (hi > 0) * 1000)
+        words[..., 2] = _W2.take(f_hi)
+        words[..., 3] = _S2.take(last)
+    return words.tobytes().translate(None, b"\0")
+
+
 def force_rows(block: np.ndarray) -> np.ndarray:
     """Load-cell samples ``(n, 4)``: t_s, Fx, Fy, Fz -> the forces.csv rows, with ``F_N``."""
     block = np.asarray(block, dtype=float).reshape(-1, 4)
     return np.column_stack([block, np.hypot(block[:, 1], block[:, 2])])
 
 
-def _as_array(blocks: list[Any]) -> np.ndarray:
-    """Queued blocks as one array; runs of blocks of a type with a ``concat`` (the twin's
-    deferred samples) are made into numbers together."""
+def _rows_of(blocks: list[Any]) -> np.ndarray:
+    """Queued blocks as forces.csv rows ``(N, 5)``; runs of blocks of a type with a ``rows``
+    (the twin's deferred samples) are made into numbers together."""
     arrays: list[np.ndarray] = []
     run: list[Any] = []
     for block in blocks:
-        lazy = getattr(type(block), "concat", None) is not None
+        lazy = getattr(type(block), "rows", None) is not None
         if run and not (lazy and type(block) is type(run[0])):
-            arrays.append(type(run[0]).concat(run))
+            arrays.append(type(run[0]).rows(run))
             run = []
         if lazy:
             run.append(block)
         else:
-            arrays.append(np.asarray(block, dtype=float))
+            arrays.append(force_rows(block))
     if run:
-        arrays.append(type(run[0]).concat(run))
+        arrays.append(type(run[0]).rows(run))
     return arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
 
 
@@ -132,9 +153,8 @@ class ForceFile:
 
     def _format(self) -> None:
         if self._pending:
-            block = _as_array(self._pending)
+            rows = _rows_of(self._pending)
             self._pending, self._rows = [], 0
-            rows = force_rows(block)
             self._file.write(format_block(rows))
             if self._kept is not None:
                 self._kept.append(as_stored(rows))

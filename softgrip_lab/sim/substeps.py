@@ -120,14 +120,21 @@ class TwinSamples:
 
     @staticmethod
     def concat(items: list[TwinSamples]) -> np.ndarray:
-        """The samples of ``items`` (of one world) as one array ``(N, 4)``: t_s, Fx, Fy, Fz."""
+        """The samples of ``items`` (of one world) as one array ``(N, 4)``: t_s, Fx, Fy, Fz
+        (with a fifth column, F_N, when made for forces.csv: :meth:`rows`)."""
+        return TwinSamples.rows(items)[:, :4]
+
+    @staticmethod
+    def rows(items: list[TwinSamples]) -> np.ndarray:
+        """The forces.csv rows of ``items``, ``(N, 5)``: t_s, Fx, Fy, Fz, F_N."""
         frame = items[0].frame
-        if any(len(it) != frame.n for it in items):  # the single sample at t = 0
-            return np.concatenate([TwinSamples._one(it) for it in items])
+        if len(items[0]) != frame.n:  # the single sample at t = 0 starts a trial's stream
+            head = TwinSamples._one(items[0])
+            return np.concatenate([head, TwinSamples.rows(items[1:])]) if items[1:] else head
         T, n = len(items), frame.n
-        out = np.empty((T, n, 4))
-        out[..., 1:] = np.stack([it.z for it in items]).reshape(T, n, 3)
-        out[..., 1:] *= frame.sigma_N
+        out = np.empty((T, n, 5))
+        out[..., 1:4] = np.stack([it.z for it in items]).reshape(T, n, 3)
+        out[..., 1:4] *= frame.sigma_N
         if frame.on_load_cell:
             f = np.asarray([it.f0 for it in items])[:, None, :] + \
                 frame.w[None, :, None] * np.asarray([it.df for it in items])[:, None, :]
@@ -136,18 +143,18 @@ class TwinSamples:
                     f[i] = it.forces
             out[..., 1:3] += f @ frame.to_sensor
         out[..., 0] = np.asarray([it.t0 for it in items])[:, None] + frame.t_after[None, :]
-        return out.reshape(T * n, 4)
+        out[..., 4] = np.hypot(out[..., 1], out[..., 2])
+        return out.reshape(T * n, 5)
 
     @staticmethod
     def _one(it: TwinSamples) -> np.ndarray:
         """One control sample's samples, whatever its count."""
         frame, n = it.frame, len(it)
-        if n == frame.n:
-            return TwinSamples.concat([it])
-        out = np.empty((n, 4))
-        out[:, 1:] = it.z.reshape(n, 3) * frame.sigma_N
+        out = np.empty((n, 5))
+        out[:, 1:4] = it.z.reshape(n, 3) * frame.sigma_N
         if frame.on_load_cell:
             f = np.asarray(it.forces if it.forces is not None else [it.f0])
             out[:, 1:3] += f @ frame.to_sensor
         out[:, 0] = it.t0 + frame.t_after[-1]  # the control sample's own time
+        out[:, 4] = np.hypot(out[:, 1], out[:, 2])
         return out

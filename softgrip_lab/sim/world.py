@@ -247,10 +247,10 @@ class SimWorld:
         for name, finger in self._fingers.items():
             finger.plant.step(self._duty[name])
         if self.scene.mount == "arm" and self.scene.present and self._arm.moving():
-            path = [self._object_at(p) for p in self._arm.path(self.Ts_s, self._n * self._q)]
-            ends = [touch(f.geometry, *path[-1], self.scene.radius_mm)
-                    for f in self._fingers.values()]
+            end = self._object_at(self._arm.path(self.Ts_s, 1)[0])
+            ends = [touch(f.geometry, *end, self.scene.radius_mm) for f in self._fingers.values()]
             if self._touched_within(ends):
+                path = [self._object_at(p) for p in self._arm.path(self.Ts_s, self._n * self._q)]
                 self._arm.advance(self.Ts_s)
                 self._k += 1
                 f0, forces = self._f_rig, self._substeps(y0, path, ends)
@@ -428,7 +428,12 @@ class SimWorld:
         """The load-cell samples of every control sample after ``after`` (the newest 64 kept):
         ``(k, samples)``; ``np.asarray(samples)`` is ``(n, 4)``: t_s, Fx, Fy, Fz (N, sensor
         frame, noise included) over ``((k - 1) Ts, k Ts]`` (just t = 0 for k = 0)."""
-        return [(k, b) for k, b in self._blocks if k > after]
+        newer: list[tuple[int, TwinSamples]] = []
+        for k, b in reversed(self._blocks):  # the newest first: usually just one is wanted
+            if k <= after:
+                break
+            newer.append((k, b))
+        return newer[::-1]
 
     def object_position(self) -> tuple[float, float]:
         """The object's centre (mm, rig frame)."""
