@@ -76,7 +76,7 @@ def cli() -> None:
 @click.option("--no-report", is_flag=True, help="Skip stats.csv, fits.csv, figures/ and report.pdf.")
 @click.option("--record-video", is_flag=True,
               help="Simulated rig: render the fingers and record trials/NNN/camera.avi "
-                   "(the vision pipeline then measures the bending in the loop).")
+                   "(an observer: the data are the same as without it).")
 def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | None,
         sets: tuple[str, ...], workers: int, executor: str, scheduler: str | None,
         resume: Path | None, faults: tuple[str, ...], quiet: bool, no_report: bool,

@@ -245,13 +245,22 @@ def _make(role: str, spec: Any, env: RigEnv) -> Any:
         raise DeviceError(f"devices.{role} ({spec.driver}): {exc}") from exc
 
 
-def _spec(config: RigFile, role: str, record: bool) -> Any:
+def _spec(config: RigFile, role: str) -> Any:
     """The device entry of a role; a simulated bending sensor becomes a rendered camera when
-    the rig asks for ``bending_source: rendered`` or a video is recorded."""
+    the rig asks for ``bending_source: rendered``."""
     spec = getattr(config.devices, role)
-    if role == "bending" and spec.driver == "sim" and (config.bending_source == "rendered" or record):
+    if role == "bending" and spec.driver == "sim" and config.bending_source == "rendered":
         return DriverSpec(driver="sim_camera")
     return spec
+
+
+def _filmed(made: dict[str, Any], specs: dict[str, Any], env: RigEnv) -> None:
+    """``--record-video`` with the twin's direct bending: film it without changing it (the
+    rendered camera records the frames it measures by itself)."""
+    if env.record_dir is not None and specs["bending"].driver == "sim":
+        from softgrip_lab.vision.recording import recorded  # OpenCV: only when recording
+
+        made["bending"] = recorded(made["bending"], env)
 
 
 def build_rig(config: RigFile, obj: ObjectSpec | None, seed: int,
@@ -263,11 +272,12 @@ def build_rig(config: RigFile, obj: ObjectSpec | None, seed: int,
     """
     clock = SimClock() if config.simulated else RealTimeClock()
     env = RigEnv(config, clock, seed, scene_of(obj), record_dir)
-    specs = {role: _spec(config, role, record_dir is not None) for role in ROLES}
+    specs = {role: _spec(config, role) for role in ROLES}
     made: dict[str, Any] = {}
     try:
         for role in ROLES:
             made[role] = _make(role, specs[role], env)
+        _filmed(made, specs, env)
         faults = arm_faults(config.faults, trial, made,
                             {role: spec.model_dump() for role, spec in specs.items()})
     except BaseException:  # a device that failed to open must not leave the others open

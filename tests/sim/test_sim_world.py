@@ -225,7 +225,8 @@ def test_bad_settings_are_config_errors() -> None:
 
 
 def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
-    """2 stiffness factors at creation, then 5 normals per sample (F1, F2, X, Y, Z), always."""
+    """2 stiffness factors at creation, then per sample the bending (F1, F2) and X, Y, Z of each
+    load-cell sample: 1 of them at sample 0, rate_hz * Ts = 100 at every later one, always."""
     p = SimParams()
     for scene in (Scene(present=False), Scene(x_mm=0.0, y_mm=62.5, mount="arm"),
                   Scene(x_mm=12.5, y_mm=150.0, mount="plate", fixed=False)):
@@ -238,6 +239,7 @@ def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
         clock.sleep_until(6.0)
         ref = np.random.default_rng(7)
         ref.lognormal(0.0, p.stiffness_jitter_sigma, size=2)
-        for _ in range(world.truth().sample + 1):
-            ref.standard_normal(5)
+        ref.standard_normal(2 + 3)
+        for _ in range(world.truth().sample):
+            ref.standard_normal(2 + 3 * 100)
         assert world._rng.bit_generator.state == ref.bit_generator.state
