@@ -7,6 +7,7 @@ import uuid
 from collections.abc import Callable, Iterator
 
 import can
+import numpy as np
 import pytest
 
 from softgrip_lab.devices.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
@@ -99,6 +100,20 @@ def test_netft_stale_after_silence(netft: tuple[NetFTCan, NetFTCanEmulator]) -> 
     emu.silent = True
     exc = raises_soon(cell, "stale; limit 100 ms")
     assert str(exc).startswith("load cell: no data for ")
+    assert f"from the Net F/T at CAN base ID 0x120 on virtual:{cell.channel.split(':')[1]}" \
+        in str(exc)  # which sensor, on which channel
+
+
+def test_netft_hands_every_sample_it_received(netft: tuple[NetFTCan, NetFTCanEmulator]) -> None:
+    cell, _ = netft
+    cell.drain_samples()
+    before = cell.stats.samples
+    time.sleep(0.2)
+    block = cell.drain_samples()
+    got = cell.stats.samples - before
+    assert got >= 10 and len(block) in (got, got + 1)  # one may land between the two counts
+    np.testing.assert_allclose(block[:, 1:], np.tile([1.5, -2.25, 3.0], (len(block), 1)), atol=2e-3)
+    assert (block[1:, 0] > block[:-1, 0]).all()
 
 
 def test_netft_status_fault(netft: tuple[NetFTCan, NetFTCanEmulator]) -> None:
@@ -201,7 +216,8 @@ def test_oem_status_fault(oem: tuple[NetCanOem, NetCanOemEmulator]) -> None:
 def test_oem_stale_after_silence(oem: tuple[NetCanOem, NetCanOemEmulator]) -> None:
     cell, emu = oem
     emu.silent = True
-    raises_soon(cell, "stale; limit 100 ms")
+    exc = raises_soon(cell, "stale; limit 100 ms")
+    assert f"from the NETCANOEM at base 0x{cell.base_id:02x} on virtual:" in str(exc)
 
 
 def test_oem_short_frame_rejected(oem: tuple[NetCanOem, NetCanOemEmulator]) -> None:

@@ -8,6 +8,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 
+import numpy as np
 import pytest
 
 from softgrip_lab.devices.loadcell.emulator_udp import NetFTUdpEmulator
@@ -87,6 +88,57 @@ def test_stale_when_box_goes_silent(box: tuple[NetFTUdp, NetFTUdpEmulator]) -> N
     emu.silent = True
     exc = raises_soon(cell, "(stale; limit 100 ms)")
     assert str(exc).startswith("load cell: no data for ")
+    host, port = emu.address
+    assert f"(stale; limit 100 ms) from the Net F/T at {host}:{port}" in str(exc)
+
+
+def test_every_received_sample_is_handed_on_with_its_trial_time() -> None:
+    """drain_samples: every RDT record, timed on the trial clock (here one that reads 100 s
+    behind the monotonic clock)."""
+    emu = NetFTUdpEmulator(counts_per_force=1e6, counts_per_torque=1e6,
+                           wrench_source=lambda: LOAD, rate_hz=1000.0)
+    host, port = emu.address
+    cell = NetFTUdp(host, port, counts_per_force=1e6, counts_per_torque=1e6,
+                    trial_clock=lambda: time.monotonic() - 100.0)
+    try:
+        cell.drain_samples()
+        before, t0 = cell.stats.samples, time.monotonic()
+        time.sleep(0.3)
+        block = cell.drain_samples()
+        got = cell.stats.samples - before
+        assert got >= 30 and len(block) in (got, got + 1)
+        np.testing.assert_allclose(block[:, 1:], np.tile(LOAD[:3], (len(block), 1)), atol=1e-6)
+        assert (np.diff(block[:, 0]) > 0).all()
+        assert t0 - 100.0 - 0.05 <= block[0, 0] and block[-1, 0] <= time.monotonic() - 100.0
+    finally:
+        cell.close()
+        emu.close()
+
+
+def test_a_stream_that_died_during_setup_is_stale_at_trial_start() -> None:
+    """The engine's clock restarts at 0 when the trial starts; staleness is judged on the
+    monotonic clock, so samples from the device setup do not look fresh afterwards."""
+    from softgrip_lab.engine.rig import build_rig
+    from softgrip_lab.engine.rigfile import RigFile
+
+    emu = NetFTUdpEmulator(counts_per_force=1e6, counts_per_torque=1e6,
+                           wrench_source=lambda: LOAD)
+    host, port = emu.address
+    rig = RigFile.model_validate({"clock": "realtime", "devices": {
+        "loadcell": {"driver": "netft_udp", "host": host, "port": port, "max_age_s": 0.05,
+                     "counts_per_force": 1e6, "counts_per_torque": 1e6}}})
+    built = build_rig(rig, None, 0)
+    try:
+        time.sleep(0.3)  # setup goes on: the clock counts from the rig's assembly...
+        emu.silent = True  # ...and the stream dies during it
+        time.sleep(0.4)
+        built.clock.start()  # trial time 0
+        with pytest.raises(DeviceError, match=rf"stale; limit 50 ms\) from the Net F/T at "
+                           rf"{host}:{port}"):
+            built.read()
+    finally:
+        built.close()
+        emu.close()
 
 
 def test_stale_when_stream_stops(box: tuple[NetFTUdp, NetFTUdpEmulator]) -> None:

@@ -216,14 +216,19 @@ class StreamingLoadCell:
                               f"command{self._from()}{self._why()}")
 
     def read_wrench(self) -> Wrench:
-        """The newest wrench (N, N m); raises :class:`DeviceError` when it cannot be trusted."""
+        """The newest wrench (N, N m), timed on the trial clock when one was given; raises
+        :class:`DeviceError` when it cannot be trusted."""
         with self._lock:
             sample = self._checked_sample()
             offset = self._offset
         values = tuple(v - o for v, o in zip(sample.values, offset, strict=True))
         # checked after the bias: the raw gauge zero offset is not load, the bias removes it
         check_range(values, self._ranges)
-        return Wrench(*values, t_s=sample.t_s)
+        return Wrench(*values, t_s=sample.t_s + self._trial_shift())
+
+    def _trial_shift(self) -> float:
+        """Trial clock minus the arrival clock, now (0 without a trial clock)."""
+        return self._trial_clock() - self._clock() if self._trial_clock else 0.0
 
     def _checked_sample(self) -> _Sample:
         """The newest sample, after the liveness, error-frame, age and status checks (locked)."""
@@ -253,7 +258,7 @@ class StreamingLoadCell:
             taken = list(self._queue)
             self._queue.clear()
             offset = self._offset
-            shift = (self._trial_clock() - self._clock()) if self._trial_clock else 0.0
+            shift = self._trial_shift()
         if not taken:
             return np.empty((0, 4))
         block = np.array([(t, v[0], v[1], v[2]) for t, v in taken])
