@@ -164,9 +164,11 @@ def _column(samples: pd.DataFrame, name: str) -> np.ndarray:
 
 def timeseries_figure(samples: pd.DataFrame, contacts: Sequence[tuple[str, float]],
                       pull: tuple[float, float] | None, title: str, pull_complete: bool = True,
-                      note: str = "") -> Any:
+                      note: str = "", forces: pd.DataFrame | None = None) -> Any:
     """Five stacked panels sharing time: (A) references and bending, (B) errors, (C) duty,
-    (D) Fx, (E) Fy; dashed contact lines (red F1, blue F2) and the shaded pull window."""
+    (D) Fx, (E) Fy; dashed contact lines (red F1, blue F2) and the shaded pull window. The
+    force panels draw ``forces`` (forces.csv, the load cell's rate) when it has rows, else the
+    once-per-tick values of ``samples``."""
     # Fixed margins, not constrained layout: the content is known and this is 2x faster.
     fig = new_figure(A4_PORTRAIT, layout=None)
     axes = fig.subplots(5, 1, sharex=True, gridspec_kw={"height_ratios": [1.35, 1, 1, 1, 1]})
@@ -182,8 +184,13 @@ def timeseries_figure(samples: pd.DataFrame, contacts: Sequence[tuple[str, float
                label=f"$e_{{{n}}}$ ({f})")
         c.plot(t, _column(samples, f"{f}_duty_pct"), color=COLORS[f], lw=1.0,
                label=f"$d_{n}$ ({f})")
-    d.plot(t, _column(samples, "Fx_N"), color="black", lw=0.9, label="$F_X$")
-    e.plot(t, _column(samples, "Fy_N"), color="black", lw=0.9, label="$F_Y$")
+    fast = forces is not None and len(forces) > 0 and "t_s" in forces
+    table, rate = (forces, " (load cell rate)") if fast else (samples, "")
+    tf = _column(table, "t_s")  # type: ignore[arg-type]
+    d.plot(tf, _column(table, "Fx_N"), color="black", lw=0.6 if fast else 0.9,  # type: ignore[arg-type]
+           label=f"$F_X${rate}")
+    e.plot(tf, _column(table, "Fy_N"), color="black", lw=0.6 if fast else 0.9,  # type: ignore[arg-type]
+           label=f"$F_Y${rate}")
     a.set_ylabel("bending (deg)")
     b.set_ylabel("error $e_t$ / $e_f$ (deg)")
     c.set_ylabel("duty cycle (%)")

@@ -202,7 +202,8 @@ def _timeseries_page(view: S.RunView) -> list[Page]:
     if not line.contacts:
         note += "\nno contact detected in this trial"
     fig = F.timeseries_figure(samples, line.contacts, line.pull, title,
-                              pull_complete=line.pull_complete, note=note)
+                              pull_complete=line.pull_complete, note=note,
+                              forces=view.forces(index))
     return [Page(fig, f"timeseries_trial_{index:03d}.png")]
 
 

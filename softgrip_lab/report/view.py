@@ -73,6 +73,17 @@ class RunView:
             return None
         return data
 
+    def forces(self, index: int) -> pd.DataFrame | None:
+        """forces.csv of trial ``index`` (the load cell's rate); None when missing or empty
+        (a run from before forces.csv, or a trial cut short before its first flush)."""
+        path = trial_dir(self.dir, index) / "forces.csv"
+        try:
+            data = read_csv_tolerant(path)
+        except Exception as exc:  # noqa: BLE001 - a report states the problem and goes on
+            self.note(f"trial {index}: forces.csv is unreadable ({type(exc).__name__}: {exc})")
+            return None
+        return data if len(data) and "t_s" in data else None
+
     def events(self, index: int) -> list[dict[str, Any]]:
         """Events of trial ``index``; empty (and a note) when missing or unreadable."""
         path = trial_dir(self.dir, index) / "events.jsonl"
@@ -296,7 +307,7 @@ def _recompute_measures(view: RunView, index: int, values: Mapping[str, Any],
         protocol = loaded.resolve(dict(values))
         found = evaluate_measures(protocol.measures, samples, events,
                                   protocol.steps,  # type: ignore[attr-defined]
-                                  run_d_bias(view.manifest, protocol))
+                                  run_d_bias(view.manifest, protocol), view.forces(index))
     except Exception as exc:  # noqa: BLE001 - the report says why and goes on
         view.note(f"trial {index}: measures not recomputed ({type(exc).__name__}: {exc})")
         return nan

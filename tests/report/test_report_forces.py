@@ -1,0 +1,57 @@
+"""Reports on forces.csv: the force panels draw the load cell's trace; a rebuild of summary.csv
+from the run directory gives the same force measures as the run itself."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from softgrip_lab.data.reader import load_run  # noqa: E402
+from softgrip_lab.engine.rigfile import RigFile  # noqa: E402
+from softgrip_lab.engine.runner import run_loaded  # noqa: E402
+from softgrip_lab.protocol.loader import load_protocol_text  # noqa: E402
+from softgrip_lab.report import figures as F  # noqa: E402
+from softgrip_lab.report.rebuild import rebuild_reports  # noqa: E402
+
+PROTOCOL = """
+name: held
+parameters: {mu: 1}
+sweep:
+  grid: {mu: [1, 3]}
+object: {radius_mm: 20, x_mm: 0, y_mm: 150}
+steps:
+  - {kind: ramp, finger: F1, slope_deg_s: 20}
+  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
+  - {kind: wait, id: hold, duration_s: 1}
+measures:
+  peak_N: {signal: F_N, reduce: max, from: {step: hold}}
+  mean_Fy_N: {signal: Fy_N, reduce: mean}
+"""
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    run = run_loaded(load_protocol_text(PROTOCOL), RigFile(), "<built-in sim>",
+                     tmp_path_factory.mktemp("r") / "run", seed=2)
+    assert run.status == "completed"
+    return run.dir
+
+
+def test_the_force_panels_draw_the_load_cells_rate(run_dir) -> None:
+    data = load_run(run_dir)
+    samples, forces = data.samples(0), data.forces(0)
+    assert len(forces) > 50 * len(samples)
+    fig = F.timeseries_figure(samples, [], None, "t", forces=forces)
+    d, e = fig.axes[3], fig.axes[4]
+    assert len(d.lines[0].get_xdata()) == len(forces)
+    assert len(e.lines[0].get_ydata()) == len(forces)
+    assert "load cell rate" in d.lines[0].get_label()
+    bare = F.timeseries_figure(samples, [], None, "t")  # an old run: the ticks' values
+    assert len(bare.axes[3].lines[0].get_xdata()) == len(samples)
+
+
+def test_a_rebuilt_summary_equals_the_runs_own(run_dir) -> None:
+    before = (run_dir / "summary.csv").read_bytes()
+    rebuild_reports(run_dir)
+    assert (run_dir / "summary.csv").read_bytes() == before
