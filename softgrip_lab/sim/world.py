@@ -284,7 +284,12 @@ class SimWorld:
 
     def _substeps(self, y0: list[float], path: list[tuple[float, float]],
                   ends: list[Touch | None]) -> np.ndarray:
-        """The sample in ``len(path)`` sub-steps; the net force at each load-cell sample."""
+        """The sample in ``len(path)`` sub-steps; the net force at each load-cell sample.
+
+        Each sub-step is :meth:`_coarse_step`'s contact law and :meth:`_update_friction`
+        written out for one sub-step (no objects per finger and sub-step: this is the twin's
+        innermost loop); the contacts are made exact at the end.
+        """
         fingers = list(self._fingers.values())
         starts = [f.touch for f in fingers]
         y1 = [f.plant.y for f in fingers]
@@ -292,22 +297,51 @@ class SimWorld:
         span = math.hypot(path[-1][0] - start[0], path[-1][1] - start[1])
         out = np.empty((self._n, 2))
         for j, pos in enumerate(path, start=1):
-            before, touched_before = self._obj, [f.touch for f in fingers]
-            self._obj = pos
+            before, self._obj = self._obj, pos
+            dx, dy = pos[0] - before[0], pos[1] - before[1]
             lam = math.hypot(pos[0] - start[0], pos[1] - start[1]) / span if span else 1.0
             w = j / m
+            fx = fy = 0.0
             for finger, a, b, ya, yb in zip(fingers, starts, ends, y0, y1):
-                finger.touch = lerp_touch(a, b, lam) if j < m else b
-                if finger.released and finger.touch is None:
+                t_prev = finger.touch
+                t = finger.touch = lerp_touch(a, b, lam) if j < m else b
+                if finger.released:
+                    if t is not None:
+                        continue  # let go: no contact while the object is in its reach
                     finger.released = False  # the object has left the finger's reach
-                finger.contact = finger_contact(ya + (yb - ya) * w,
-                                                None if finger.released else finger.touch,
-                                                finger.law)
-            self._update_friction(before, touched_before)
+                f = self._substep_force(finger, t, t_prev, ya + (yb - ya) * w, before, dx, dy)
+                if f is not None:
+                    fx, fy = fx + f[0], fy + f[1]
             if j % q == 0:
-                out[j // q - 1] = self._finger_force()
+                out[j // q - 1] = (fx, fy)
         self._touched_at = self._obj
+        for finger in fingers:
+            finger.update_contact()
         return out
+
+    def _substep_force(self, finger: _Finger, t: Touch | None, t_prev: Touch | None,
+                       y: float, before: tuple[float, float], dx: float,
+                       dy: float) -> tuple[float, float] | None:
+        """One finger over one sub-step (object moved by dx, dy from ``before``): its contact
+        at free bending ``y``, grip, stick-slip and release; its force on the object."""
+        if t is None or y <= t.y_touch_deg:
+            if finger.grip is not None:
+                finger.friction.reset()
+                finger.grip = None
+            return None
+        normal = finger.law.normal_force(y - t.y_touch_deg, t.lever_mm)
+        n = t.normal
+        if finger.grip is None:
+            step = math.hypot(dx, dy)
+            if step == 0.0 or t_prev is None:
+                return (normal * n[0], normal * n[1])
+            finger.grip = _grip(t_prev, before, (dx / step, dy / step))
+        g = finger.grip
+        f_t = finger.friction.update(dx * g.axis[0] + dy * g.axis[1], normal, g.wrap_rad)
+        if g.travel_mm(self._obj) >= g.release_mm:
+            finger.let_go()
+            return None
+        return (normal * n[0] + f_t * g.axis[0], normal * n[1] + f_t * g.axis[1])
 
     def _regime_changed(self, y0: list[float]) -> bool:
         """True when a finger's contact law changed piece over the sample (the forces between
