@@ -1,6 +1,8 @@
 """How many times faster than real time the pull-out sweep simulates, on one core.
 
-Prints simulated seconds, wall seconds and their ratio (target: >= 1000x). Run it as
+Every trial writes its forces.csv at the twin's load-cell rate (1 kHz), so the figure includes
+the 1.4 million rows of 1 kHz force samples. Prints simulated seconds, wall seconds and their
+ratio (target: >= 1000x). Run it as
 ``python bench/sim_speed.py [--repeat N]``; it writes its runs into a temporary folder.
 """
 
