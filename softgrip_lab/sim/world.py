@@ -10,11 +10,13 @@ samples at ``force_rate_hz`` (the rig file's ``devices.loadcell.rate_hz``, defau
 n = rate * Ts samples per control sample, the last of them at the control sample itself (the
 value the controller reads); :meth:`SimWorld.force_samples` gives each sample's block.
 
-All randomness comes from one generator seeded with the trial seed, in a fixed order: at creation
-the per-trial stiffness factors (F1, F2), then per control sample k the bending noise (F1, F2)
-followed by the force noise (X, Y, Z) of each of the sample's load-cell samples in time order:
-1 load-cell sample at k = 0, n at every later k. That is 2 + (2 + 3) + k (2 + 3 n) draws after
-sample k, whatever happens in the trial.
+All randomness comes from two generators seeded with the trial seed, each in a fixed order
+whatever happens in the trial. The world's: at creation the per-trial stiffness factors (F1,
+F2), then per control sample the bending noise (F1, F2): 2 + 2 (k + 1) draws after sample k.
+The load cell's (seeded with the trial seed and :data:`FORCE_NOISE_TAG`): the force noise X, Y,
+Z of every load-cell sample in time order (1 at k = 0, n at every later k), drawn ahead in
+blocks of :data:`FORCE_NOISE_BLOCK` numbers (a generator's normals do not depend on how they
+are split into calls).
 
 Physics runs in the rig frame (see :mod:`softgrip_lab.sim.geometry`). The load cell and the arm
 report and move in the measurement frame, the rig frame turned by ``sensor_yaw_deg`` about Z
@@ -62,6 +64,10 @@ from softgrip_lab.sim.substeps import (
 
 DEFAULT_FORCE_RATE_HZ = 1000.0
 """The twin's load-cell rate when the rig file gives no ``devices.loadcell.rate_hz``."""
+FORCE_NOISE_TAG = 0xF0CE
+"""Mixed with the trial seed into the seed of the load cell's noise generator."""
+FORCE_NOISE_BLOCK = 1 << 15
+"""Force noise numbers drawn at once (one call per ~100 control samples at 1 kHz)."""
 
 Mount = Literal["plate", "loadcell", "arm"]
 
@@ -194,6 +200,9 @@ class SimWorld:
         self._q = substeps_per_sample(self.force_rate_hz)
         self._w = np.arange(1, self._n + 1) / self._n  # where each load-cell sample lies
         self._rng = np.random.default_rng(seed)
+        self._force_rng = np.random.default_rng(np.random.SeedSequence([int(seed),
+                                                                        FORCE_NOISE_TAG]))
+        self._force_noise, self._force_used = np.empty(0), 0
         factors = self._rng.lognormal(0.0, params.stiffness_jitter_sigma, size=len(FINGERS))
         self._fingers = {n: _Finger(n, params, float(f)) for n, f in zip(FINGERS, factors)}
         self._duty: dict[str, float] = {n: 0.0 for n in FINGERS}
@@ -347,10 +356,11 @@ class SimWorld:
         """True when a finger's contact law changed piece over the sample (the forces between
         the samples are then not linear in time)."""
         for finger, y in zip(self._fingers.values(), y0):
-            t = None if finger.released else finger.touch
-            if t is not None and (regime(finger.law, y - t.y_touch_deg)
-                                  != regime(finger.law, finger.plant.y - t.y_touch_deg)):
-                return True
+            t = finger.touch
+            if t is not None and not finger.released:
+                law, y_t = finger.law, t.y_touch_deg
+                if regime(law, y - y_t) != regime(law, finger.plant.y - y_t):
+                    return True
         return False
 
     def _law_forces(self, y0: list[float]) -> np.ndarray:
@@ -425,17 +435,27 @@ class SimWorld:
         load-cell samples: the noise-free net force (rig frame) goes linearly from ``f0`` to
         the current one over the sample, unless ``forces`` gives it at each load-cell sample."""
         n = 1 if self._k == 0 else self._n
-        z = self._rng.standard_normal(len(FINGERS) + 3 * n)
-        self._noise = z[:len(FINGERS)]
+        self._noise = self._rng.standard_normal(len(FINGERS))
+        z = self._force_draws(3 * n)
         f1 = self._f_rig
         df = (f1[0] - f0[0], f1[1] - f0[1])
-        samples = TwinSamples(self._frame, self.t_s - self.Ts_s, z[len(FINGERS):], f0, df, forces)
+        samples = TwinSamples(self._frame, self.t_s - self.Ts_s, z, f0, df, forces)
         self._blocks.append((self._k, samples))
         sigma, (nx, ny, nz) = self.params.force_noise_N, z[-3:].tolist()
         fx, fy = f1 if self.scene.on_load_cell else (0.0, 0.0)
         c, s = self._yaw  # rig -> sensor: rotate by -yaw
         self._wrench = Wrench(c * fx + s * fy + sigma * nx, c * fy - s * fx + sigma * ny,
                               sigma * nz, t_s=self.t_s)
+
+    def _force_draws(self, count: int) -> np.ndarray:
+        """The next ``count`` numbers of the load cell's noise stream (a view, never reused)."""
+        if self._force_used + count > len(self._force_noise):
+            fresh = self._force_rng.standard_normal(max(FORCE_NOISE_BLOCK, count))
+            self._force_noise = np.concatenate([self._force_noise[self._force_used:], fresh])
+            self._force_used = 0
+        z = self._force_noise[self._force_used:self._force_used + count]
+        self._force_used += count
+        return z
 
     def _finger_force(self) -> tuple[float, float]:
         """Net force of both fingers on the object (N), noise free."""

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from softgrip_lab.data.reader import load_run
@@ -21,8 +20,6 @@ from softgrip_lab.sim.substeps import MAX_SUBSTEP_S, samples_per_tick, substeps_
 PINCH_PULL = """
 name: pinch_pull
 parameters: {mu: 3, speed: 5}
-sweep:
-  grid: {speed: [5, 50]}
 object: {radius_mm: 20, height_mm: 84, x_mm: 0, y_mm: 150, mount: arm}
 steps:
   - {kind: ramp, finger: F1, slope_deg_s: 4}
@@ -33,7 +30,6 @@ steps:
   - {kind: pull, id: pull, axis: -Y, speed_mm_s: "${speed}", distance_mm: 30}
 measures:
   peak_pullout_N: {signal: F_N, reduce: max, from: {step: pull}, to: {step: pull, edge: end}}
-  peak_tick_N: {signal: F_N, reduce: max, from: {step: pull}, to: {step: pull, edge: end}}
 """
 SHORT = """
 name: short_touch
@@ -47,27 +43,34 @@ measures:
 """
 
 
-@pytest.fixture(scope="module")
-def pinch(tmp_path_factory) -> tuple[pd.DataFrame, Path]:
-    out = tmp_path_factory.mktemp("pinch") / "run"
-    run = run_loaded(load_protocol_text(PINCH_PULL), RigFile(), "<built-in sim>", out, seed=0)
+def _pull(tmp: Path, speed: float, seed: int) -> tuple[float, Path]:
+    """The peak of one pinch pull-out at ``speed`` (mm/s) and its run directory."""
+    loaded = load_protocol_text(PINCH_PULL, "<pinch>", {"speed": speed})
+    run = run_loaded(loaded, RigFile(), "<built-in sim>", tmp / f"run-{speed:g}-{seed}", seed=seed)
     assert run.status == "completed"
-    return run.summary.set_index("speed"), out
+    return float(run.summary["peak_pullout_N"].iloc[0]), run.dir
 
 
-def test_the_pinch_pull_out_peak_does_not_depend_on_the_pull_speed(pinch) -> None:
+@pytest.fixture(scope="module")
+def pinch(tmp_path_factory) -> dict[float, tuple[float, Path]]:
+    """Pinch pull-outs at 5 and 50 mm/s, with the same trial seed (same grasp, same noise)."""
+    tmp = tmp_path_factory.mktemp("pinch")
+    return {speed: _pull(tmp, speed, 0) for speed in (5.0, 50.0)}
+
+
+def test_the_pinch_pull_out_peak_does_not_depend_on_the_pull_speed(pinch, tmp_path) -> None:
     """At 50 mm/s the object slides out within one control period: only the 1 kHz stream sees
     the peak (it used to read 0.09-0.10 N against 0.18 N at 5 mm/s)."""
-    summary, _ = pinch
-    slow, fast = float(summary.loc[5, "peak_pullout_N"]), float(summary.loc[50, "peak_pullout_N"])
+    slow, fast = pinch[5.0][0], pinch[50.0][0]
     assert slow > 0.1
+    assert fast == pytest.approx(slow, rel=0.15)
+    slow, fast = _pull(tmp_path, 5.0, 1)[0], _pull(tmp_path, 50.0, 1)[0]  # another grasp
     assert fast == pytest.approx(slow, rel=0.15)
 
 
 def test_forces_csv_holds_every_load_cell_sample_and_the_ticks_value(pinch) -> None:
-    _, out = pinch
-    data = load_run(out)
-    forces, samples = data.forces(1), data.samples(1)
+    data = load_run(pinch[50.0][1])
+    forces, samples = data.forces(0), data.samples(0)
     assert list(forces.columns) == ["t_s", "Fx_N", "Fy_N", "Fz_N", "F_N"]
     dt = np.diff(forces["t_s"].to_numpy())
     np.testing.assert_allclose(dt, 1e-3, atol=1e-6)  # 1000 Hz, the default rate_hz
@@ -82,13 +85,13 @@ def test_forces_csv_holds_every_load_cell_sample_and_the_ticks_value(pinch) -> N
 def test_a_force_measure_reduces_over_forces_csv(pinch) -> None:
     """Both measures name F_N over the pull: the value is the 1 kHz maximum, at or above the
     maximum of the ticks."""
-    summary, out = pinch
+    peak, out = pinch[50.0]
     data = load_run(out)
-    samples = data.samples(1)
-    pull = [e["t_s"] for e in data.events(1) if e.get("event") in ("step_start", "step_end")
+    samples = data.samples(0)
+    pull = [e["t_s"] for e in data.events(0) if e.get("event") in ("step_start", "step_end")
             and e.get("id") == "pull"]
     ticks = samples[(samples.t_s >= pull[0]) & (samples.t_s <= pull[1])]["F_N"].max()
-    assert float(summary.loc[50, "peak_pullout_N"]) > ticks + 0.02
+    assert peak > ticks + 0.02
 
 
 def test_the_rate_comes_from_the_rig_file(tmp_path) -> None:

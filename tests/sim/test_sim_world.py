@@ -24,6 +24,7 @@ from softgrip_lab.sim import (
 )
 from softgrip_lab.sim.contact import STANDARD_GRAVITY, ContactLaw
 from softgrip_lab.sim.params import F2_PLANT
+from softgrip_lab.sim.world import FORCE_NOISE_TAG
 
 TS = 0.1
 PINCH = Scene(x_mm=0.0, y_mm=150.0, mount="loadcell")
@@ -225,8 +226,9 @@ def test_bad_settings_are_config_errors() -> None:
 
 
 def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
-    """2 stiffness factors at creation, then per sample the bending (F1, F2) and X, Y, Z of each
-    load-cell sample: 1 of them at sample 0, rate_hz * Ts = 100 at every later one, always."""
+    """The world's generator: 2 stiffness factors at creation, then per sample the bending (F1,
+    F2); the load cell's: X, Y, Z of each load-cell sample (1 at sample 0, rate_hz * Ts = 100 at
+    every later one), always, in blocks drawn ahead."""
     p = SimParams()
     for scene in (Scene(present=False), Scene(x_mm=0.0, y_mm=62.5, mount="arm"),
                   Scene(x_mm=12.5, y_mm=150.0, mount="plate", fixed=False)):
@@ -239,7 +241,13 @@ def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
         clock.sleep_until(6.0)
         ref = np.random.default_rng(7)
         ref.lognormal(0.0, p.stiffness_jitter_sigma, size=2)
-        ref.standard_normal(2 + 3)
-        for _ in range(world.truth().sample):
-            ref.standard_normal(2 + 3 * 100)
+        for _ in range(world.truth().sample + 1):
+            ref.standard_normal(2)
         assert world._rng.bit_generator.state == ref.bit_generator.state
+        used = 3 + 3 * 100 * world.truth().sample
+        stream = np.random.default_rng(np.random.SeedSequence([7, FORCE_NOISE_TAG]))
+        expected = stream.standard_normal(used)
+        last = np.asarray(world.force_samples(world.truth().sample - 1)[0][1])
+        # Fz is noise only: the stream's Z numbers of the last sample's 100 load-cell samples
+        np.testing.assert_array_equal(last[:, 3], p.force_noise_N * expected[-300:][2::3])
+        assert SimLoadCell(world).read_wrench().fz == p.force_noise_N * expected[-1]
