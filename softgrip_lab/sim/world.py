@@ -12,11 +12,13 @@ value the controller reads); :meth:`SimWorld.force_samples` gives each sample's 
 
 All randomness comes from two generators seeded with the trial seed, each in a fixed order
 whatever happens in the trial. The world's: at creation the per-trial stiffness factors (F1,
-F2), then per control sample the bending noise (F1, F2): 2 + 2 (k + 1) draws after sample k.
-The load cell's (seeded with the trial seed and :data:`FORCE_NOISE_TAG`): the force noise X, Y,
-Z of every load-cell sample in time order (1 at k = 0, n at every later k), drawn ahead in
-blocks of :data:`FORCE_NOISE_BLOCK` numbers (a generator's normals do not depend on how they
-are split into calls).
+F2), then per control sample the bending noise (F1, F2) and the force noise (X, Y, Z) of the
+load-cell sample at the control sample itself (the one the engine reads): 2 + 5 (k + 1) draws
+after sample k, as before the load cell had its own rate. The load cell's (seeded with the
+trial seed and :data:`FORCE_NOISE_TAG`): X, Y, Z of every other load-cell sample in time order
+(the n - 1 before each control sample k >= 1), drawn ahead in blocks of
+:data:`FORCE_NOISE_BLOCK` numbers (a generator's normals do not depend on how they are split
+into calls).
 
 Physics runs in the rig frame (see :mod:`softgrip_lab.sim.geometry`). The load cell and the arm
 report and move in the measurement frame, the rig frame turned by ``sensor_yaw_deg`` about Z
@@ -435,8 +437,10 @@ class SimWorld:
         load-cell samples: the noise-free net force (rig frame) goes linearly from ``f0`` to
         the current one over the sample, unless ``forces`` gives it at each load-cell sample."""
         n = 1 if self._k == 0 else self._n
-        self._noise = self._rng.standard_normal(len(FINGERS))
-        z = self._force_draws(3 * n)
+        own = self._rng.standard_normal(len(FINGERS) + 3)
+        self._noise = own[:len(FINGERS)]
+        z = np.concatenate([self._force_draws(3 * (n - 1)), own[len(FINGERS):]]) if n > 1 \
+            else own[len(FINGERS):]
         f1 = self._f_rig
         df = (f1[0] - f0[0], f1[1] - f0[1])
         samples = TwinSamples(self._frame, self.t_s - self.Ts_s, z, f0, df, forces)

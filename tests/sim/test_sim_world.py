@@ -226,9 +226,9 @@ def test_bad_settings_are_config_errors() -> None:
 
 
 def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
-    """The world's generator: 2 stiffness factors at creation, then per sample the bending (F1,
-    F2); the load cell's: X, Y, Z of each load-cell sample (1 at sample 0, rate_hz * Ts = 100 at
-    every later one), always, in blocks drawn ahead."""
+    """The world's generator: 2 stiffness factors at creation, then 5 normals per sample (F1,
+    F2, X, Y, Z of the load-cell sample at the control sample); the load cell's: X, Y, Z of the
+    99 other load-cell samples of each later sample (rate_hz * Ts = 100), always."""
     p = SimParams()
     for scene in (Scene(present=False), Scene(x_mm=0.0, y_mm=62.5, mount="arm"),
                   Scene(x_mm=12.5, y_mm=150.0, mount="plate", fixed=False)):
@@ -241,13 +241,13 @@ def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
         clock.sleep_until(6.0)
         ref = np.random.default_rng(7)
         ref.lognormal(0.0, p.stiffness_jitter_sigma, size=2)
-        for _ in range(world.truth().sample + 1):
-            ref.standard_normal(2)
+        for _ in range(world.truth().sample):
+            ref.standard_normal(5)
+        own = ref.standard_normal(5)  # the last sample's
         assert world._rng.bit_generator.state == ref.bit_generator.state
-        used = 3 + 3 * 100 * world.truth().sample
         stream = np.random.default_rng(np.random.SeedSequence([7, FORCE_NOISE_TAG]))
-        expected = stream.standard_normal(used)
+        others = stream.standard_normal(3 * 99 * world.truth().sample)[-3 * 99:]
         last = np.asarray(world.force_samples(world.truth().sample - 1)[0][1])
-        # Fz is noise only: the stream's Z numbers of the last sample's 100 load-cell samples
-        np.testing.assert_array_equal(last[:, 3], p.force_noise_N * expected[-300:][2::3])
-        assert SimLoadCell(world).read_wrench().fz == p.force_noise_N * expected[-1]
+        # Fz is noise only: the stream's Z numbers, then the world's own at the control sample
+        np.testing.assert_array_equal(last[:-1, 3], p.force_noise_N * others[2::3])
+        assert last[-1, 3] == SimLoadCell(world).read_wrench().fz == p.force_noise_N * own[4]
