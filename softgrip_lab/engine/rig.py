@@ -26,6 +26,7 @@ from softgrip_lab.errors import ConfigError, DeviceError, VentFailed
 from softgrip_lab.protocol.messages import did_you_mean
 from softgrip_lab.protocol.models import ObjectSpec
 from softgrip_lab.sim.arm import Vec3, axis_vector
+from softgrip_lab.sim.substeps import checked_rate
 from softgrip_lab.sim.world import DEFAULT_FORCE_RATE_HZ, Scene, SimWorld, build_sim_world
 
 
@@ -78,12 +79,9 @@ def force_rate_hz(rig: RigFile) -> float:
     """The twin's load-cell rate: ``devices.loadcell.rate_hz`` of a ``sim`` load cell, else
     the default (the world then feeds emulators, which keep their own rate)."""
     spec = rig.devices.loadcell
-    rate = getattr(spec, "rate_hz", DEFAULT_FORCE_RATE_HZ) if spec.driver == "sim" else \
-        DEFAULT_FORCE_RATE_HZ
-    if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0 < rate <= 100_000:
-        raise ConfigError(f"devices.loadcell.rate_hz must be a number of Hz in (0, 100000], "
-                          f"not {rate!r}")
-    return float(rate)
+    if spec.driver != "sim":
+        return DEFAULT_FORCE_RATE_HZ
+    return checked_rate(getattr(spec, "rate_hz", DEFAULT_FORCE_RATE_HZ))
 
 
 @dataclass

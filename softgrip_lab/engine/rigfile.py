@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.engine.faults import Fault
@@ -135,6 +135,19 @@ class RigFile(_Model):
     def simulated(self) -> bool:
         """True when every tick runs on simulated time (no hardware is waited for)."""
         return self.clock == "simulated"
+
+    @model_validator(mode="after")
+    def _check_force_rate(self) -> RigFile:
+        """The twin's ``devices.loadcell.rate_hz``: a number of Hz, a whole multiple of 1/Ts."""
+        from softgrip_lab.sim.substeps import checked_rate, samples_per_tick
+
+        spec = self.devices.loadcell
+        if spec.driver == "sim" and hasattr(spec, "rate_hz"):
+            try:
+                samples_per_tick(checked_rate(spec.rate_hz), self.Ts_s)
+            except ConfigError as exc:
+                raise ValueError(str(exc)) from None
+        return self
 
 
 class CalibrationFile(_Model):

@@ -41,6 +41,14 @@ def samples_per_tick(rate_hz: float, Ts_s: float) -> int:
     return int(round(n))
 
 
+def checked_rate(rate: object) -> float:
+    """A load-cell rate from a rig file: a number of Hz in (0, 100000]."""
+    if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0 < rate <= 100_000:
+        raise ConfigError(f"devices.loadcell.rate_hz must be a number of Hz in (0, 100000], "
+                          f"not {rate!r}")
+    return float(rate)
+
+
 def substeps_per_sample(rate_hz: float) -> int:
     """Sub-steps per load-cell sample, so that each lasts at most :data:`MAX_SUBSTEP_S`."""
     return max(1, math.ceil(1.0 / (rate_hz * MAX_SUBSTEP_S) - 1e-9))

@@ -9,12 +9,19 @@ import pytest
 
 from softgrip_lab.data.reader import load_run
 from softgrip_lab.engine.clock import SimClock
-from softgrip_lab.engine.rig import build_rig
 from softgrip_lab.engine.rigfile import RigFile, load_rig_text
 from softgrip_lab.engine.runner import run_loaded
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.errors import ConfigError, ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol_text
-from softgrip_lab.sim import Scene, SimArm, SimLoadCell, SimParams, SimValves, build_sim_world
+from softgrip_lab.sim import (
+    Scene,
+    SimArm,
+    SimLoadCell,
+    SimParams,
+    SimValves,
+    SimWorld,
+    build_sim_world,
+)
 from softgrip_lab.sim.substeps import MAX_SUBSTEP_S, samples_per_tick, substeps_per_sample
 
 PINCH_PULL = """
@@ -102,14 +109,14 @@ def test_the_rate_comes_from_the_rig_file(tmp_path) -> None:
 
 
 def test_a_rate_that_is_no_multiple_of_1_over_ts_is_refused() -> None:
-    rig = load_rig_text("devices:\n  loadcell: {driver: sim, rate_hz: 333}\n", "r.yaml")
-    with pytest.raises(ConfigError, match=r"devices.loadcell.rate_hz = 333 Hz gives 33.3 samples "
-                       r"per control period Ts_s = 0.1 s; it must be a whole multiple of 1/Ts = "
-                       r"10 Hz"):
-        build_rig(rig, None, 0)
-    rig = load_rig_text("devices:\n  loadcell: {driver: sim, rate_hz: fast}\n", "r.yaml")
-    with pytest.raises(ConfigError, match="devices.loadcell.rate_hz must be a number"):
-        build_rig(rig, None, 0)
+    with pytest.raises(ValidationFailed, match=r"devices.loadcell.rate_hz = 333 Hz gives 33.3 "
+                       r"samples per control period Ts_s = 0.1 s; it must be a whole multiple of "
+                       r"1/Ts = 10 Hz"):
+        load_rig_text("devices:\n  loadcell: {driver: sim, rate_hz: 333}\n", "r.yaml")
+    with pytest.raises(ValidationFailed, match="devices.loadcell.rate_hz must be a number"):
+        load_rig_text("devices:\n  loadcell: {driver: sim, rate_hz: fast}\n", "r.yaml")
+    with pytest.raises(ConfigError, match="rate_hz = 15 Hz gives 1.5 samples"):
+        SimWorld(SimParams(), Scene(), 0.1, 0, force_rate_hz=15.0)
 
 
 def test_sub_steps_last_at_most_a_millisecond() -> None:
