@@ -252,7 +252,7 @@ def _spec(config: RigFile, role: str) -> Any:
     return spec
 
 
-def _filmed(made: dict[str, Any], specs: dict[str, Any], env: RigEnv) -> None:
+def _filmed(made: dict[str, Any], specs: Mapping[Any, Any], env: RigEnv) -> None:
     """``--record-video`` with the twin's direct bending: film it without changing it (the
     rendered camera records the frames it measures by itself)."""
     if env.record_dir is not None and specs["bending"].driver == "sim":

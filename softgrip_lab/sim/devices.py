@@ -27,7 +27,7 @@ from softgrip_lab.devices.loadcell.base import (
 from softgrip_lab.errors import DeviceError
 from softgrip_lab.sim import faults as txt
 from softgrip_lab.sim.arm import ArmMotion, Vec3
-from softgrip_lab.sim.substeps import TwinSamples
+from softgrip_lab.sim.force_stream import TwinSamples
 from softgrip_lab.sim.world import SimWorld
 
 _NO_SAMPLES = np.empty((0, 4))

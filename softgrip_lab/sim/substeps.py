@@ -38,7 +38,7 @@ def samples_per_tick(rate_hz: float, Ts_s: float) -> int:
         raise ConfigError(f"devices.loadcell.rate_hz = {rate_hz:g} Hz gives {n:g} samples per "
                           f"control period Ts_s = {Ts_s:g} s; it must be a whole multiple of "
                           f"1/Ts = {1.0 / Ts_s:g} Hz")
-    return int(round(n))
+    return round(n)
 
 
 def checked_rate(rate: object) -> float:
@@ -90,79 +90,3 @@ def normal_forces(law: ContactLaw, y_deg: np.ndarray, t: Touch) -> np.ndarray:
     onset = np.minimum(excess, law.wrap_onset_deg)
     loaded = law.onset_force_fraction * onset + (excess - onset)
     return law.stiffness_Nmm_per_deg * loaded / t.lever_mm
-
-
-class SampleFrame:
-    """What turns a control sample's noise draws and forces into load-cell samples: shared by
-    every :class:`TwinSamples` of one world."""
-
-    def __init__(self, n: int, Ts_s: float, sigma_N: float, to_sensor: np.ndarray,
-                 on_load_cell: bool) -> None:
-        self.n, self.sigma_N, self.to_sensor, self.on_load_cell = n, sigma_N, to_sensor, on_load_cell
-        self.w = np.arange(1, n + 1) / n
-        self.t_after = self.w * Ts_s  # load-cell sample times after the previous control sample
-
-
-class TwinSamples:
-    """The load-cell samples of one control sample, made into numbers only when needed, and
-    then many control samples at once (:meth:`concat`): the twin's 1 kHz stream would
-    otherwise cost a dozen numpy calls per tick.
-
-    ``z``: the sample's force noise draws (X, Y, Z per load-cell sample); the noise-free force
-    (rig frame) is ``f0 + w df`` at the fraction ``w`` of the way through the sample, or the
-    rows ``forces`` when given. ``t0``: the previous control sample's time.
-    """
-
-    __slots__ = ("frame", "t0", "z", "f0", "df", "forces")
-
-    def __init__(self, frame: SampleFrame, t0: float, z: np.ndarray,
-                 f0: tuple[float, float] = (0.0, 0.0), df: tuple[float, float] = (0.0, 0.0),
-                 forces: np.ndarray | None = None) -> None:
-        self.frame, self.t0, self.z, self.f0, self.df, self.forces = frame, t0, z, f0, df, forces
-
-    def __len__(self) -> int:
-        return len(self.z) // 3
-
-    def __array__(self, dtype: object = None, copy: object = None) -> np.ndarray:
-        return TwinSamples.concat([self])
-
-    @staticmethod
-    def concat(items: list[TwinSamples]) -> np.ndarray:
-        """The samples of ``items`` (of one world) as one array ``(N, 4)``: t_s, Fx, Fy, Fz
-        (with a fifth column, F_N, when made for forces.csv: :meth:`rows`)."""
-        return TwinSamples.rows(items)[:, :4]
-
-    @staticmethod
-    def rows(items: list[TwinSamples]) -> np.ndarray:
-        """The forces.csv rows of ``items``, ``(N, 5)``: t_s, Fx, Fy, Fz, F_N."""
-        frame = items[0].frame
-        if len(items[0]) != frame.n:  # the single sample at t = 0 starts a trial's stream
-            head = TwinSamples._one(items[0])
-            return np.concatenate([head, TwinSamples.rows(items[1:])]) if items[1:] else head
-        T, n = len(items), frame.n
-        out = np.empty((T, n, 5))
-        out[..., 1:4] = np.stack([it.z for it in items]).reshape(T, n, 3)
-        out[..., 1:4] *= frame.sigma_N
-        if frame.on_load_cell:
-            f = np.asarray([it.f0 for it in items])[:, None, :] + \
-                frame.w[None, :, None] * np.asarray([it.df for it in items])[:, None, :]
-            for i, it in enumerate(items):
-                if it.forces is not None:
-                    f[i] = it.forces
-            out[..., 1:3] += f @ frame.to_sensor
-        out[..., 0] = np.asarray([it.t0 for it in items])[:, None] + frame.t_after[None, :]
-        out[..., 4] = np.hypot(out[..., 1], out[..., 2])
-        return out.reshape(T * n, 5)
-
-    @staticmethod
-    def _one(it: TwinSamples) -> np.ndarray:
-        """One control sample's samples, whatever its count."""
-        frame, n = it.frame, len(it)
-        out = np.empty((n, 5))
-        out[:, 1:4] = it.z.reshape(n, 3) * frame.sigma_N
-        if frame.on_load_cell:
-            f = np.asarray(it.forces if it.forces is not None else [it.f0])
-            out[:, 1:3] += f @ frame.to_sensor
-        out[:, 0] = it.t0 + frame.t_after[-1]  # the control sample's own time
-        out[:, 4] = np.hypot(out[:, 1], out[:, 2])
-        return out

@@ -21,7 +21,7 @@ def _printf(values: np.ndarray) -> bytes:
     """The reference: C's %.6f per value, negative zero written as zero."""
     lines = []
     for row in values:
-        fields = ["%.6f" % v for v in row]
+        fields = [f"{v:.6f}" for v in row]
         lines.append(",".join("0.000000" if f == "-0.000000" else f for f in fields) + "\n")
     return "".join(lines).encode()
 

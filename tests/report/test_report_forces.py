@@ -7,12 +7,12 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from softgrip_lab.data.reader import load_run  # noqa: E402
-from softgrip_lab.engine.rigfile import RigFile  # noqa: E402
-from softgrip_lab.engine.runner import run_loaded  # noqa: E402
-from softgrip_lab.protocol.loader import load_protocol_text  # noqa: E402
-from softgrip_lab.report import figures as F  # noqa: E402
-from softgrip_lab.report.rebuild import rebuild_reports  # noqa: E402
+from softgrip_lab.data.reader import load_run
+from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.report import figures as F
+from softgrip_lab.report.rebuild import rebuild_reports
 
 PROTOCOL = """
 name: held

@@ -6,11 +6,11 @@ import pytest
 
 pytest.importorskip("cv2")
 
-import cv2  # noqa: E402
+import cv2
 
-from softgrip_lab.engine.rigfile import RigFile  # noqa: E402
-from softgrip_lab.engine.runner import run_loaded  # noqa: E402
-from softgrip_lab.protocol.loader import load_protocol_text  # noqa: E402
+from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.protocol.loader import load_protocol_text
 
 PROTOCOL = """
 name: filmed
