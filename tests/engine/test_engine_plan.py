@@ -60,9 +60,7 @@ def test_the_sweep_duration_counts_every_repeat() -> None:
 
 def test_a_rig_with_a_faster_tick_gives_its_own_timeline() -> None:
     fast = load_rig_text("Ts_s: 0.05\n", "fast.yaml")
-    # a wait of one fast tick: the next step starts between two 0.1 s ticks (whatever the noise)
-    text = "name: t\nsteps:\n  - {kind: wait, duration_s: 0.05}\n  - {kind: wait, duration_s: 0.1}\n"
-    starts = [s.start_s for s in _plan(text, fast).points[0].steps]
+    starts = [s.start_s for s in _plan(LIGHT_TOUCH, fast).points[0].steps]
     assert any(round(t / 0.05) % 2 for t in starts)  # some step starts between 0.1 s ticks
 
 
