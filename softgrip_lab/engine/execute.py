@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from softgrip_lab.data.columns import SAMPLE_COLUMNS
+from softgrip_lab.data.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
 from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.summary import summary_row
@@ -97,7 +97,9 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
     seed = trial_seed(job.run_seed, tp.index)
     folder = trial_dir(job.run_dir, tp.index)
     drawn = {"sample": tp.sample, "varied": varied} if varied else {}
-    with TrialWriter(folder, SAMPLE_COLUMNS) as raw:
+    force_measures = any(getattr(m, "signal", None) in FORCE_SIGNALS
+                         for m in protocol.measures.values())
+    with TrialWriter(folder, SAMPLE_COLUMNS, keep_forces=force_measures) as raw:
         tw = observe(raw) if observe else raw
         tw.event("trial_start", 0.0, trial=tp.index, repeat=tp.repeat, seed=seed, values=tp.values,
                  **drawn)
@@ -112,6 +114,7 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
         protocol.measures, read_csv_tolerant(folder / "samples.csv"),
         read_jsonl_tolerant(folder / "events.jsonl"), protocol.steps,  # type: ignore[attr-defined]
         gains_for(rig_file, protocol).d_bias_pct,
+        raw.forces() if force_measures else None,  # as forces.csv reads back, kept in memory
         # a trial that did not complete explains its empty windows itself
         warn=(event_appender(folder / "events.jsonl", outcome.duration_s)
               if outcome.status == "completed" else None),

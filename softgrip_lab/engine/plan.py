@@ -120,7 +120,7 @@ def rehearse_trial(loaded: LoadedProtocol, twin: RigFile, tp: TrialPoint, seed: 
     contacts = [(e["finger"], e["t_s"]) for e in writer.events if e["event"] == "contact"]
     measures = evaluate_measures(protocol.measures, writer.samples(), writer.events,
                                  protocol.steps,  # type: ignore[attr-defined]
-                                 gains_for(rig_file, protocol).d_bias_pct)
+                                 gains_for(rig_file, protocol).d_bias_pct, writer.forces())
     varied = varied_values(rig_file, protocol) if tp.varied else {}
     return PointPlan(tp.values, outcome.status, outcome.reason, outcome.duration_s,
                      _spans(writer.events), contacts, measures, tp.point, tp.index, tp.sample,

@@ -27,7 +27,8 @@ from softgrip_lab.errors import ConfigError, DeviceError, VentFailed
 from softgrip_lab.protocol.messages import did_you_mean
 from softgrip_lab.protocol.models import ObjectSpec
 from softgrip_lab.sim.arm import Vec3, axis_vector
-from softgrip_lab.sim.world import Scene, SimWorld, build_sim_world
+from softgrip_lab.sim.substeps import checked_rate
+from softgrip_lab.sim.world import DEFAULT_FORCE_RATE_HZ, Scene, SimWorld, build_sim_world
 
 
 def scene_of(obj: ObjectSpec | None) -> Scene:
@@ -63,7 +64,8 @@ class RigEnv:
         """The trial's simulated world, created on first use (only simulated drivers ask)."""
         if self._world is None:
             assert isinstance(self.clock, (SimClock, RealTimeClock))
-            self._world = build_sim_world(self.rig.sim, self.scene, self.rig.Ts_s, self.seed, self.clock)
+            self._world = build_sim_world(self.rig.sim, self.scene, self.rig.Ts_s, self.seed,
+                                          self.clock, force_rate_hz(self.rig))
             for hook in WORLD_HOOKS:
                 hook(self._world)
         return self._world
@@ -74,14 +76,25 @@ class RigEnv:
         return self._world is not None
 
 
+def force_rate_hz(rig: RigFile) -> float:
+    """The twin's load-cell rate: ``devices.loadcell.rate_hz`` of a ``sim`` load cell, else
+    the default (the world then feeds emulators, which keep their own rate)."""
+    spec = rig.devices.loadcell
+    if spec.driver != "sim":
+        return DEFAULT_FORCE_RATE_HZ
+    return checked_rate(getattr(spec, "rate_hz", DEFAULT_FORCE_RATE_HZ))
+
+
 @dataclass
 class Reading:
-    """One tick's sensor reading: bending per finger, wrench, arm and object positions."""
+    """One tick's sensor reading: bending per finger, wrench, arm and object positions, and
+    the load-cell samples received since the previous tick (``(n, 4)``: t_s, Fx, Fy, Fz)."""
 
     bending: dict[str, float]
     wrench: Wrench
     arm_mm: tuple[float, float, float]
     obj_mm: tuple[float, float]
+    forces: Any = None
 
 
 def seen(label: str, clock: Clock, exc: DeviceError) -> DeviceError:
@@ -170,7 +183,9 @@ class Rig:
             wrench = self.loadcell.read_wrench()
         except DeviceError as exc:
             raise self._seen("loadcell", exc) from exc
-        return Reading(bending, wrench, self.arm.position_mm(), obj)
+        drain = getattr(self.loadcell, "drain_samples", None)  # every sample, for forces.csv
+        return Reading(bending, wrench, self.arm.position_mm(), obj,
+                       drain() if drain is not None else None)
 
     def write(self, duty_pct: Mapping[str, float]) -> None:
         """Command the valves' duties (%); errors name the device and time."""
@@ -240,13 +255,22 @@ def _make(role: str, spec: Any, env: RigEnv) -> Any:
         raise DeviceError(f"devices.{role} ({spec.driver}): {exc}") from exc
 
 
-def _spec(config: RigFile, role: str, record: bool) -> Any:
+def _spec(config: RigFile, role: str) -> Any:
     """The device entry of a role; a simulated bending sensor becomes a rendered camera when
-    the rig asks for ``bending_source: rendered`` or a video is recorded."""
+    the rig asks for ``bending_source: rendered``."""
     spec = getattr(config.devices, role)
-    if role == "bending" and spec.driver == "sim" and (config.bending_source == "rendered" or record):
+    if role == "bending" and spec.driver == "sim" and config.bending_source == "rendered":
         return DriverSpec(driver="sim_camera")
     return spec
+
+
+def _filmed(made: dict[str, Any], specs: Mapping[Any, Any], env: RigEnv) -> None:
+    """``--record-video`` with the twin's direct bending: film it without changing it (the
+    rendered camera records the frames it measures by itself)."""
+    if env.record_dir is not None and specs["bending"].driver == "sim":
+        from softgrip_lab.vision.recording import recorded  # OpenCV: only when recording
+
+        made["bending"] = recorded(made["bending"], env)
 
 
 def build_rig(config: RigFile, obj: ObjectSpec | None, seed: int,
@@ -258,11 +282,12 @@ def build_rig(config: RigFile, obj: ObjectSpec | None, seed: int,
     """
     clock = SimClock() if config.simulated else RealTimeClock()
     env = RigEnv(config, clock, seed, scene_of(obj), record_dir)
-    specs = {role: _spec(config, role, record_dir is not None) for role in ROLES}
+    specs = {role: _spec(config, role) for role in ROLES}
     made: dict[str, Any] = {}
     try:
         for role in ROLES:
             made[role] = _make(role, specs[role], env)
+        _filmed(made, specs, env)
         faults = arm_faults(config.faults, trial, made,
                             {role: spec.model_dump() for role, spec in specs.items()})
     except BaseException:  # a device that failed to open must not leave the others open

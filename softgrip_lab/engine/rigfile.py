@@ -18,7 +18,7 @@ from pydantic import (
 
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.engine.faults import MAX_FAULTS, Fault
-from softgrip_lab.errors import Problem, ValidationFailed
+from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
 from softgrip_lab.sim.params import SimFingerParams, SimParams
@@ -210,6 +210,19 @@ class RigFile(_Model):
         if self.devices.bending.driver == "sim":
             return twin_plant_model(self.sim.fingers[finger], self.Ts_s, finger)  # type: ignore[index]
         return PlantModel.model_validate(PAPER_MODEL)
+
+    @model_validator(mode="after")
+    def _check_force_rate(self) -> RigFile:
+        """The twin's ``devices.loadcell.rate_hz``: a number of Hz, a whole multiple of 1/Ts."""
+        from softgrip_lab.sim.substeps import checked_rate, samples_per_tick
+
+        spec = self.devices.loadcell
+        if spec.driver == "sim" and hasattr(spec, "rate_hz"):
+            try:
+                samples_per_tick(checked_rate(spec.rate_hz), self.Ts_s)
+            except ConfigError as exc:
+                raise ValueError(str(exc)) from None
+        return self
 
 
 class CalibrationFile(_Model):

@@ -12,10 +12,10 @@ from typing import Any, Protocol
 import pandas as pd
 
 from softgrip_lab import __version__
+from softgrip_lab.data.manifest_check import absolute, manifest_checksums
 from softgrip_lab.data.reader import read_csv_tolerant
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
-from softgrip_lab.data.manifest_check import absolute, manifest_checksums
 from softgrip_lab.data.writer import FinalStatus, RunWriter, claim_run_dir
 from softgrip_lab.engine.design_gate import preflight
 from softgrip_lab.engine.execute import ProtocolRecipe, TrialJob
@@ -47,6 +47,7 @@ class _ObservedWriter:
 
     def __init__(self, tw: Any, tp: TrialPoint, observer: RunObserver) -> None:
         self.append = tw.append  # the hot path: no extra call per tick
+        self.append_forces = tw.append_forces
         self.dir = tw.dir
         self._tw, self._tp, self._observer = tw, tp, observer
 

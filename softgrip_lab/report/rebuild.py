@@ -79,7 +79,7 @@ def _row(run: RunData, loaded: LoadedProtocol, index: int, varied: list[str],
     protocol = loaded.resolve(values)
     measures = evaluate_measures(protocol.measures, run.samples(index), events,
                                  protocol.steps,  # type: ignore[attr-defined]
-                                 run_d_bias(run.manifest, protocol))
+                                 run_d_bias(run.manifest, protocol), run.forces(index))
     drawn = dict(start.get("varied") or {})
     row = summary_row(index, start.get("repeat", ""), values, status, reason, measures,
                       varied={k: drawn.get(k) for k in varied} if varied else None,

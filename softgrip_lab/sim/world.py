@@ -4,9 +4,21 @@ Each sample k -> k+1 (duties held from the valve view): the plants step, the arm
 follows the arm or slides on the plate under the previous sample's finger forces, the contacts
 are recomputed at the new position, the wrap friction of an arm-moved object is updated (and a
 finger lets go once the object has slid out past its tip), then the noise of the new sample is
-drawn. All randomness comes from one generator seeded with the trial seed, in a fixed order: at
-creation the per-trial stiffness factors (F1, F2), then per sample the bending noise (F1, F2) and
-the force noise (X, Y, Z) -- 2 + 5 (k + 1) draws at sample k, whatever happens in the trial.
+drawn. While the arm moves an object a finger touches, the contact, slip and pull-out mechanics
+run in sub-steps of at most 1 ms instead (:mod:`softgrip_lab.sim.substeps`). The load cell
+samples at ``force_rate_hz`` (the rig file's ``devices.loadcell.rate_hz``, default 1000 Hz):
+n = rate * Ts samples per control sample, the last of them at the control sample itself (the
+value the controller reads); :meth:`SimWorld.force_samples` gives each sample's block.
+
+All randomness comes from two generators seeded with the trial seed, each in a fixed order
+whatever happens in the trial. The world's: at creation the per-trial stiffness factors (F1,
+F2), then per control sample the bending noise (F1, F2) and the force noise (X, Y, Z) of the
+load-cell sample at the control sample itself (the one the engine reads): 2 + 5 (k + 1) draws
+after sample k, as before the load cell had its own rate. The load cell's (seeded with the
+trial seed and :data:`FORCE_NOISE_TAG`): X, Y, Z of every other load-cell sample in time order
+(the n - 1 before each control sample k >= 1), drawn ahead in blocks of
+:data:`FORCE_NOISE_BLOCK` numbers (a generator's normals do not depend on how they are split
+into calls).
 
 Physics runs in the rig frame (see :mod:`softgrip_lab.sim.geometry`). The load cell and the arm
 report and move in the measurement frame, the rig frame turned by ``sensor_yaw_deg`` about Z
@@ -20,6 +32,7 @@ only matters to a later 3-D model. docs/simulated-rig.md has every equation and 
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Literal
@@ -30,17 +43,25 @@ from softgrip_lab.devices.interfaces import FINGERS, Wrench
 from softgrip_lab.engine.clock import RealTimeClock, SimClock
 from softgrip_lab.errors import ConfigError
 from softgrip_lab.sim.arm import ArmMotion, Vec3, yaw_rotation
-from softgrip_lab.sim.contact import (
-    ContactLaw,
-    FingerContact,
-    StickSlip,
-    finger_contact,
-    plate_friction_N,
-    slide_step,
+from softgrip_lab.sim.contact import plate_friction_N, slide_step
+from softgrip_lab.sim.finger import SimFinger, grip_for
+from softgrip_lab.sim.force_stream import SampleFrame, TwinSamples
+from softgrip_lab.sim.geometry import Touch, touch
+from softgrip_lab.sim.params import SimParams
+from softgrip_lab.sim.substeps import (
+    lerp_touch,
+    normal_forces,
+    regime,
+    samples_per_tick,
+    substeps_per_sample,
 )
-from softgrip_lab.sim.geometry import FingerGeometry, Touch, touch
-from softgrip_lab.sim.params import FingerName, SimParams
-from softgrip_lab.sim.plant import ArxPlant
+
+DEFAULT_FORCE_RATE_HZ = 1000.0
+"""The twin's load-cell rate when the rig file gives no ``devices.loadcell.rate_hz``."""
+FORCE_NOISE_TAG = 0xF0CE
+"""Mixed with the trial seed into the seed of the load cell's noise generator."""
+FORCE_NOISE_BLOCK = 1 << 15
+"""Force noise numbers drawn at once (one call per ~100 control samples at 1 kHz)."""
 
 Mount = Literal["plate", "loadcell", "arm"]
 
@@ -101,83 +122,38 @@ class SimTruth:
     fingers: Mapping[str, FingerTruth] = field(default_factory=dict)
 
 
-class _Finger:
-    """One finger's physics: plant, kinematics, contact law and wrap friction."""
-
-    def __init__(self, name: FingerName, params: SimParams, stiffness_factor: float) -> None:
-        p = params.fingers[name]
-        self.params = p
-        self.geometry = FingerGeometry.from_params(name, p)
-        self.plant = ArxPlant(p)
-        self.law = ContactLaw(p.bending_stiffness_Nmm_per_deg * stiffness_factor, p.onset_gain,
-                              p.wrap_onset_deg, p.wrap_gain, p.onset_force_fraction)
-        self.friction = StickSlip(params.tangential_stiffness_N_per_mm,
-                                  params.finger_object_mu_static, params.finger_object_mu_kinetic)
-        self.contact = FingerContact(math.inf, 0.0, 0.0, (0.0, 0.0))
-        self.touch: Touch | None = None
-        """Where the finger would touch the object at its current position (geometry)."""
-        self.grip: _Grip | None = None
-        """The hold on an object the arm moves, from its first motion in the finger on."""
-        self.released = False
-        """The object slid out past the tip; no contact until it leaves the finger's reach."""
-
-    def force(self) -> tuple[float, float]:
-        """Force of this finger on the object (N): normal push plus wrap friction."""
-        n = self.contact.normal
-        f_n, f_t = self.contact.normal_N, self.friction.force
-        a = self.grip.axis if self.grip is not None else (0.0, 0.0)
-        return (f_n * n[0] + f_t * a[0], f_n * n[1] + f_t * a[1])
-
-    def update_contact(self) -> None:
-        """The contact law at the current free bending and touch (none once released)."""
-        self.contact = finger_contact(self.plant.y, None if self.released else self.touch,
-                                      self.law)
-
-    def let_go(self) -> None:
-        """The object has slid out of this finger's wrap."""
-        self.released = True
-        self.grip = None
-        self.friction.reset()
-        self.update_contact()
-
-
-@dataclass(frozen=True, slots=True)
-class _Grip:
-    """A finger's hold on an object the arm moves, fixed when the object starts to move in it.
-
-    ``centre`` is where the object stood, ``axis`` the unit direction of its first motion (rig
-    frame), ``wrap_rad`` the finger's wrap angle there (capstan angle of the wrap friction) and
-    ``release_mm`` how far the object travels along the axis before the fingertip lets it go.
-    """
-
-    centre: tuple[float, float]
-    axis: tuple[float, float]
-    wrap_rad: float
-    release_mm: float
-
-    def travel_mm(self, pos: tuple[float, float]) -> float:
-        """How far the object at ``pos`` has moved along the axis since the grip began (mm)."""
-        return (pos[0] - self.centre[0]) * self.axis[0] + (pos[1] - self.centre[1]) * self.axis[1]
-
-
 class SimWorld:
     """The simulated rig's physical state; device views read and command it."""
 
-    def __init__(self, params: SimParams, scene: Scene, Ts_s: float, seed: int) -> None:
+    def __init__(self, params: SimParams, scene: Scene, Ts_s: float, seed: int,
+                 force_rate_hz: float = DEFAULT_FORCE_RATE_HZ) -> None:
         if not (math.isfinite(Ts_s) and Ts_s > 0.0):
             raise ConfigError(f"sample time must be > 0 s, got {Ts_s!r}")
         self.params, self.scene, self.Ts_s = params, scene, Ts_s
+        self.force_rate_hz = float(force_rate_hz)
+        self._n = samples_per_tick(self.force_rate_hz, Ts_s)
+        self._q = substeps_per_sample(self.force_rate_hz)
+        self._w = np.arange(1, self._n + 1) / self._n  # where each load-cell sample lies
         self._rng = np.random.default_rng(seed)
+        self._force_rng = np.random.default_rng(np.random.SeedSequence([int(seed),
+                                                                        FORCE_NOISE_TAG]))
+        self._force_noise, self._force_used = np.empty(0), 0
         factors = self._rng.lognormal(0.0, params.stiffness_jitter_sigma, size=len(FINGERS))
-        self._fingers = {n: _Finger(n, params, float(f)) for n, f in zip(FINGERS, factors)}
+        self._fingers = {n: SimFinger(n, params, float(f)) for n, f in zip(FINGERS, factors)}
         self._duty: dict[str, float] = {n: 0.0 for n in FINGERS}
         self._arm = ArmMotion()
         self._yaw = yaw_rotation(params.sensor_yaw_deg)
+        c, s = self._yaw  # rig -> sensor: rotate by -yaw (row vectors times this)
+        self._to_sensor = np.array([[c, -s], [s, c]])
         self._obj = (scene.x_mm, scene.y_mm)
         self._touched_at: tuple[float, float] | None = None
         self._k = 0
         self._update_contacts()
-        self._noise = self._draw_noise()
+        self._f_rig = self._finger_force()
+        self._frame = SampleFrame(self._n, Ts_s, params.force_noise_N, self._to_sensor,
+                                  scene.on_load_cell)
+        self._blocks: deque[tuple[int, TwinSamples]] = deque(maxlen=64)
+        self._emit(self._f_rig)
 
     # --- commands -------------------------------------------------------------------------
     def set_duty(self, duty_pct: Mapping[str, float]) -> None:
@@ -210,9 +186,25 @@ class SimWorld:
             self.step()
 
     def step(self) -> None:
-        """Integrate exactly one sample."""
+        """Integrate exactly one sample (in sub-steps while the arm moves a touched object)."""
+        y0 = [f.plant.y for f in self._fingers.values()]
         for name, finger in self._fingers.items():
             finger.plant.step(self._duty[name])
+        if self.scene.mount == "arm" and self.scene.present and self._arm.moving():
+            end = self._object_at(self._arm.path(self.Ts_s, 1)[0])
+            ends = [touch(f.geometry, *end, self.scene.radius_mm) for f in self._fingers.values()]
+            if self._touched_within(ends):
+                path = [self._object_at(p) for p in self._arm.path(self.Ts_s, self._n * self._q)]
+                self._arm.advance(self.Ts_s)
+                self._k += 1
+                f0, forces = self._f_rig, self._substeps(y0, path, ends)
+                self._f_rig = self._finger_force()
+                self._emit(f0, forces)
+                return
+        self._coarse_step(y0)
+
+    def _coarse_step(self, y0: list[float]) -> None:
+        """One whole sample: object, contacts and friction once, forces from the contact law."""
         self._arm.advance(self.Ts_s)
         before = self._obj
         touched_before = [f.touch for f in self._fingers.values()]
@@ -221,14 +213,113 @@ class SimWorld:
         self._update_contacts()
         if self.scene.mount == "arm":
             self._update_friction(before, touched_before)
-        self._noise = self._draw_noise()
+        f0, self._f_rig = self._f_rig, self._finger_force()
+        moved = self._obj != before
+        self._emit(f0, None if moved or not self._regime_changed(y0) else self._law_forces(y0))
+
+    def _touched_within(self, ends: list[Touch | None]) -> bool:
+        """True when a finger touches the object now or will at the end of this sample."""
+        for finger, end in zip(self._fingers.values(), ends):
+            if finger.contact.in_contact or finger.grip is not None:
+                return True
+            if not finger.released and end is not None and finger.plant.y > end.y_touch_deg:
+                return True
+        return False
+
+    def _substeps(self, y0: list[float], path: list[tuple[float, float]],
+                  ends: list[Touch | None]) -> np.ndarray:
+        """The sample in ``len(path)`` sub-steps; the net force at each load-cell sample.
+
+        Each sub-step is :meth:`_coarse_step`'s contact law and :meth:`_update_friction`
+        written out for one sub-step (no objects per finger and sub-step: this is the twin's
+        innermost loop); the contacts are made exact at the end.
+        """
+        fingers = list(self._fingers.values())
+        starts = [f.touch for f in fingers]
+        y1 = [f.plant.y for f in fingers]
+        start, m, q = self._obj, len(path), self._q
+        span = math.hypot(path[-1][0] - start[0], path[-1][1] - start[1])
+        out = np.empty((self._n, 2))
+        for j, pos in enumerate(path, start=1):
+            before, self._obj = self._obj, pos
+            dx, dy = pos[0] - before[0], pos[1] - before[1]
+            lam = math.hypot(pos[0] - start[0], pos[1] - start[1]) / span if span else 1.0
+            w = j / m
+            fx = fy = 0.0
+            for finger, a, b, ya, yb in zip(fingers, starts, ends, y0, y1):
+                t_prev = finger.touch
+                t = finger.touch = lerp_touch(a, b, lam) if j < m else b
+                if finger.released:
+                    if t is not None:
+                        continue  # let go: no contact while the object is in its reach
+                    finger.released = False  # the object has left the finger's reach
+                f = self._substep_force(finger, t, t_prev, ya + (yb - ya) * w, before, dx, dy)
+                if f is not None:
+                    fx, fy = fx + f[0], fy + f[1]
+            if j % q == 0:
+                out[j // q - 1] = (fx, fy)
+        self._touched_at = self._obj
+        for finger in fingers:
+            finger.update_contact()
+        return out
+
+    def _substep_force(self, finger: SimFinger, t: Touch | None, t_prev: Touch | None,
+                       y: float, before: tuple[float, float], dx: float,
+                       dy: float) -> tuple[float, float] | None:
+        """One finger over one sub-step (object moved by dx, dy from ``before``): its contact
+        at free bending ``y``, grip, stick-slip and release; its force on the object."""
+        if t is None or y <= t.y_touch_deg:
+            if finger.grip is not None:
+                finger.friction.reset()
+                finger.grip = None
+            return None
+        normal = finger.law.normal_force(y - t.y_touch_deg, t.lever_mm)
+        n = t.normal
+        if finger.grip is None:
+            step = math.hypot(dx, dy)
+            if step == 0.0 or t_prev is None:
+                return (normal * n[0], normal * n[1])
+            finger.grip = grip_for(t_prev, before, (dx / step, dy / step))
+        g = finger.grip
+        f_t = finger.friction.update(dx * g.axis[0] + dy * g.axis[1], normal, g.wrap_rad)
+        if g.travel_mm(self._obj) >= g.release_mm:
+            finger.let_go()
+            return None
+        return (normal * n[0] + f_t * g.axis[0], normal * n[1] + f_t * g.axis[1])
+
+    def _regime_changed(self, y0: list[float]) -> bool:
+        """True when a finger's contact law changed piece over the sample (the forces between
+        the samples are then not linear in time)."""
+        for finger, y in zip(self._fingers.values(), y0):
+            t = finger.touch
+            if t is not None and not finger.released:
+                law, y_t = finger.law, t.y_touch_deg
+                if regime(law, y - y_t) != regime(law, finger.plant.y - y_t):
+                    return True
+        return False
+
+    def _law_forces(self, y0: list[float]) -> np.ndarray:
+        """Net force (rig frame) at each load-cell sample of a sample with the object still:
+        the contact law at the interpolated bending, plus the wrap friction held."""
+        out = np.zeros((self._n, 2))
+        for finger, y in zip(self._fingers.values(), y0):
+            t = None if finger.released else finger.touch
+            if t is not None:
+                normal = normal_forces(finger.law, y + (finger.plant.y - y) * self._w, t)
+                out += np.multiply.outer(normal, t.normal)
+            if finger.grip is not None:
+                out += np.multiply(finger.friction.force, finger.grip.axis)
+        return out
+
+    def _object_at(self, arm: Vec3) -> tuple[float, float]:
+        """Where the object on the arm is when the arm is at ``arm`` (mm, rig frame)."""
+        c, s = self._yaw
+        return (self.scene.x_mm + c * arm[0] - s * arm[1], self.scene.y_mm + s * arm[0] + c * arm[1])
 
     def _next_object_position(self) -> tuple[float, float]:
         """Where the object is at the end of this sample."""
         if self.scene.mount == "arm" and self.scene.present:
-            ax, ay, _ = self._arm.position()
-            c, s = self._yaw
-            return (self.scene.x_mm + c * ax - s * ay, self.scene.y_mm + s * ax + c * ay)
+            return self._object_at(self._arm.position())
         if self.scene.slides:
             p = self.params
             friction = plate_friction_N(p.plate_friction, p.object_mass_kg)
@@ -267,16 +358,41 @@ class SimWorld:
             if finger.grip is None:
                 if step == 0.0 or t0 is None:
                     continue
-                finger.grip = _grip(t0, before, (dx / step, dy / step))
+                finger.grip = grip_for(t0, before, (dx / step, dy / step))
             g = finger.grip
             finger.friction.update(dx * g.axis[0] + dy * g.axis[1], finger.contact.normal_N,
                                    g.wrap_rad)
             if g.travel_mm(self._obj) >= g.release_mm:
                 finger.let_go()
 
-    def _draw_noise(self) -> np.ndarray:
-        """This sample's unit normal draws: bending F1, F2, then force X, Y, Z."""
-        return self._rng.standard_normal(len(FINGERS) + 3)
+    def _emit(self, f0: tuple[float, float], forces: np.ndarray | None = None) -> None:
+        """This sample's noise draws (bending F1, F2, then X, Y, Z per load-cell sample) and its
+        load-cell samples: the noise-free net force (rig frame) goes linearly from ``f0`` to
+        the current one over the sample, unless ``forces`` gives it at each load-cell sample."""
+        n = 1 if self._k == 0 else self._n
+        own = self._rng.standard_normal(len(FINGERS) + 3)
+        self._noise = own[:len(FINGERS)]
+        z = np.concatenate([self._force_draws(3 * (n - 1)), own[len(FINGERS):]]) if n > 1 \
+            else own[len(FINGERS):]
+        f1 = self._f_rig
+        df = (f1[0] - f0[0], f1[1] - f0[1])
+        samples = TwinSamples(self._frame, self.t_s - self.Ts_s, z, f0, df, forces)
+        self._blocks.append((self._k, samples))
+        sigma, (nx, ny, nz) = self.params.force_noise_N, z[-3:].tolist()
+        fx, fy = f1 if self.scene.on_load_cell else (0.0, 0.0)
+        c, s = self._yaw  # rig -> sensor: rotate by -yaw
+        self._wrench = Wrench(c * fx + s * fy + sigma * nx, c * fy - s * fx + sigma * ny,
+                              sigma * nz, t_s=self.t_s)
+
+    def _force_draws(self, count: int) -> np.ndarray:
+        """The next ``count`` numbers of the load cell's noise stream (a view, never reused)."""
+        if self._force_used + count > len(self._force_noise):
+            fresh = self._force_rng.standard_normal(max(FORCE_NOISE_BLOCK, count))
+            self._force_noise = np.concatenate([self._force_noise[self._force_used:], fresh])
+            self._force_used = 0
+        z = self._force_noise[self._force_used:self._force_used + count]
+        self._force_used += count
+        return z
 
     def _finger_force(self) -> tuple[float, float]:
         """Net force of both fingers on the object (N), noise free."""
@@ -295,13 +411,20 @@ class SimWorld:
         }
 
     def wrench(self) -> Wrench:
-        """Load-cell reading (sensor frame): the fingers' net force if it carries the object."""
-        fx, fy = self._finger_force() if self.scene.on_load_cell else (0.0, 0.0)
-        c, s = self._yaw  # rig -> sensor: rotate by -yaw
-        sx, sy = c * fx + s * fy, -s * fx + c * fy
-        sigma, z = self.params.force_noise_N, self._noise[len(FINGERS):]
-        return Wrench(sx + sigma * float(z[0]), sy + sigma * float(z[1]), sigma * float(z[2]),
-                      t_s=self.t_s)
+        """Load-cell reading (sensor frame) at the current sample: the fingers' net force if it
+        carries the object, with the noise of this load-cell sample."""
+        return self._wrench
+
+    def force_samples(self, after: int = -1) -> list[tuple[int, TwinSamples]]:
+        """The load-cell samples of every control sample after ``after`` (the newest 64 kept):
+        ``(k, samples)``; ``np.asarray(samples)`` is ``(n, 4)``: t_s, Fx, Fy, Fz (N, sensor
+        frame, noise included) over ``((k - 1) Ts, k Ts]`` (just t = 0 for k = 0)."""
+        newer: list[tuple[int, TwinSamples]] = []
+        for k, b in reversed(self._blocks):  # the newest first: usually just one is wanted
+            if k <= after:
+                break
+            newer.append((k, b))
+        return newer[::-1]
 
     def object_position(self) -> tuple[float, float]:
         """The object's centre (mm, rig frame)."""
@@ -323,24 +446,11 @@ class SimWorld:
                         self._finger_force(), fingers)
 
 
-def _grip(t: Touch, centre: tuple[float, float], axis: tuple[float, float]) -> _Grip:
-    """The grip of a finger touching as ``t`` an object at ``centre`` that starts moving on axis.
-
-    The fingertip holds the object at the contact point ``p``; while ``p`` lies ahead of the
-    object's centre along the axis the tip hooks the object and holds it back, so the object
-    is let go once its centre has travelled ``(p - centre) . axis`` (= r cos alpha, alpha the
-    angle between the push and the motion): the tip is then level with the object's widest part
-    and slides off it. A contact that does not lie ahead (the object moves away from the tip or
-    along its side) does not hook: the geometry alone decides that contact.
-    """
-    ahead = (t.point_mm[0] - centre[0]) * axis[0] + (t.point_mm[1] - centre[1]) * axis[1]
-    return _Grip(centre, axis, t.wrap_rad, ahead if ahead > 0.0 else math.inf)
-
-
 def build_sim_world(
-    params: SimParams, scene: Scene, Ts_s: float, seed: int, clock: SimClock | RealTimeClock
+    params: SimParams, scene: Scene, Ts_s: float, seed: int, clock: SimClock | RealTimeClock,
+    force_rate_hz: float = DEFAULT_FORCE_RATE_HZ,
 ) -> SimWorld:
     """Create a world and subscribe it to ``clock`` so it integrates as simulated time advances."""
-    world = SimWorld(params, scene, Ts_s, seed)
+    world = SimWorld(params, scene, Ts_s, seed, force_rate_hz)
     clock.subscribe(world.advance_to)
     return world

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli

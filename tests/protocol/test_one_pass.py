@@ -8,13 +8,12 @@ from pathlib import Path
 
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
+from test_fuzz_protocols import mutated
 
 from softgrip_lab.cli import cli
 from softgrip_lab.engine.limit_gate import checked_protocol
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.errors import ConfigError
-
-from test_fuzz_protocols import mutated
 
 STAGED = """\
 name: staged

@@ -24,6 +24,7 @@ from softgrip_lab.sim import (
 )
 from softgrip_lab.sim.contact import STANDARD_GRAVITY, ContactLaw
 from softgrip_lab.sim.params import F2_PLANT
+from softgrip_lab.sim.world import FORCE_NOISE_TAG
 
 TS = 0.1
 PINCH = Scene(x_mm=0.0, y_mm=150.0, mount="loadcell")
@@ -225,7 +226,9 @@ def test_bad_settings_are_config_errors() -> None:
 
 
 def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
-    """2 stiffness factors at creation, then 5 normals per sample (F1, F2, X, Y, Z), always."""
+    """The world's generator: 2 stiffness factors at creation, then 5 normals per sample (F1,
+    F2, X, Y, Z of the load-cell sample at the control sample); the load cell's: X, Y, Z of the
+    99 other load-cell samples of each later sample (rate_hz * Ts = 100), always."""
     p = SimParams()
     for scene in (Scene(present=False), Scene(x_mm=0.0, y_mm=62.5, mount="arm"),
                   Scene(x_mm=12.5, y_mm=150.0, mount="plate", fixed=False)):
@@ -238,6 +241,13 @@ def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
         clock.sleep_until(6.0)
         ref = np.random.default_rng(7)
         ref.lognormal(0.0, p.stiffness_jitter_sigma, size=2)
-        for _ in range(world.truth().sample + 1):
+        for _ in range(world.truth().sample):
             ref.standard_normal(5)
+        own = ref.standard_normal(5)  # the last sample's
         assert world._rng.bit_generator.state == ref.bit_generator.state
+        stream = np.random.default_rng(np.random.SeedSequence([7, FORCE_NOISE_TAG]))
+        others = stream.standard_normal(3 * 99 * world.truth().sample)[-3 * 99:]
+        last = np.asarray(world.force_samples(world.truth().sample - 1)[0][1])
+        # Fz is noise only: the stream's Z numbers, then the world's own at the control sample
+        np.testing.assert_array_equal(last[:-1, 3], p.force_noise_N * others[2::3])
+        assert last[-1, 3] == SimLoadCell(world).read_wrench().fz == p.force_noise_N * own[4]

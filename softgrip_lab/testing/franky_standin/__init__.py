@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import types
 
+from softgrip_lab.testing.franky_standin import _values
 from softgrip_lab.testing.franky_standin._conditions import Condition, Measure
 from softgrip_lab.testing.franky_standin._motions import (
     CartesianMotion,
@@ -38,7 +39,6 @@ from softgrip_lab.testing.franky_standin._motions import (
     Reaction,
 )
 from softgrip_lab.testing.franky_standin._robot import Errors, Fault, Robot, Standin, VirtualClock
-from softgrip_lab.testing.franky_standin import _values
 
 __all__ = ["Fault", "Standin", "VirtualClock", "make_franky"]
 
