@@ -190,7 +190,7 @@ class RigFile(_Model):
     @classmethod
     def _every_finger(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
         missing = [f for f in FINGERS if f not in value]
-        if missing:
+        if missing and (value or info.field_name != "model"):  # model: {} is "the default"
             what = "model" if info.field_name == "model" else "settings (e_tr_deg)"
             raise ValueError(f"no {what} for {', '.join(missing)}: give one for each finger "
                              f"({', '.join(FINGERS)}), or leave {info.field_name} out for the "
