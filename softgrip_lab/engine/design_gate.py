@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 from softgrip_lab.control.arx import ArxModel
 from softgrip_lab.control.design import DesignCheck, design_check
@@ -22,6 +23,7 @@ from softgrip_lab.engine.trial import gains_for
 from softgrip_lab.engine.vary import check_variation
 from softgrip_lab.errors import Problem, SglabError, ValidationFailed
 from softgrip_lab.protocol.loader import LoadedProtocol
+from softgrip_lab.protocol.points import shown
 from softgrip_lab.protocol.source import load_yaml
 
 LOOP_GAINS = {"tracking": ("K_t", "z_t"), "force": ("K_f", "z_f")}
@@ -44,9 +46,11 @@ def _checked(model: ArxModel, gains: ControllerGains) -> DesignCheck:
     return design_check(model, gains)
 
 
-def _where(loaded: LoadedProtocol, loop: str, rig_path: str) -> tuple[str, int, int]:
+def _where(loaded: LoadedProtocol, loop: str, rig_path: str,
+           overrides: dict | None = None) -> tuple[str, int, int]:
     """The protocol's override of the loop's gain or zero, else the rig file's (or its top)."""
-    overrides = loaded.model.controller.model_dump(exclude_none=True)
+    if overrides is None:
+        overrides = loaded.model.controller.model_dump(exclude_none=True)
     for key in LOOP_GAINS[loop]:
         if key in overrides:
             line, col = loaded.doc.locate(("controller", key))
@@ -61,21 +65,38 @@ def _where(loaded: LoadedProtocol, loop: str, rig_path: str) -> tuple[str, int, 
     return rig_path, 1, 1
 
 
+def _gain_sets(loaded: LoadedProtocol, rig: RigFile
+               ) -> dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]]:
+    """Each distinct gain set the sweep gives the controller -> (its swept values, the
+    protocol's overrides there); a sweep of a gain is checked at each of its values, once."""
+    sets: dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]] = {}
+    for combo, controller in loaded.variants(("controller",)):
+        protocol = loaded.model.model_copy(update={"controller": controller})
+        sets.setdefault(gains_for(rig, protocol),
+                        (combo, controller.model_dump(exclude_none=True)))
+    return sets or {gains_for(rig, loaded.model): ({}, loaded.model.controller.model_dump(
+        exclude_none=True))}
+
+
 def design_problems(loaded: LoadedProtocol, rig: RigFile,
                     rig_path: str) -> tuple[list[Problem], list[str]]:
-    """(errors, warnings) of both loops of both fingers with the protocol's effective gains."""
+    """(errors, warnings) of both loops of both fingers with the protocol's effective gains, at
+    every distinct gain set of the sweep (the point named when the sweep sets a gain)."""
     # a rig file's mismatches are refused, located, when it loads; a rig built in Python is here
     errors = [Problem(rig_path, 1, 1, m) for _, m in sample_time_mismatches(rig)]
     if errors:
         return errors + limit_problems(loaded, rig, rig_path), []
     warnings: list[str] = []
-    for finger, check in design_checks(rig, gains_for(rig, loaded.model)).items():
-        for loop in (check.tracking, check.force):
-            message = f"{finger} {loop.message}"
-            if loop.status == "unstable":
-                errors.append(Problem(*_where(loaded, loop.loop, rig_path), message))
-            elif loop.status == "marginal":
-                warnings.append(f"warning: {message}")
+    for gains, (combo, overrides) in _gain_sets(loaded, rig).items():
+        at = f" (at {shown(combo)})" if combo else ""
+        for finger, check in design_checks(rig, gains).items():
+            for loop in (check.tracking, check.force):
+                message = f"{finger} {loop.message}{at}"
+                if loop.status == "unstable":
+                    errors.append(Problem(*_where(loaded, loop.loop, rig_path, overrides),
+                                          message))
+                elif loop.status == "marginal":
+                    warnings.append(f"warning: {message}")
     return errors + limit_problems(loaded, rig, rig_path), warnings
 
 
