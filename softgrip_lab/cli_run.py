@@ -18,13 +18,14 @@ from rich.progress import (
 )
 
 from softgrip_lab.engine.faults import with_faults
+from softgrip_lab.engine.limit_gate import load_checked
 from softgrip_lab.engine.operator import TerminalOperator
 from softgrip_lab.engine.resume import plan_resume, resume_run
 from softgrip_lab.engine.rigfile import load_rig
 from softgrip_lab.engine.runner import Run, RunOptions, run_loaded
 from softgrip_lab.engine.trial import TrialOutcome
 from softgrip_lab.errors import ConfigError
-from softgrip_lab.protocol.loader import TrialPoint, load_protocol, parse_overrides
+from softgrip_lab.protocol.loader import TrialPoint, parse_overrides
 
 
 def _values(tp: TrialPoint) -> str:
@@ -119,8 +120,8 @@ def _start(req: RunRequest, progress: Progress) -> tuple[Run, ProgressObserver]:
         return resume_run(plan, req.options(observer)), observer
     if req.protocol is None:
         raise ConfigError("sglab run: give a PROTOCOL file, or --resume RUN_DIR")
-    loaded = load_protocol(req.protocol, parse_overrides(req.sets))
     rig_file, rig_path = load_rig(req.rig, req.protocol)
+    loaded = load_checked(req.protocol, rig_file, rig_path, parse_overrides(req.sets))
     rig_file = with_faults(rig_file, req.faults)
     observer = ProgressObserver(progress, loaded.n_trials)
     return run_loaded(loaded, rig_file, rig_path, req.out, options=req.options(observer)), observer

@@ -526,7 +526,10 @@ def test_failed_trial_exit_1_and_recorded(tmp_path, run_sglab):
     manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
     assert manifest["status"] == "failed" and manifest["reason"]
     events = read_events(out / "trials" / "000" / "events.jsonl")
-    assert events[-1]["event"] == "trial_end" and events[-1]["status"] == "failed"
+    ends = [i for i, e in enumerate(events) if e["event"] == "trial_end"]
+    assert len(ends) == 1 and events[ends[0]]["status"] == "failed"
+    # the measures of steps never reached are evaluated after the end, and say so
+    assert {e["event"] for e in events[ends[0] + 1:]} <= {"measure_warning"}
 
 
 def test_sweep_goes_on_after_a_failed_trial(tmp_path, run_sglab):
@@ -543,7 +546,7 @@ def test_sweep_goes_on_after_a_failed_trial(tmp_path, run_sglab):
     assert [(float(r["patience_s"]), r["status"]) for r in rows] == [(1, "failed"), (60, "completed")]
     assert math.isfinite(float(rows[1]["grasp_force_N"]))
     for d in trial_dirs(out):  # every trial, failed or not, closed with trial_end (valves vented)
-        events = read_events(d / "events.jsonl")
+        events = [e for e in read_events(d / "events.jsonl") if e["event"] != "measure_warning"]
         assert events[-1]["event"] == "trial_end", d
     assert json.loads((out / "manifest.json").read_text(encoding="utf-8"))["status"] == "failed"
 

@@ -216,3 +216,13 @@ def checked_protocol(path: str | Path, rig: RigFile, rig_path: str,
     found = dict.fromkeys([*problems, *errors, *drawn])
     ordered = sorted(found, key=lambda p: (p.path != loaded.path, p.path, p.line, p.col))
     return (loaded if not ordered else None), ordered, warnings
+
+
+def load_checked(path: str | Path, rig: RigFile, rig_path: str,
+                 overrides: Mapping[str, Any] | None = None) -> LoadedProtocol:
+    """The protocol, checked against the rig in one pass (:func:`checked_protocol`); raise
+    ValidationFailed with every problem at once (what ``sglab run`` refuses)."""
+    loaded, problems, _ = checked_protocol(path, rig, rig_path, overrides)
+    if loaded is None:
+        raise ValidationFailed(problems)
+    return loaded

@@ -17,13 +17,14 @@ from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
 from softgrip_lab.data.writer import FinalStatus, RunWriter, make_run_dir
 from softgrip_lab.engine.design_gate import preflight
+from softgrip_lab.engine.limit_gate import load_checked
 from softgrip_lab.engine.execute import ProtocolRecipe, TrialJob
 from softgrip_lab.engine.operator import require_operator
 from softgrip_lab.engine.pool import Executor, InlineExecutor, ProcessExecutor
 from softgrip_lab.engine.rigfile import RigFile, load_rig, rig_summary
 from softgrip_lab.engine.trial import Operator, TrialOutcome, finger_settings
 from softgrip_lab.errors import ConfigError, RunInterrupted
-from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
+from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
 
 
 class RunObserver(Protocol):
@@ -268,8 +269,8 @@ def run_protocol(path: str | Path, rig: str | Path | None = None, out: str | Pat
     e.g. :class:`~softgrip_lab.engine.operator.TerminalOperator`; a real rig refuses a protocol
     with prompts without one.
     """
-    loaded = load_protocol(path, overrides)
     rig_file, rig_path = load_rig(rig, path)
+    loaded = load_checked(path, rig_file, rig_path, overrides)  # every problem at once
     options = RunOptions(seed, workers, executor, scheduler, operator)
     run = run_loaded(loaded, rig_file, rig_path, Path(out) if out is not None else None,
                      options=options)

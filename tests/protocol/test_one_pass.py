@@ -72,3 +72,24 @@ def test_mutated_protocols_go_through_every_gate_without_a_traceback(text: str) 
         except ConfigError:
             return
         assert all(p.line >= 1 for p in problems)
+
+
+def test_run_refuses_with_the_same_problems_in_one_pass(tmp_path) -> None:
+    """``sglab run`` and ``run_protocol`` list what validate lists, and nothing is created."""
+    from softgrip_lab.engine.runner import run_protocol
+    from softgrip_lab.errors import ValidationFailed
+
+    _, validated = _validate(tmp_path, STAGED)
+    expected = [line for line in validated if line.startswith("p.yaml:")]
+    path = tmp_path / "p.yaml"
+    result = CliRunner().invoke(cli, ["run", str(path), "--out", str(tmp_path / "run"), "-q"])
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    ran = [line.replace(str(path), "p.yaml") for line in result.output.splitlines()]
+    assert [line for line in ran if line.startswith("p.yaml:")] == expected
+    try:
+        run_protocol(path, out=tmp_path / "run")
+    except ValidationFailed as exc:
+        assert [str(p).replace(str(path), "p.yaml") for p in exc.problems] == expected
+    else:
+        raise AssertionError("run_protocol ran a protocol that validate refuses")
+    assert not (tmp_path / "run").exists()
