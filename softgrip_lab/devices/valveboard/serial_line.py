@@ -49,22 +49,35 @@ class SerialLine:
     def read_line(self, deadline_s: float) -> bytes | None:
         """The next line (without CR LF), or None if none is complete by ``deadline_s``."""
         while True:
-            nl = self._rx.find(b"\n")
-            if nl >= 0:
-                line = bytes(self._rx[:nl]).rstrip(b"\r")
-                del self._rx[:nl + 1]
+            line = self._take_line()
+            if line is not None:
                 return line
-            if len(self._rx) > MAX_REPLY_LINE:  # noise without newlines: drop, don't hoard
-                self.overlong += 1
-                self._rx.clear()
             if time.monotonic() >= deadline_s:
-                return None
+                # a reply already in the OS buffer is in time, however late this thread woke
+                self._rx += self._read(block=False)
+                return self._take_line()
             self._rx += self._read()
 
-    def _read(self) -> bytes:
-        """What the port has, waiting at most one poll slice for the first byte."""
+    def _take_line(self) -> bytes | None:
+        """The first complete line of what was read, taken out of the buffer."""
+        nl = self._rx.find(b"\n")
+        if nl >= 0:
+            line = bytes(self._rx[:nl]).rstrip(b"\r")
+            del self._rx[:nl + 1]
+            return line
+        if len(self._rx) > MAX_REPLY_LINE:  # noise without newlines: drop, don't hoard
+            self.overlong += 1
+            self._rx.clear()
+        return None
+
+    def _read(self, block: bool = True) -> bytes:
+        """What the port has, waiting at most one poll slice for the first byte (no wait
+        without ``block``)."""
         try:
-            return self._port.read(self._port.in_waiting or 1)
+            waiting = self._port.in_waiting
+            if not waiting and not block:
+                return b""
+            return self._port.read(waiting or 1)
         except OSError as exc:
             raise LinkLost(f"valve board on {self.url}: link lost: {exc}") from exc
 
