@@ -44,16 +44,6 @@ def stub_arm(spec: dict[str, Any], env: Any) -> SimArm | StubArm:
 from softgrip_lab.devices import franka as _franka  # noqa: F401
 from softgrip_lab.devices import loadcell as _loadcell  # noqa: F401
 
-try:  # OpenCV comes with the [lab] extra; without it the camera drivers say how to get it
-    from softgrip_lab.devices import camera as _camera  # noqa: F401
-except ImportError:
-
-    @register_driver("bending", "camera")
-    @register_driver("bending", "sim_camera")
-    def _needs_opencv(spec: dict[str, Any], env: Any) -> Any:
-        """Stand-in when OpenCV is missing: a clear message instead of an import error."""
-        from softgrip_lab.errors import ConfigError
-
-        raise ConfigError("devices.bending: the camera drivers need OpenCV: "
-                          "pip install 'softgrip-lab[lab]'")
+# OpenCV comes with the [lab] extra: the camera drivers import it when built, and say how to get it
+from softgrip_lab.devices import camera as _camera  # noqa: F401
 from softgrip_lab.devices import valveboard as _valveboard  # noqa: F401

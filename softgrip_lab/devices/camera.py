@@ -18,15 +18,14 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Literal
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Literal
 
-import cv2
 import numpy as np
 
 from softgrip_lab.devices.interfaces import FINGERS
 from softgrip_lab.devices.registry import register_driver
-from softgrip_lab.errors import DeviceError
-from softgrip_lab.vision.bending import FrameMeasurement, measure_frame
+from softgrip_lab.errors import ConfigError, DeviceError
 from softgrip_lab.vision.config import (
     CameraBendingSpec,
     CameraSettings,
@@ -34,11 +33,33 @@ from softgrip_lab.vision.config import (
     VisionSettings,
     parse_spec,
 )
-from softgrip_lab.vision.render import RenderScene, render_frame, scene_from_params
+
+if TYPE_CHECKING:  # OpenCV and what needs it are imported when a camera driver is built
+    import cv2
+
+    from softgrip_lab.vision.bending import FrameMeasurement
+    from softgrip_lab.vision.render import RenderScene
 
 Clock = Callable[[], float]
 _JOIN_TIMEOUT_S = 2.0  # how long close() waits for a grab blocked in the camera driver
 _RENDER_SEED_TAG = 0x5EE1CA  # separates the rendered camera's noise stream from the twin's
+
+
+def opencv() -> ModuleType:
+    """The cv2 module; ConfigError with the install hint when OpenCV is not installed."""
+    try:
+        import cv2
+    except ImportError as exc:
+        raise ConfigError("devices.bending: the camera drivers need OpenCV: "
+                          "pip install 'softgrip-lab[lab]'") from exc
+    return cv2
+
+
+def measure_frame(frame: np.ndarray, vision: VisionSettings) -> FrameMeasurement:
+    """:func:`softgrip_lab.vision.bending.measure_frame` (imported on first use: OpenCV)."""
+    from softgrip_lab.vision.bending import measure_frame as measure
+
+    return measure(frame, vision)
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +95,7 @@ def _open_failure(src: Source) -> str:
 
 def open_capture(settings: CameraSettings) -> tuple[cv2.VideoCapture, Source]:
     """Open the source and request the configured size, rate and pixel format (devices only)."""
+    cv2 = opencv()
     src = classify_source(settings.source)
     try:
         if src.kind == "sequence":
@@ -121,6 +143,7 @@ class FrameGrabber:
 
     def _grab_loop(self) -> None:
         """Read frames, paced at the period for files, and publish each as the newest."""
+        cv2 = opencv()
         t_next = self._clock()
         while not self._stop.is_set():
             if self._period > 0.0:  # a file would otherwise play at disk speed
@@ -281,6 +304,7 @@ class RenderedBending:
         self._cached: tuple[int, np.ndarray, FrameMeasurement] | None = None
         self._video: cv2.VideoWriter | None = None
         if record_to is not None:  # MJPG .avi: readable by cv2.VideoCapture everywhere
+            cv2 = opencv()
             self._video = cv2.VideoWriter(str(record_to), cv2.VideoWriter_fourcc(*"MJPG"), fps,
                                           (scene.camera.width, scene.camera.height))
             if not self._video.isOpened():
@@ -294,6 +318,8 @@ class RenderedBending:
             scene = self.scene
             if scene.cylinder_mm is not None:  # the object may slide or ride on the arm
                 scene = replace(scene, cylinder_mm=(*truth.object_mm, scene.cylinder_mm[2]))
+            from softgrip_lab.vision.render import render_frame
+
             frame = render_frame(y, scene, self._rng)
             self._cached = (truth.sample, frame, measure_frame(frame, self.vision))
             if self._video is not None:
@@ -320,6 +346,7 @@ class RenderedBending:
 def camera_bending(spec: dict[str, Any], env: Any) -> CameraBending:
     """Bending from a camera, a video file or an image sequence (``camera:``, ``vision:``)."""
     cfg = parse_spec(CameraBendingSpec, spec, "devices.bending")
+    opencv()  # the install hint before anything opens
     return CameraBending(cfg.camera, cfg.vision)
 
 
@@ -327,6 +354,9 @@ def camera_bending(spec: dict[str, Any], env: Any) -> CameraBending:
 def sim_camera_bending(spec: dict[str, Any], env: Any) -> RenderedBending:
     """Bending of the simulated fingers measured on rendered frames (noise and blur)."""
     cfg = parse_spec(SimCameraBendingSpec, spec, "devices.bending")
+    opencv()  # the install hint before anything renders
+    from softgrip_lab.vision.render import scene_from_params
+
     obj = env.scene
     cylinder = (obj.x_mm, obj.y_mm, obj.radius_mm) if obj.present else None
     scene = scene_from_params(env.rig.sim, cylinder, noise_sigma=cfg.noise_sigma,

@@ -1,5 +1,6 @@
 """`sglab validate` and `sglab steps` start quickly: their import path leaves python-control,
-scipy, matplotlib and pandas alone (bench/startup.py times it; this checks what is imported)."""
+scipy, matplotlib, pandas and OpenCV alone (bench/startup.py times it; this checks what is
+imported)."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-HEAVY = ["control", "scipy", "matplotlib", "pandas"]
+HEAVY = ["control", "scipy", "matplotlib", "pandas", "cv2"]
 UNSTABLE = "name: greedy\ncontroller:\n  K_t: 0.31\nsteps:\n  - kind: wait\n    duration_s: 1\n"
 
 
@@ -33,7 +34,7 @@ def _imported_by(*args: str) -> tuple[int, str, list[str]]:
 
 @pytest.mark.parametrize("protocol", ["protocols/pullout_sweep.yaml",
                                       "protocols/pullout_robustness.yaml"])
-def test_validate_imports_no_control_scipy_matplotlib_or_pandas(protocol: str) -> None:
+def test_validate_imports_no_control_scipy_matplotlib_pandas_or_opencv(protocol: str) -> None:
     code, output, heavy = _imported_by("validate", protocol)
     assert code == 0, output
     assert heavy == []
@@ -53,3 +54,22 @@ def test_steps_imports_none_of_them() -> None:
     code, output, heavy = _imported_by("steps")
     assert code == 0 and "wait_for_contact" in output
     assert heavy == []
+
+
+def test_a_camera_driver_without_opencv_gives_the_install_hint() -> None:
+    """The drivers import OpenCV when built: without it, the hint, not an ImportError."""
+    code = (
+        "import sys\n"
+        "sys.modules['cv2'] = None\n"  # ``import cv2`` now raises ImportError
+        "from softgrip_lab.devices.registry import drivers\n"
+        "from softgrip_lab.errors import ConfigError\n"
+        "try:\n"
+        "    drivers()[('bending', 'camera')]({'driver': 'camera', 'camera': {'source': 0}}, None)\n"
+        "except ConfigError as exc:\n"
+        "    print(exc)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, text=True, capture_output=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == ("devices.bending: the camera drivers need OpenCV: "
+                                  "pip install 'softgrip-lab[lab]'")
