@@ -76,7 +76,8 @@ def _measure_problems(name: str, m: Any, data: Mapping[str, Any], doc: SourceDoc
                           "reduce: percentile")
     for key in ("from", "to"):
         yield from _bound_problems(m.get(key), (*loc, key), data, doc)
-    why = _reversed(m.get("from"), m.get("to"))
+    why = _reversed(m.get("from"), m.get("to")) or _steps_reversed(m.get("from"), m.get("to"),
+                                                                    _list(data.get("steps")))
     if why is not None:
         yield doc.problem((*loc, "to"), f"measures.{name}: the window is {why}; it would hold "
                           "no samples")
@@ -129,6 +130,42 @@ def _reversed(start: Any, end: Any) -> str | None:
                  f"{' '.join(map(str, second))}{_shift(hi)}")
         if hi < lo:  # the end edge of a step is never before its start
             return f"reversed: {edges}"
+    return None
+
+
+def _edge(bound: Any, steps: list[Any]) -> tuple[int, int] | None:
+    """(step index, 0 for its start or 1 for its end) of a step-edge bound, as the run resolves
+    it (the step with that id, else the first of that kind); None for other bounds."""
+    anchor = _anchor(bound)
+    if anchor is None or anchor[0] != "step":
+        return None
+    for key in ("id", "kind"):
+        for i, step in enumerate(steps):
+            if _dict(step).get(key) == anchor[1]:
+                return i, int(anchor[2] == "end")
+    return None
+
+
+def _lasts(step: Any) -> bool:
+    """Whether a step surely takes time: a wait or hold of a positive duration, or a pull."""
+    step = _dict(step)
+    duration = _number(step.get("duration_s"), 0.0)
+    return step.get("kind") == "pull" or (
+        step.get("kind") in ("wait", "hold") and duration is not None and duration > 0)
+
+
+def _steps_reversed(start: Any, end: Any, steps: list[Any]) -> str | None:
+    """Why a window from one step's edge to an edge of an earlier step is reversed: steps run
+    in order, so it ends before it starts by the offsets, or by a step between that lasts."""
+    a, b = _edge(start, steps), _edge(end, steps)
+    lo, hi = _number(_dict(start).get("offset_s"), 0.0), _number(_dict(end).get("offset_s"), 0.0)
+    if a is None or b is None or lo is None or hi is None or b >= a:
+        return None
+    between = [k for k in range(len(steps)) if (k, 0) >= b and (k, 1) <= a]
+    if hi < lo or (hi == lo and any(_lasts(steps[k]) for k in between)):
+        edge = ("start", "end")
+        return (f"reversed: from steps[{a[0]}] {edge[a[1]]}{_shift(lo)} to the earlier "
+                f"steps[{b[0]}] {edge[b[1]]}{_shift(hi)}")
     return None
 
 

@@ -64,6 +64,30 @@ def test_windows_that_may_hold_samples_validate(measure: str) -> None:
     load_protocol_text(BASE.replace("MEASURE", measure), "p.yaml")
 
 
+@pytest.mark.parametrize(("measure", "expected"), [
+    # steps run in order: the hold (a 2 s wait) ends after the ramp starts
+    ("{signal: Fy_N, reduce: max, from: {step: hold, edge: end}, to: {step: ramp}}",
+     "from steps[2] end to the earlier steps[0] start"),
+    ("{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: wait_for_contact, edge: end, "
+     "offset_s: -0.5}}", "from steps[2] start to the earlier steps[1] end -0.5 s"),
+])
+def test_a_window_ending_at_an_earlier_step_is_a_located_error(measure: str,
+                                                                expected: str) -> None:
+    (problem,) = _problems(measure)
+    assert problem.startswith("p.yaml:8:") and "measures.m: the window is reversed: " in problem
+    assert expected in problem and problem.endswith("it would hold no samples")
+
+
+@pytest.mark.parametrize("measure", [
+    # the contact step may end at once (contact already made): one instant, one sample
+    "{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: wait_for_contact, edge: end}}",
+    "{signal: Fy_N, reduce: max, from: {step: hold, edge: end}, to: {step: ramp, offset_s: 9}}",
+    "{signal: Fy_N, reduce: max, from: {step: ramp}, to: {step: hold, edge: end}}",
+])
+def test_windows_across_steps_that_may_hold_samples_validate(measure: str) -> None:
+    load_protocol_text(BASE.replace("MEASURE", measure), "p.yaml")
+
+
 def _warnings(measure: str, tmp_path: Path) -> tuple[list[dict], str]:
     text = BASE.replace("MEASURE", measure)
     run = run_loaded(load_protocol_text(text, "p.yaml"), RigFile(), "rig.yaml", tmp_path / "run")
