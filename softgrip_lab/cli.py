@@ -161,8 +161,12 @@ def validate(protocols: tuple[Path, ...], rig: Path | None) -> None:
     bad = 0
     if rig is not None:
         bad += _report_problems(str(rig), lambda: load_rig(rig))
+    rig_bad = bad
 
     def check(path: Path) -> None:
+        if rig_bad:  # its problems are printed once, above: the protocol alone then
+            load_protocol(path)
+            return
         try:
             rig_file, rig_path = load_rig(rig, path)
         except SglabError:
@@ -177,7 +181,7 @@ def validate(protocols: tuple[Path, ...], rig: Path | None) -> None:
 
     for path in protocols:
         bad += _report_problems(str(path), lambda p=path: check(p))
-    click.echo(f"{len(protocols) - min(bad, len(protocols))} of {len(protocols)} protocols valid",
+    click.echo(f"{len(protocols) - (bad - rig_bad)} of {len(protocols)} protocols valid",
                err=True)
     sys.exit(EXIT_INVALID if bad else 0)
 

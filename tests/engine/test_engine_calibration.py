@@ -256,6 +256,16 @@ def test_a_model_identified_at_another_ts_is_refused_where_it_is_stated(tmp_path
     assert load_rig(_rig_with(tmp_path, "ok.yaml", MODEL_AT.format(ts=0.1)))[0].plant_model("F1")
 
 
+def test_validate_prints_a_bad_rigs_problems_once_and_counts_the_protocols_alone(
+        tmp_path) -> None:
+    rig = _rig_with(tmp_path, "rig.yaml", MODEL_AT.format(ts=0.01))
+    protocols = [str(ROOT / "protocols" / name) for name in ("light_touch.yaml", "tracking_validation.yaml")]
+    result = CliRunner().invoke(cli, ["validate", *protocols, "--rig", str(rig)])
+    assert result.exit_code == 2
+    assert result.output.count("was identified at Ts_s = 0.01 s") == 1, result.output
+    assert "2 of 2 protocols valid" in result.output
+
+
 def test_a_calibration_at_another_ts_is_refused_in_the_calibration_file(tmp_path) -> None:
     (tmp_path / "calibration.yaml").write_text("# identified at 10 ms\n" + MODEL_AT.format(ts=0.01))
     rig = _rig_with(tmp_path, "rig.yaml", "calibration: calibration.yaml\n")
