@@ -36,11 +36,13 @@ class _Valves(SimValves):
     def __init__(self, world: Any) -> None:
         super().__init__(world)
         self.last = ""
+        self.duties = 0  # duty commands so far: one per tick of a finger under control
         VALVES.append(self)
 
     def set_duty(self, duty_pct) -> None:  # type: ignore[override]
         super().set_duty(duty_pct)
         self.last = "duty"
+        self.duties += 1
 
     def vent(self) -> None:
         super().vent()
@@ -83,9 +85,16 @@ def test_every_tick_runs_on_time_while_a_prompt_waits(tmp_path) -> None:
     tail = "  - kind: wait\n    duration_s: 0.3\n"
     asked: list[str] = []
 
+    ticks = round(wait / RT.Ts_s)
+
     def operator(message: str) -> None:
         asked.append(message)
-        time.sleep(wait)  # the operator takes a while to press Enter
+        # the operator answers once the loop has sent 15 more duty commands (however slow the
+        # machine); the old loop sent none while it waited, so this gave up after 60 s
+        valves, give_up = VALVES[-1], time.monotonic() + 60
+        start = valves.duties
+        while valves.duties < start + ticks and time.monotonic() < give_up:
+            time.sleep(0.005)
 
     base = _run(head + f"  - kind: wait\n    duration_s: {wait}\n" + tail, tmp_path / "base")
     run = _run(head + "  - kind: prompt\n    message: Ready?\n" + tail, tmp_path / "ask", operator)
@@ -94,13 +103,13 @@ def test_every_tick_runs_on_time_while_a_prompt_waits(tmp_path) -> None:
     s, events = _trial(run.dir)
     during = s[s["step"] == 2]
     # samples keep coming while the operator thinks: one per tick (the old loop wrote none)
-    assert len(during) >= 0.7 * wait / RT.Ts_s
+    assert len(during) >= ticks
     assert during["t_s"].diff().dropna().round(9).eq(RT.Ts_s).all()
     # ... and the controller keeps tracking its rising ramp
     assert during["F1_ref_deg"].iloc[-1] > during["F1_ref_deg"].iloc[0] + 2
     assert during["F1_duty_pct"].nunique() > 1
     answered = next(e for e in events if e["event"] == "prompt_answered")
-    assert answered["waited_s"] >= wait / 2
+    assert answered["waited_s"] >= (ticks - 1) * RT.Ts_s  # real-time ticks are never early
     # lateness as without a prompt (the old loop woke 1.5 s late, then ran 15 ticks back to back)
     t, t0 = run.manifest["timing"], base.manifest["timing"]
     assert t["missed_deadlines"] <= t0["missed_deadlines"] + 3, (t, t0)
