@@ -120,6 +120,7 @@ def load_view(run_dir: Path | str) -> RunView:
                    pd.DataFrame(), indexes, notes, varied=varied)
     view.summary, view.measures = _summary_view(view, raw)
     _note_run_state(view)
+    _note_empty_measures(view)
     return view
 
 
@@ -334,3 +335,18 @@ def _note_run_state(view: RunView) -> None:
         view.note(f"{len(view.summary)} of {expected} trials have data; the rest never started")
     elif not view.trial_indexes and view.summary.empty:
         view.note("no trial has data")
+
+
+def _note_empty_measures(view: RunView) -> None:
+    """A note per measure that has no value in some completed trials, with the first such
+    trial's ``measure_warning`` reason (only those trials' events are read)."""
+    done = view.completed
+    for m in view.measures:
+        empty = [int(t) for t in done.loc[done[m].isna(), "trial"]]
+        if not empty:
+            continue
+        warned = next((e for e in view.events(empty[0]) if e.get("event") == "measure_warning"
+                       and e.get("measure") == m), {})
+        why = f": {warned['reason']}" if warned.get("reason") else ""
+        view.note(f"measure {m}: no value in {len(empty)} completed trial(s) "
+                  f"(first: trial {empty[0]}{why})")

@@ -118,3 +118,19 @@ def test_a_window_found_empty_at_run_time_is_a_warning_event(measure, why, tmp_p
 def test_a_window_with_samples_gives_no_warning(tmp_path) -> None:
     warnings, value = _warnings("{signal: Fy_N, reduce: max, from: {step: hold}}", tmp_path)
     assert warnings == [] and value != "nan"
+
+
+def test_a_window_found_empty_at_run_time_is_noted_in_the_report(tmp_path) -> None:
+    from softgrip_lab.report import write_reports
+
+    _warnings("{signal: Fy_N, reduce: max, from: {event: contact, finger: F2}}", tmp_path)
+    notes = write_reports(tmp_path / "run")
+    assert ("measure m: no value in 1 completed trial(s) (first: trial 0: the window bound "
+            "'F2 contact' never happened in this trial; the value is empty)") in notes
+
+
+def test_a_report_of_measures_with_values_has_no_such_note(tmp_path) -> None:
+    from softgrip_lab.report.view import load_view
+
+    _warnings("{signal: Fy_N, reduce: max, from: {step: hold}}", tmp_path)
+    assert not [n for n in load_view(tmp_path / "run").notes if n.startswith("measure ")]

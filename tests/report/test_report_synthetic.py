@@ -369,7 +369,8 @@ def check_png(path: Path) -> tuple[int, int]:
 
 def test_report_pages_and_figures(reported) -> None:
     run, notes = reported
-    assert notes == []
+    # the one completed trial without a hold value (it wrote no measure_warning: no reason)
+    assert notes == ["measure hold_deg: no value in 1 completed trial(s) (first: trial 2)"]
     assert not any("could not draw" in n for n in notes), notes
     # title with stats, 2 fits (2 measures x mu), time series, failed trials; no triangle: no CDF
     assert pdf_page_count(run / "report.pdf") == 5
