@@ -128,13 +128,14 @@ def plan(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...], dra
     from rich.console import Console
 
     from softgrip_lab.cli_plan import print_plan
+    from softgrip_lab.engine.limit_gate import load_checked
     from softgrip_lab.engine.plan import plan_protocol
     from softgrip_lab.engine.rigfile import load_rig
-    from softgrip_lab.protocol.loader import load_protocol, parse_overrides
+    from softgrip_lab.protocol.loader import parse_overrides
 
     try:
-        loaded = load_protocol(protocol, parse_overrides(sets))
         rig_file, rig_path = load_rig(rig, protocol)
+        loaded = load_checked(protocol, rig_file, rig_path, parse_overrides(sets))  # one pass
         result = plan_protocol(loaded, rig_file, seed, rig_path, draws)
     except ValidationFailed as exc:
         click.echo(str(exc), err=True)

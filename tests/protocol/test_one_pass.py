@@ -74,8 +74,8 @@ def test_mutated_protocols_go_through_every_gate_without_a_traceback(text: str) 
         assert all(p.line >= 1 for p in problems)
 
 
-def test_run_refuses_with_the_same_problems_in_one_pass(tmp_path) -> None:
-    """``sglab run`` and ``run_protocol`` list what validate lists, and nothing is created."""
+def test_run_and_plan_refuse_with_the_same_problems_in_one_pass(tmp_path) -> None:
+    """``sglab run``, ``sglab plan`` and ``run_protocol`` list what validate lists, and nothing is created."""
     from softgrip_lab.engine.runner import run_protocol
     from softgrip_lab.errors import ValidationFailed
 
@@ -86,6 +86,10 @@ def test_run_refuses_with_the_same_problems_in_one_pass(tmp_path) -> None:
     assert result.exit_code == 2 and "Traceback" not in result.output
     ran = [line.replace(str(path), "p.yaml") for line in result.output.splitlines()]
     assert [line for line in ran if line.startswith("p.yaml:")] == expected
+    planned = CliRunner().invoke(cli, ["plan", str(path)])
+    assert planned.exit_code == 2 and "Traceback" not in planned.output
+    lines = [line.replace(str(path), "p.yaml") for line in planned.output.splitlines()]
+    assert [line for line in lines if line.startswith("p.yaml:")] == expected
     try:
         run_protocol(path, out=tmp_path / "run")
     except ValidationFailed as exc:
