@@ -61,7 +61,8 @@ def require_operator(loaded: LoadedProtocol, rig: RigFile, operator: Operator | 
              if s.kind == "prompt"]
     if where:
         raise ConfigError(
-            f"{loaded.path}: {', '.join(where)} (prompt) wait for the operator, and rig "
+            f"{loaded.path}: {', '.join(where)} (prompt) wait{'s' if len(where) == 1 else ''} for "
+            f"the operator, and rig "
             f"'{rig.name}' runs on hardware (clock: realtime), but there is no operator to answer: "
             "run it with sglab run on an open stdin (a terminal or a pipe), or pass "
             "run_protocol(..., operator=...) (e.g. softgrip_lab.engine.operator.TerminalOperator())")

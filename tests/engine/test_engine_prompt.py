@@ -169,7 +169,8 @@ def test_ctrl_c_while_a_prompt_waits_vents_and_is_recorded_as_an_interrupt(tmp_p
 
 def test_a_real_rig_refuses_prompts_without_an_operator_before_anything_moves(tmp_path) -> None:
     text = "name: ask\nsteps:\n" + RAMP + "  - kind: prompt\n    message: Ready?\n"
-    with pytest.raises(ConfigError, match=r"steps\[1\] \(prompt\).*rig 'rt'.*no operator"):
+    with pytest.raises(ConfigError, match=r"steps\[1\] \(prompt\) waits for the operator, "
+                                          r"and rig 'rt'.*no operator"):
         _run(text, tmp_path / "run")
     assert not (tmp_path / "run").exists() and not VALVES
 
