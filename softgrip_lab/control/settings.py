@@ -17,7 +17,8 @@ class ControllerGains(BaseModel):
         json_schema_extra={"unit": "%/deg"},
     )
     z_t: float = Field(
-        0.97, ge=-1, le=1, description="Zero of the tracking controller D_t(z) (dimensionless)"
+        # a zero at 1 cancels an integrator: a pole at 1 for every gain, never stable
+        0.97, ge=-1, lt=1, description="Zero of the tracking controller D_t(z) (dimensionless)"
     )
     K_f: float = Field(
         0.21,
@@ -26,7 +27,7 @@ class ControllerGains(BaseModel):
         json_schema_extra={"unit": "%/deg"},
     )
     z_f: float = Field(
-        0.44, ge=-1, le=1, description="Zero of the force controller D_f(z) (dimensionless)"
+        0.44, ge=-1, lt=1, description="Zero of the force controller D_f(z) (dimensionless)"
     )
     d_bias_pct: float = Field(
         20.0,

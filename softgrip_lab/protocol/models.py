@@ -91,9 +91,9 @@ class ControllerOverrides(_Model):
     """Per-protocol overrides of the rig's controller gains (DESIGN.md section 2)."""
 
     K_t: float | None = Field(None, gt=0, le=10, description="Tracking gain K_t.")
-    z_t: float | None = Field(None, ge=-1, le=1, description="Tracking zero z_t.")
+    z_t: float | None = Field(None, ge=-1, lt=1, description="Tracking zero z_t.")
     K_f: float | None = Field(None, gt=0, le=10, description="Force gain K_f.")
-    z_f: float | None = Field(None, ge=-1, le=1, description="Force zero z_f.")
+    z_f: float | None = Field(None, ge=-1, lt=1, description="Force zero z_f.")
     d_bias_pct: float | None = Field(
         None, ge=0, le=100, description="Dead-zone compensation (%).", json_schema_extra={"unit": "%"}
     )

@@ -46,3 +46,31 @@ def test_json_schema_carries_units() -> None:
     assert props["duty_max_pct"]["maximum"] == 100
     assert all(p.get("description") for p in props.values())
     assert FingerSettings.model_json_schema()["properties"]["e_tr_deg"]["unit"] == "deg"
+
+
+@pytest.mark.parametrize("zero", ["z_t", "z_f"])
+def test_a_zero_at_one_is_refused_it_cancels_an_integrator(zero: str) -> None:
+    """(z - 1) divides the characteristic polynomial for every gain: a pole at 1, never stable
+    (the design check used to call K_f = 0.21 unstable and 'stable for 0.200 < K_f < 0.214')."""
+    import numpy as np
+
+    from softgrip_lab.control import PAPER_A, PAPER_B
+
+    den = [1.0, -2.0, 1.0] if zero == "z_t" else [1.0, -1.0]
+    for k in (0.01, 0.21, 1.0):
+        char = np.polyadd(np.polymul(den, PAPER_A), np.polymul([k, -k], PAPER_B))
+        assert abs(np.polyval(char, 1.0)) < 1e-12
+    with pytest.raises(pydantic.ValidationError):
+        ControllerGains(**{zero: 1.0})
+    assert getattr(ControllerGains(**{zero: 0.999}), zero) == 0.999
+
+
+def test_a_protocol_zero_at_one_is_a_located_error() -> None:
+    from softgrip_lab.errors import ValidationFailed
+    from softgrip_lab.protocol.loader import load_protocol_text
+
+    text = "name: z\ncontroller: {z_f: 1}\nsteps:\n  - {kind: wait, duration_s: 1}\n"
+    with pytest.raises(ValidationFailed) as info:
+        load_protocol_text(text, "z.yaml")
+    assert [str(p) for p in info.value.problems] == ["z.yaml:2:19: controller: z_f = 1 must be "
+                                                    "below 1"]
