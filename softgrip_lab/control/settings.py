@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 class ControllerGains(BaseModel):
     """Gains and limits of the tracking and force controllers (paper defaults)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     K_t: float = Field(
         0.066,
@@ -58,7 +58,7 @@ class ControllerGains(BaseModel):
 class FingerSettings(BaseModel):
     """Per-finger settings of the controller."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     e_tr_deg: float = Field(
         ...,

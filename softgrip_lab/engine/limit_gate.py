@@ -1,6 +1,6 @@
 """Protocol limits against the rig's: a protocol may tighten them, never loosen them, and may
-not ask for more than they allow (a pull faster or longer, a ramp higher, a pull along Z on the
-planar twin), at any sweep point.
+not ask for more than they allow (a pull faster or longer, a ramp or a triangle higher, a pull
+along Z on the planar twin), at any sweep point.
 
 Every point is covered without visiting the points: a step field and a limit each depend only
 on the swept parameters they reference, so a step asks too much somewhere iff, for some values
@@ -28,6 +28,10 @@ UNITS = {name: f.json_schema_extra["unit"]  # type: ignore[index]
 #: step field -> the limit it must stay within
 STEP_FIELDS = {"speed_mm_s": "max_arm_speed_mm_s", "distance_mm": "max_arm_travel_mm",
                "to_deg": "max_bending_deg", "from_deg": "max_bending_deg"}
+
+#: step kind -> (what, its value from a resolved step, the limit): values no one field holds
+DERIVED = {"triangle": ("base_deg + amplitude_deg", "amplitude_deg",
+                        lambda step: step.base_deg + step.amplitude_deg, "max_bending_deg")}
 
 Combo = dict[str, Any]
 Worst = tuple[float, Combo]
@@ -116,6 +120,16 @@ class _Step:
             self._all = list(self.loaded.variants(("steps", self.i)))
         return [(combo, getattr(step, name)) for combo, step in self._all]
 
+    def derived(self, names: tuple[str, ...], value: Any) -> list[tuple[Combo, Any]]:
+        """(swept values, ``value(step)``) over every distinct resolution of the fields
+        ``names`` (the step's own, when no sweep changes them)."""
+        raw = self.raw if isinstance(self.raw, dict) else {}
+        if not set().union(*(references(raw.get(n)) for n in names)) & set(self.loaded.grid):
+            return [({}, value(self.first))]
+        if self._all is None:
+            self._all = list(self.loaded.variants(("steps", self.i)))
+        return [(combo, value(step)) for combo, step in self._all]
+
 
 def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, ProtocolLimits]],
                    rig: RigLimits) -> Iterator[Problem]:
@@ -123,22 +137,33 @@ def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, P
     step = _Step(loaded, i)
     if step.first is None:
         return  # the step is invalid everywhere: the loader reports it
+    checks = [(name, name, key, step.values(name)) for name, key in STEP_FIELDS.items()
+              if name in type(step.first).model_fields]
+    if step.first.kind in DERIVED:
+        what, name, value, key = DERIVED[step.first.kind]
+        checks.append((what, name, key, step.derived(tuple(what.split(" + ")), value)))
+    for what, name, key, values in checks:
+        problem = _beyond(loaded, i, step.first.kind, (what, name, key), values, variants, rig)
+        if problem is not None:
+            yield problem
+
+
+def _beyond(loaded: LoadedProtocol, i: int, kind: str, field: tuple[str, str, str],
+            values: list[tuple[Combo, Any]], variants: list[tuple[Combo, ProtocolLimits]],
+            rig: RigLimits) -> Problem | None:
+    """The first value of ``field`` (what, where, limit) beyond the effective limit, if any."""
+    what, name, key = field
     limit_names = set(variants[0][0]) if variants else set()
-    for name, key in STEP_FIELDS.items():
-        if name not in type(step.first).model_fields:
-            continue
-        values = step.values(name)
-        shared = tuple(n for n in values[0][0] if n in limit_names) if values else ()
-        low = _lowest(variants, rig, key, shared)
-        for k, (value, combo) in _highest(values, shared).items():
-            if k in low and value > low[k][0]:
-                limit, where = low[k]
-                line, col = loaded.doc.locate(("steps", i, name))
-                yield Problem(loaded.path, line, col,
-                              f"steps[{i}] ({step.first.kind}): {name} = {value:g} exceeds the "
-                              f"limit of {limit:g} {UNITS[key]} (limits.{key})"
-                              f"{_at(combo, where)}")
-                break
+    shared = tuple(n for n in values[0][0] if n in limit_names) if values else ()
+    low = _lowest(variants, rig, key, shared)
+    for k, (value, combo) in _highest(values, shared).items():
+        if k in low and value > low[k][0]:
+            limit, where = low[k]
+            line, col = loaded.doc.locate(("steps", i, name))
+            return Problem(loaded.path, line, col,
+                           f"steps[{i}] ({kind}): {what} = {value:g} exceeds the limit of "
+                           f"{limit:g} {UNITS[key]} (limits.{key}){_at(combo, where)}")
+    return None
 
 
 def _twin_arm(rig: RigFile) -> bool:

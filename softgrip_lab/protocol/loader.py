@@ -20,7 +20,7 @@ from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.protocol.checks import semantic_problems
 from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
 from softgrip_lab.protocol.models import ProtocolBase, protocol_model
-from softgrip_lab.protocol.points import UNSUBSTITUTED, point_problems, variants
+from softgrip_lab.protocol.points import UNSUBSTITUTED, part_type, point_problems, variants
 from softgrip_lab.protocol.points import substitute as _substitute
 from softgrip_lab.protocol.source import MAX_BYTES, SourceDoc, load_yaml
 from softgrip_lab.protocol.strict import bool_message, bools_in
@@ -196,13 +196,20 @@ def _draft(doc: SourceDoc, values: Mapping[str, Any]) -> ProtocolBase:
     model_cls = protocol_model()
     fields: dict[str, Any] = {}
     for key in model_cls.model_fields:
-        if key in doc.data:
+        if key in doc.data and not _has_bools(doc, model_cls, key, values):
             found = list(variants(doc.data, model_cls, (key,), values, {}))
             if found:
                 fields[key] = found[0][1]
     if not isinstance(fields.get("steps"), list):
         fields["steps"] = []
     return model_cls.model_construct(**fields)
+
+
+def _has_bools(doc: SourceDoc, model_cls: type, key: str, values: Mapping[str, Any]) -> bool:
+    """Whether section ``key`` has a boolean where a number belongs (pydantic would read it as
+    1 or 0, so the draft leaves the section at its default: ``K_t: true`` is no gain of 1)."""
+    data = _substitute(doc.data[key], values, (key,), [])
+    return next(bools_in(part_type(model_cls, (key,))[1], data), None) is not None
 
 
 def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[LoadedProtocol, list[Problem]]:

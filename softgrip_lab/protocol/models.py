@@ -38,6 +38,8 @@ class SweepRange(_Model):
         """How many values the range has, computed without building them: 0 when stop is below
         start, ``inf`` when there are too many to count exactly (1e308 in steps of 1)."""
         span = (self.stop - self.start) / self.step  # inf when it overflows (step: 1e-320)
+        if math.isinf(span) and math.isfinite(self.stop / self.step - self.start / self.step):
+            span = self.stop / self.step - self.start / self.step  # -1e308..1e308: the span
         if not math.isfinite(span) or span >= 2.0**52:
             return math.inf
         return max(math.floor(span + 1e-9) + 1, 0)
@@ -48,7 +50,13 @@ class SweepRange(_Model):
         n = self.count()
         if n > limit:
             raise ValueError(f"the range {self} has more than {limit} values")
-        return [round(self.start + i * self.step, 12) for i in range(int(n))]
+        return [round(self._value(i), 12) for i in range(int(n))]
+
+    def _value(self, i: int) -> float:
+        """start + i * step; each value lies between two finite bounds, so where the sum
+        overflows (-1e308 + 2 * 1e308) it is taken in halves."""
+        value = self.start + i * self.step
+        return value if math.isfinite(value) else (self.start / 2 + i * (self.step / 2)) * 2
 
     def __str__(self) -> str:
         return f"{self.start:g}..{self.stop:g} in steps of {self.step:g}"
