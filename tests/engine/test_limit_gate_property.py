@@ -1,0 +1,137 @@
+"""The analytic limit gate against brute force (issue 13, section 2).
+
+Random sweep grids (up to 10^5 points) whose pull step's speed and distance, and whose protocol
+limits, are affine in the swept parameters: ``${a}`` (the value), ``${a}0`` (10 a), ``${a}${b}``
+(10 a + b for digits) and ``${a}.${b}`` (a + b / 10). The gate (which never visits the points)
+must refuse the protocol exactly when some point, computed here in plain Python over every point
+of the grid, asks for more than the limit in force at that point; and the value and limit it
+names must be a pair that some point really has.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from fractions import Fraction
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from softgrip_lab.engine.limit_gate import limit_problems
+from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.protocol.loader import load_protocol_text
+
+RIG = RigFile()
+DIGITS = "abc"
+"""Parameters whose values are digits 1..9 (written as lists): the composite forms use them."""
+RANGE = "r"
+"""A parameter written as a range of dyadic values (exact in binary floats)."""
+FILLER = "z"
+"""A parameter nothing references: it multiplies the points, not the work."""
+
+
+@dataclass(frozen=True)
+class Form:
+    """A field's text in the protocol and the same value computed from a point."""
+
+    text: str
+    value: Callable[[dict[str, Fraction]], Fraction]
+    names: tuple[str, ...]
+
+
+def _forms(lo: int, hi: int) -> st.SearchStrategy[Form]:
+    """Forms whose values all lie in ``lo..hi`` for digits 1..9 and a range inside 1..hi."""
+    literal = st.integers(lo, hi).map(lambda n: Form(str(n), lambda p, n=n: Fraction(n), ()))
+    digit = st.sampled_from(DIGITS)
+    forms = [
+        literal,
+        st.just(Form(f"${{{RANGE}}}", lambda p: p[RANGE], (RANGE,))),
+        digit.map(lambda a: Form(f"${{{a}}}", lambda p, a=a: p[a], (a,))),
+        digit.map(lambda a: Form(f"${{{a}}}0", lambda p, a=a: 10 * p[a], (a,))),
+        st.tuples(digit, digit).map(lambda ab: Form(
+            f"${{{ab[0]}}}${{{ab[1]}}}", lambda p, a=ab[0], b=ab[1]: 10 * p[a] + p[b], ab)),
+        st.tuples(digit, digit).map(lambda ab: Form(
+            f"${{{ab[0]}}}.${{{ab[1]}}}", lambda p, a=ab[0], b=ab[1]: p[a] + p[b] / 10, ab)),
+    ]
+    return st.one_of(*forms)
+
+
+@st.composite
+def _grids(draw: st.DrawFn) -> tuple[dict[str, list[Fraction]], dict[str, str]]:
+    """(values of each swept parameter, its YAML) with at most 10^5 points in all."""
+    values: dict[str, list[Fraction]] = {}
+    yaml: dict[str, str] = {}
+    for name in DIGITS:
+        digits = sorted(draw(st.sets(st.integers(1, 9), min_size=1, max_size=4)))
+        values[name] = [Fraction(d) for d in digits]
+        yaml[name] = "[" + ", ".join(map(str, digits)) + "]"
+    step = Fraction(1, draw(st.sampled_from([1, 2, 4, 8, 1024])))
+    start = Fraction(draw(st.integers(1, 60)))
+    room = 100_000 // math.prod(len(v) for v in values.values())
+    n = draw(st.integers(1, min(int((100 - start) / step) + 1, 5000, room)))
+    values[RANGE] = [start + i * step for i in range(n)]
+    yaml[RANGE] = f"{{start: {float(start)!r}, stop: {float(values[RANGE][-1])!r}, " \
+                  f"step: {float(step)!r}}}"
+    points = math.prod(len(v) for v in values.values())
+    filler = draw(st.integers(1, 100_000 // points))
+    values[FILLER] = [Fraction(i) for i in range(filler)]
+    yaml[FILLER] = f"{{start: 0, stop: {filler - 1}, step: 1}}"
+    return values, yaml
+
+
+def _protocol(yaml: dict[str, str], fields: dict[str, Form]) -> str:
+    grid = ", ".join(f"{n}: {v}" for n, v in yaml.items())
+    defaults = ", ".join(f"{n}: 1" for n in yaml)
+    return (f"name: p\nparameters: {{{defaults}}}\nsweep: {{grid: {{{grid}}}}}\n"
+            "object: {radius_mm: 20, x_mm: 0, y_mm: 62.5, mount: arm}\n"
+            f"limits: {{max_arm_speed_mm_s: '{fields['speed_limit'].text}', "
+            f"max_arm_travel_mm: '{fields['travel_limit'].text}'}}\n"
+            f"steps:\n  - {{kind: pull, axis: -Y, speed_mm_s: '{fields['speed'].text}', "
+            f"distance_mm: '{fields['distance'].text}'}}\n")
+
+
+def _violations(values: dict[str, list[Fraction]], step: Form, limit: Form,
+                rig: float) -> set[tuple[str, str]]:
+    """Every (value, limit) pair, as the gate prints them, of a point beyond its limit, found
+    by visiting every point the two fields depend on (the others repeat them)."""
+    names = sorted(set(step.names) | set(limit.names))
+    found = set()
+    for combo in itertools.product(*(values[n] for n in names)):
+        point = dict(zip(names, combo))
+        asked, allowed = step.value(point), min(Fraction(rig), limit.value(point))
+        if asked > allowed:
+            found.add((f"{float(asked):g}", f"{float(allowed):g}"))
+    return found
+
+
+def _brute_points(values: dict[str, list[Fraction]]) -> int:
+    return math.prod(len(v) for v in values.values())
+
+
+SHOWN = re.compile(r"(speed_mm_s|distance_mm) = (\S+) exceeds the limit of (\S+) (mm/s|mm) ")
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(grid=_grids(), speed=_forms(1, 99), distance=_forms(1, 99),
+       speed_limit=_forms(1, 99), travel_limit=_forms(1, 99))
+def test_the_gate_refuses_exactly_the_grids_a_point_of_which_is_beyond_its_limit(
+        grid, speed: Form, distance: Form, speed_limit: Form, travel_limit: Form) -> None:
+    values, yaml = grid
+    fields = {"speed": speed, "distance": distance, "speed_limit": speed_limit,
+              "travel_limit": travel_limit}
+    loaded = load_protocol_text(_protocol(yaml, fields), "p.yaml")
+    assert loaded.n_trials == _brute_points(values) <= 100_000
+    problems = [str(p) for p in limit_problems(loaded, RIG, "rig.yaml")]
+    shown = {m[1]: (m[2], m[3]) for p in problems if (m := SHOWN.search(p))}
+    assert len(shown) == len(problems), problems  # nothing else (no loosening: all below 100)
+    for field, step, limit, rig in (
+            ("speed_mm_s", speed, speed_limit, RIG.limits.max_arm_speed_mm_s),
+            ("distance_mm", distance, travel_limit, RIG.limits.max_arm_travel_mm)):
+        beyond = _violations(values, step, limit, rig)
+        assert (field in shown) == bool(beyond), (field, problems, sorted(beyond)[:5])
+        if beyond:
+            assert shown[field] in beyond, (shown[field], sorted(beyond)[:5])
+
