@@ -66,9 +66,9 @@ class LimitChecker:
     def check(self, t_s: float, m: Reading) -> None:
         """Raise :class:`LimitExceeded` naming the limit, the value and the unit."""
         check_limits(self.limits, t_s, m)
-        if self._arm0 is None:
-            self._arm0 = m.arm_mm
-        travel = math.dist(m.arm_mm, self._arm0)
+        if self._arm0 is None and not any(math.isnan(v) for v in m.arm_mm):
+            self._arm0 = m.arm_mm  # an arm with no position yet must not disable the check
+        travel = math.dist(m.arm_mm, self._arm0) if self._arm0 is not None else 0.0
         if travel > self.limits.max_arm_travel_mm:
             raise LimitExceeded(
                 f"limits.max_arm_travel_mm: the arm travelled {travel:.1f} mm at t = {t_s:.2f} s, "
