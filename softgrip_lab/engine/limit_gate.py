@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.engine.rigfile import RigFile, RigLimits
+from softgrip_lab.engine.trial_gate import trial_problems
 from softgrip_lab.errors import Problem, ValidationFailed
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
@@ -202,7 +203,7 @@ def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[
         found.extend(_step_problems(loaded, i, variants, rig.limits))
         if twin:
             found.extend(_planar_pulls(loaded, i, rig, rig_path))
-    return found
+    return found + trial_problems(loaded, rig.limits)
 
 
 def _targets_known(loaded: LoadedProtocol) -> bool:

@@ -214,6 +214,26 @@ CASES: dict[str, Case] = {
             "steps:\n", "steps:\n  - {kind: triangle, finger: F1, amplitude_deg: '${k}', "
             "base_deg: '${lim}', period_s: 2}\n").replace("k: 1,", "k: 10,"),
         says=("base_deg + amplitude_deg = 110 exceeds the limit of 100 deg", "at k = 60, lim = 50")),
+    "limit-travel-summed": Case(_with("limits: {max_arm_travel_mm: 30}\n",
+                                      old="distance_mm: 5}", new="distance_mm: 20}\n  - {kind: "
+                                      "pull, speed_mm_s: 20, distance_mm: 20}"),
+                                says=("steps[3] (pull): after this pull the arm is 40 mm from "
+                                      "where the trial started, beyond the limit of 30 mm "
+                                      "(limits.max_arm_travel_mm)",), run=True),
+    "limit-travel-summed-late": Case(
+        _grid("d: [1, 40], k: {start: 1, stop: 40, step: 1}", "limits: {max_arm_travel_mm: 50}\n"
+              ).replace("distance_mm: 5}", "distance_mm: '${d}'}\n  - {kind: pull, axis: +X, "
+                        "speed_mm_s: 20, distance_mm: '${k}'}"),
+        says=("after this pull the arm is 50.6063 mm from where the trial started, beyond the "
+              "limit of 50 mm", "at d = 40, k = 31")),
+    "limit-trial-time": Case(_with("limits: {max_trial_s: 10}\n", old="duration_s: 1}",
+                                   new="duration_s: 9}"),
+                             says=("steps[2] (pull): the steps up to its end take at least 10.5 "
+                                   "s, beyond the limit of 10 s (limits.max_trial_s)",)),
+    "limit-trial-time-late": Case(_grid("d: [1, 900], k: {start: 0, stop: 49999, step: 1}").replace(
+        "duration_s: 1}", "duration_s: 1000}"),
+        says=("the steps up to its end take at least 1900 s, beyond the limit of 1800 s "
+              "(limits.max_trial_s)", "at d = 900")),
     # ---- a bad value only at late points
     "duration-negative-late": Case(_grid("d: [1, -5], k: {start: 0, stop: 1999, step: 1}"),
                                    says=("steps[0] (wait): duration_s = -5 must be above 0 s",
@@ -316,6 +336,12 @@ def test_the_base_protocol_is_valid(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     grid = _grid("v: [10, 20], k: {start: 0, stop: 49999, step: 1}")
     result = CliRunner().invoke(cli, ["validate", str(_files(tmp_path, grid))])
+    assert result.exit_code == 0, result.output
+    # pulls that add up to the travel limit, or come back, and steps that take the time limit
+    back = _with("limits: {max_arm_travel_mm: 30, max_trial_s: 5.75}\n", old="distance_mm: 5}",
+                 new="distance_mm: 15}\n  - {kind: pull, speed_mm_s: 10, distance_mm: 15}\n"
+                 "  - {kind: pull, axis: +Y, speed_mm_s: 40, distance_mm: 30}")
+    result = CliRunner().invoke(cli, ["validate", str(_files(tmp_path, back))])
     assert result.exit_code == 0, result.output
 
 

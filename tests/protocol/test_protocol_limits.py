@@ -58,8 +58,8 @@ def _run(template: str, limits: str, tmp_path: Path, rig: RigFile | None = None)
      r"limits.max_force_N: force 0\.00[5-9]\d* N at t = [\d.]+ s exceeds the limit of 0.005 N"),
     (GRASP, "limits: {max_bending_deg: 20}",
      r"limits.max_bending_deg: F1 bending 2\d\.\d deg at t = [\d.]+ s exceeds the limit of 20 deg"),
-    (GRASP, "limits: {max_trial_s: 1.5}",
-     r"limits.max_trial_s: the trial ran 1.6 s, above the limit of 1.5 s"),
+    (GRASP, "limits: {max_trial_s: 3.5}",  # the steps need 3 s and the wait for contact
+     r"limits.max_trial_s: the trial ran 3.6 s, above the limit of 3.5 s"),
     (FREE, "limits: {max_duty_pct: 50}", None),
     (PULL, "limits: {max_arm_travel_mm: 150}", None),
 ])
@@ -88,12 +88,16 @@ def test_without_the_duty_limit_the_free_finger_goes_above_it(tmp_path) -> None:
     assert samples["F1_duty_pct"].max() > 60  # so the clamped case above is a real test
 
 
-def test_the_arm_travel_limit_stops_a_pull(tmp_path) -> None:
+def test_the_arm_travel_limit_stops_a_pull(tmp_path, monkeypatch) -> None:
+    # three pulls of 100 mm under a 200 mm limit are refused before the run now
+    # (tests/engine/test_engine_limits_runtime.py): here the arm goes 3 times as far as told
+    from softgrip_lab.sim.devices import SimArm
+
+    real = SimArm.start_move
+    monkeypatch.setattr(SimArm, "start_move",
+                        lambda self, axis, speed, dist: real(self, axis, speed, 3 * dist))
     rig = RigFile.model_validate({"limits": {"max_arm_travel_mm": 200}})
     text = PULL.replace("{limits}", "").replace("distance_mm: 120", "distance_mm: 100")
-    text = text.replace("  - {kind: pull", "  - {kind: pull, axis: -Y, speed_mm_s: 50, "
-                        "distance_mm: 100}\n  - {kind: pull, axis: -Y, speed_mm_s: 50, "
-                        "distance_mm: 100}\n  - {kind: pull", 1)
     run = run_loaded(load_protocol_text(text, "p.yaml"), rig, "rig.yaml", tmp_path / "run")
     reason = run.summary["reason"].iloc[0]
     assert run.summary["status"].iloc[0] == "aborted"
