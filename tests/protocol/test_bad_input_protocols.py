@@ -196,6 +196,10 @@ CASES: dict[str, Case] = {
                                       "100 mm/s", "at lim = 500")),
     "limit-set-beyond": Case(_with("limits: {max_arm_speed_mm_s: 30}\n"), sets=("v=50",),
                              says=("speed_mm_s = 50 exceeds the limit of 30 mm/s",), run=True),
+    "limit-set-pins-swept": Case(_grid("v: [10, 20], k: {start: 0, stop: 2999, step: 1}",
+                                       "limits: {max_arm_speed_mm_s: 30}\n"), sets=("v=50",),
+                                 says=("speed_mm_s = 50 exceeds the limit of 30 mm/s "
+                                       "(limits.max_arm_speed_mm_s)",)),
     "limit-set-beyond-schema": Case(BASE, sets=("v=500",),
                                     says=("speed_mm_s = 500 exceeds the limit of 100 mm/s",)),
     "limit-bending-late": Case(_grid("k: {start: 0, stop: 2999, step: 1}, d: [10, 90]",
