@@ -1,7 +1,7 @@
 """The analytic limit gate against brute force (issue 13, section 2).
 
-Random sweep grids (up to 10^5 points) whose pull step's speed and distance, and whose protocol
-limits, are affine in the swept parameters: ``${a}`` (the value), ``${a}0`` (10 a), ``${a}${b}``
+Random sweep grids (up to 10^5 points) whose pull step's speed and distance, ramp's end and
+triangle's base and amplitude (its peak is their sum), and whose protocol limits, are affine in the swept parameters: ``${a}`` (the value), ``${a}0`` (10 a), ``${a}${b}``
 (10 a + b for digits) and ``${a}.${b}`` (a + b / 10). The gate (which never visits the points)
 must refuse the protocol exactly when some point, computed here in plain Python over every point
 of the grid, asks for more than the limit in force at that point; and the value and limit it
@@ -88,9 +88,13 @@ def _protocol(yaml: dict[str, str], fields: dict[str, Form]) -> str:
     return (f"name: p\nparameters: {{{defaults}}}\nsweep: {{grid: {{{grid}}}}}\n"
             "object: {radius_mm: 20, x_mm: 0, y_mm: 62.5, mount: arm}\n"
             f"limits: {{max_arm_speed_mm_s: '{fields['speed_limit'].text}', "
-            f"max_arm_travel_mm: '{fields['travel_limit'].text}'}}\n"
+            f"max_arm_travel_mm: '{fields['travel_limit'].text}', "
+            f"max_bending_deg: '{fields['bending_limit'].text}'}}\n"
             f"steps:\n  - {{kind: pull, axis: -Y, speed_mm_s: '{fields['speed'].text}', "
-            f"distance_mm: '{fields['distance'].text}'}}\n")
+            f"distance_mm: '{fields['distance'].text}'}}\n"
+            f"  - {{kind: ramp, finger: F1, slope_deg_s: 20, to_deg: '{fields['to'].text}'}}\n"
+            f"  - {{kind: triangle, finger: F2, period_s: 1, base_deg: '{fields['base'].text}', "
+            f"amplitude_deg: '{fields['amplitude'].text}'}}\n")
 
 
 def _violations(values: dict[str, list[Fraction]], step: Form, limit: Form,
@@ -111,17 +115,22 @@ def _brute_points(values: dict[str, list[Fraction]]) -> int:
     return math.prod(len(v) for v in values.values())
 
 
-SHOWN = re.compile(r"(speed_mm_s|distance_mm) = (\S+) exceeds the limit of (\S+) (mm/s|mm) ")
+SHOWN = re.compile(r"(speed_mm_s|distance_mm|to_deg|base_deg \+ amplitude_deg) = (\S+) exceeds "
+                   r"the limit of (\S+) (mm/s|mm|deg) ")
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(grid=_grids(), speed=_forms(1, 99), distance=_forms(1, 99),
-       speed_limit=_forms(1, 99), travel_limit=_forms(1, 99))
+@given(grid=_grids(), speed=_forms(1, 99), distance=_forms(1, 99), to=_forms(1, 99),
+       base=_forms(1, 99), amplitude=_forms(1, 99), speed_limit=_forms(1, 99),
+       travel_limit=_forms(1, 99), bending_limit=_forms(1, 99))
 def test_the_gate_refuses_exactly_the_grids_a_point_of_which_is_beyond_its_limit(
-        grid, speed: Form, distance: Form, speed_limit: Form, travel_limit: Form) -> None:
+        grid, speed: Form, distance: Form, to: Form, base: Form, amplitude: Form,
+        speed_limit: Form, travel_limit: Form, bending_limit: Form) -> None:
     values, yaml = grid
-    fields = {"speed": speed, "distance": distance, "speed_limit": speed_limit,
-              "travel_limit": travel_limit}
+    fields = {"speed": speed, "distance": distance, "to": to, "base": base,
+              "amplitude": amplitude, "speed_limit": speed_limit, "travel_limit": travel_limit,
+              "bending_limit": bending_limit}
+    peak = Form("", lambda p: base.value(p) + amplitude.value(p), base.names + amplitude.names)
     loaded = load_protocol_text(_protocol(yaml, fields), "p.yaml")
     assert loaded.n_trials == _brute_points(values) <= 100_000
     problems = [str(p) for p in limit_problems(loaded, RIG, "rig.yaml")]
@@ -129,7 +138,9 @@ def test_the_gate_refuses_exactly_the_grids_a_point_of_which_is_beyond_its_limit
     assert len(shown) == len(problems), problems  # nothing else (no loosening: all below 100)
     for field, step, limit, rig in (
             ("speed_mm_s", speed, speed_limit, RIG.limits.max_arm_speed_mm_s),
-            ("distance_mm", distance, travel_limit, RIG.limits.max_arm_travel_mm)):
+            ("distance_mm", distance, travel_limit, RIG.limits.max_arm_travel_mm),
+            ("to_deg", to, bending_limit, RIG.limits.max_bending_deg),
+            ("base_deg + amplitude_deg", peak, bending_limit, RIG.limits.max_bending_deg)):
         beyond = _violations(values, step, limit, rig)
         assert (field in shown) == bool(beyond), (field, problems, sorted(beyond)[:5])
         if beyond:
