@@ -60,8 +60,9 @@ def _forms(lo: int, hi: int) -> st.SearchStrategy[Form]:
 
 
 @st.composite
-def _grids(draw: st.DrawFn) -> tuple[dict[str, list[Fraction]], dict[str, str]]:
-    """(values of each swept parameter, its YAML) with at most 10^5 points in all."""
+def _grids(draw: st.DrawFn, cap: int = 100_000
+           ) -> tuple[dict[str, list[Fraction]], dict[str, str]]:
+    """(values of each swept parameter, its YAML) with at most ``cap`` points in all."""
     values: dict[str, list[Fraction]] = {}
     yaml: dict[str, str] = {}
     for name in DIGITS:
@@ -70,13 +71,13 @@ def _grids(draw: st.DrawFn) -> tuple[dict[str, list[Fraction]], dict[str, str]]:
         yaml[name] = "[" + ", ".join(map(str, digits)) + "]"
     step = Fraction(1, draw(st.sampled_from([1, 2, 4, 8, 1024])))
     start = Fraction(draw(st.integers(1, 60)))
-    room = 100_000 // math.prod(len(v) for v in values.values())
+    room = cap // math.prod(len(v) for v in values.values())
     n = draw(st.integers(1, min(int((100 - start) / step) + 1, 5000, room)))
     values[RANGE] = [start + i * step for i in range(n)]
     yaml[RANGE] = f"{{start: {float(start)!r}, stop: {float(values[RANGE][-1])!r}, " \
                   f"step: {float(step)!r}}}"
     points = math.prod(len(v) for v in values.values())
-    filler = draw(st.integers(1, 100_000 // points))
+    filler = draw(st.integers(1, 100_000 // points))  # free: nothing references it
     values[FILLER] = [Fraction(i) for i in range(filler)]
     yaml[FILLER] = f"{{start: 0, stop: {filler - 1}, step: 1}}"
     return values, yaml
@@ -146,3 +147,65 @@ def test_the_gate_refuses_exactly_the_grids_a_point_of_which_is_beyond_its_limit
         if beyond:
             assert shown[field] in beyond, (shown[field], sorted(beyond)[:5])
 
+
+
+AXIS = {"+X": (1, 0), "-X": (-1, 0), "+Y": (0, 1), "-Y": (0, -1)}
+
+
+def _whole_trial(values: dict[str, list[Fraction]], pulls: list[tuple[str, Form, Form]],
+                 wait: Form, travel: Form, time: Form) -> tuple[set[str], set[str]]:
+    """The (distance, limit) and (time, limit) texts of every point beyond its whole-trial
+    limit, by visiting every point: the arm's position after each pull, the steps' time summed."""
+    forms = [f for _, d, s in pulls for f in (d, s)] + [wait, travel, time]
+    names = sorted({n for f in forms for n in f.names})
+    far, slow = set(), set()
+    for combo in itertools.product(*(values[n] for n in names)):
+        point = dict(zip(names, combo))
+        limit = min(Fraction(300), travel.value(point))
+        x = y = Fraction(0)
+        for axis, distance, _ in pulls:
+            d = distance.value(point)
+            if d > limit:
+                break  # one pull beyond the limit: the per-step check says so
+            x, y = x + AXIS[axis][0] * d, y + AXIS[axis][1] * d
+            if x * x + y * y > limit * limit:
+                far.add(f"{math.hypot(x, y):g} mm from where the trial started, beyond the "
+                        f"limit of {float(limit):g} mm")
+                break
+        lim_t = min(Fraction(1800), time.value(point))
+        total = Fraction(0)
+        for t in [wait.value(point)] + [d.value(point) / s.value(point) for _, d, s in pulls]:
+            total += t
+            if total > lim_t:  # named at the step by whose end the steps take too long
+                slow.add(f"{float(total):g} s, beyond the limit of {float(lim_t):g} s")
+                break
+    return far, slow
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(grid=_grids(cap=10_000), axes=st.lists(st.sampled_from(list(AXIS)), min_size=2, max_size=3),
+       distances=st.lists(_forms(1, 99), min_size=3, max_size=3),
+       speeds=st.lists(_forms(1, 99), min_size=3, max_size=3), wait=_forms(1, 99),
+       travel=_forms(1, 99), time=_forms(1, 99))
+def test_the_whole_trial_gate_agrees_with_every_point(grid, axes, distances, speeds, wait,
+                                                      travel, time) -> None:
+    """Summed travel and least trial time, against the same sums over every point."""
+    values, yaml = grid
+    pulls = list(zip(axes, distances, speeds))
+    text = _protocol(yaml, {"speed": speeds[0], "distance": distances[0], "to": wait,
+                            "base": wait, "amplitude": wait, "speed_limit": Form("100", None, ()),
+                            "travel_limit": travel, "bending_limit": Form("120", None, ())})
+    head, _ = text.split("steps:\n")
+    head = head.replace("max_arm_speed_mm_s: '100'", f"max_trial_s: '{time.text}'")
+    steps = [f"  - {{kind: wait, duration_s: '{wait.text}'}}\n"] + [
+        f"  - {{kind: pull, axis: '{a}', speed_mm_s: '{s.text}', distance_mm: '{d.text}'}}\n"
+        for a, d, s in pulls]
+    loaded = load_protocol_text(head + "steps:\n" + "".join(steps), "p.yaml")
+    problems = [str(p) for p in limit_problems(loaded, RIG, "rig.yaml")]
+    far, slow = _whole_trial(values, pulls, wait, travel, time)
+    travelled = [p for p in problems if "from where the trial started" in p]
+    timed = [p for p in problems if "take at least" in p]
+    assert bool(travelled) == bool(far), (problems, sorted(far)[:3])
+    assert bool(timed) == bool(slow), (problems, sorted(slow)[:3])
+    assert all(any(f in p for f in far) for p in travelled), (travelled, sorted(far)[:3])
+    assert all(any(f in p for f in slow) for p in timed), (timed, sorted(slow)[:3])
