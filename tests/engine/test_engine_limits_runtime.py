@@ -80,23 +80,23 @@ def _aborted(run, samples, end, pattern: str, last_sample_s: float = 0.0) -> Non
 
 
 CASES = {
-    "bending": (FREE, "{max_bending_deg: 60}", ("{driver: standin_high, offset_deg: 30, "
-                                                 "at_s: 3}", "{driver: sim}"),
-                r"limits.max_bending_deg: F1 bending 7\d\.\d deg at t = 3\.00 s exceeds the "
-                r"limit of 60 deg"),
+    "bending": (FREE, "{max_bending_deg: 60}", (("{driver: standin_high, offset_deg: 30, "
+                                                 "at_s: 3}"), "{driver: sim}"),
+                (r"limits.max_bending_deg: F1 bending 7\d\.\d deg at t = 3\.00 s exceeds the "
+                r"limit of 60 deg")),
     "force": (GRASP, "{max_force_N: 0.005}", ("{driver: sim}", "{driver: sim}"),
-              r"limits.max_force_N: force 0\.0\d+ N at t = [\d.]+ s exceeds the limit of "
-              r"0.005 N"),
-    "arm-travel": (PULL, "{max_arm_travel_mm: 30}", ("{driver: sim}", "{driver: standin_runaway, "
-                                                     "distance_factor: 3}"),
-                   r"limits.max_arm_travel_mm: the arm travelled 3\d\.\d mm at t = [\d.]+ s, "
-                   r"beyond the limit of 30 mm"),
-    "arm-speed": (PULL, "{max_arm_speed_mm_s: 30}", ("{driver: sim}", "{driver: standin_runaway, "
-                                                     "speed_factor: 2}"),
-                  r"limits.max_arm_speed_mm_s: the arm moved at 40\.0 mm/s at t = [\d.]+ s "
-                  r"\(over 0\.\d+ s\), above the limit of 30 mm/s"),
-    "trial-duration": (PULL, "{max_trial_s: 2}", ("{driver: sim}", "{driver: standin_runaway, "
-                                                  "speed_factor: 0.25}"),
+              (r"limits.max_force_N: force 0\.0\d+ N at t = [\d.]+ s exceeds the limit of "
+              r"0.005 N")),
+    "arm-travel": (PULL, "{max_arm_travel_mm: 30}", ("{driver: sim}", ("{driver: standin_runaway, "
+                                                     "distance_factor: 3}")),
+                   (r"limits.max_arm_travel_mm: the arm travelled 3\d\.\d mm at t = [\d.]+ s, "
+                   r"beyond the limit of 30 mm")),
+    "arm-speed": (PULL, "{max_arm_speed_mm_s: 30}", ("{driver: sim}", ("{driver: standin_runaway, "
+                                                     "speed_factor: 2}")),
+                  (r"limits.max_arm_speed_mm_s: the arm moved at 40\.0 mm/s at t = [\d.]+ s "
+                  r"\(over 0\.\d+ s\), above the limit of 30 mm/s")),
+    "trial-duration": (PULL, "{max_trial_s: 2}", ("{driver: sim}", ("{driver: standin_runaway, "
+                                                  "speed_factor: 0.25}")),
                        r"limits.max_trial_s: the trial ran 2\.1 s, above the limit of 2 s"),
 }
 

@@ -172,8 +172,8 @@ CASES: dict[str, Case] = {
     # ---- limits at every sweep point, however late
     "limit-at-point-2000": Case(_grid("v: [10, 50], k: {start: 0, stop: 1999, step: 1}",
                                       "limits: {max_arm_speed_mm_s: 30}\n"),
-                                says=("steps[2] (pull): speed_mm_s = 50 exceeds the limit of 30 "
-                                      "mm/s (limits.max_arm_speed_mm_s)", "at v = 50"), run=True),
+                                says=(("steps[2] (pull): speed_mm_s = 50 exceeds the limit of 30 "
+                                      "mm/s (limits.max_arm_speed_mm_s)"), "at v = 50"), run=True),
     "limit-at-point-50000": Case(_grid("v: [10, 50], k: {start: 0, stop: 49999, step: 1}",
                                        "limits: {max_arm_speed_mm_s: 30}\n"),
                                  says=("speed_mm_s = 50 exceeds the limit of 30 mm/s", "at v = 50")),
@@ -185,34 +185,34 @@ CASES: dict[str, Case] = {
     "limit-travel-late": Case(_grid("k: {start: 1, stop: 2999, step: 1}, d: [1, 2]",
                                     "limits: {max_arm_travel_mm: 100}\n").replace(
                                         "distance_mm: 5", "distance_mm: '${d}0${d}'"),
-                              says=("distance_mm = 202 exceeds the limit of 100 mm "
-                                    "(limits.max_arm_travel_mm)", "at d = 2")),
+                              says=(("distance_mm = 202 exceeds the limit of 100 mm "
+                                    "(limits.max_arm_travel_mm)"), "at d = 2")),
     "limit-loosened": Case(_with("limits: {max_arm_speed_mm_s: 500}\n"),
-                           says=("limits.max_arm_speed_mm_s = 500 mm/s loosens the rig's limit "
-                                 "of 100 mm/s", "may only tighten"), run=True),
+                           says=(("limits.max_arm_speed_mm_s = 500 mm/s loosens the rig's limit "
+                                 "of 100 mm/s"), "may only tighten"), run=True),
     "limit-loosened-late": Case(_grid("k: {start: 0, stop: 2999, step: 1}, lim: [60, 500]",
                                       "limits: {max_arm_speed_mm_s: '${lim}'}\n"),
-                                says=("max_arm_speed_mm_s = 500 mm/s loosens the rig's limit of "
-                                      "100 mm/s", "at lim = 500")),
+                                says=(("max_arm_speed_mm_s = 500 mm/s loosens the rig's limit of "
+                                      "100 mm/s"), "at lim = 500")),
     "limit-set-beyond": Case(_with("limits: {max_arm_speed_mm_s: 30}\n"), sets=("v=50",),
                              says=("speed_mm_s = 50 exceeds the limit of 30 mm/s",), run=True),
     "limit-set-pins-swept": Case(_grid("v: [10, 20], k: {start: 0, stop: 2999, step: 1}",
                                        "limits: {max_arm_speed_mm_s: 30}\n"), sets=("v=50",),
-                                 says=("speed_mm_s = 50 exceeds the limit of 30 mm/s "
-                                       "(limits.max_arm_speed_mm_s)",)),
+                                 says=(("speed_mm_s = 50 exceeds the limit of 30 mm/s "
+                                       "(limits.max_arm_speed_mm_s)"),)),
     "limit-set-beyond-schema": Case(BASE, sets=("v=500",),
                                     says=("speed_mm_s = 500 exceeds the limit of 100 mm/s",)),
     "limit-bending-late": Case(_grid("k: {start: 0, stop: 2999, step: 1}, d: [10, 90]",
                                      "limits: {max_bending_deg: 80}\n").replace(
                                          "steps:\n", "steps:\n  - {kind: ramp, finger: F1, "
                                          "slope_deg_s: 10, to_deg: '${d}'}\n"),
-                               says=("to_deg = 90 exceeds the limit of 80 deg "
-                                     "(limits.max_bending_deg)", "at d = 90")),
+                               says=(("to_deg = 90 exceeds the limit of 80 deg "
+                                     "(limits.max_bending_deg)"), "at d = 90")),
     "limit-triangle-peak": Case(_with("limits: {max_bending_deg: 55}\n", old="steps:\n",
                                       new="steps:\n  - {kind: triangle, finger: F1, amplitude_deg: "
                                       "50, base_deg: 10, period_s: 2}\n"),
-                                says=("steps[0] (triangle): base_deg + amplitude_deg = 60 exceeds "
-                                      "the limit of 55 deg (limits.max_bending_deg)",), run=True),
+                                says=(("steps[0] (triangle): base_deg + amplitude_deg = 60 exceeds "
+                                      "the limit of 55 deg (limits.max_bending_deg)"),), run=True),
     "limit-triangle-peak-swept": Case(
         _grid("k: [10, 60], lim: [10, 50]", "limits: {max_bending_deg: 100}\n").replace(
             "steps:\n", "steps:\n  - {kind: triangle, finger: F1, amplitude_deg: '${k}', "
@@ -221,23 +221,23 @@ CASES: dict[str, Case] = {
     "limit-travel-summed": Case(_with("limits: {max_arm_travel_mm: 30}\n",
                                       old="distance_mm: 5}", new="distance_mm: 20}\n  - {kind: "
                                       "pull, speed_mm_s: 20, distance_mm: 20}"),
-                                says=("steps[3] (pull): after this pull the arm is 40 mm from "
+                                says=(("steps[3] (pull): after this pull the arm is 40 mm from "
                                       "where the trial started, beyond the limit of 30 mm "
-                                      "(limits.max_arm_travel_mm)",), run=True),
+                                      "(limits.max_arm_travel_mm)"),), run=True),
     "limit-travel-summed-late": Case(
         _grid("d: [1, 40], k: {start: 1, stop: 40, step: 1}", "limits: {max_arm_travel_mm: 50}\n"
               ).replace("distance_mm: 5}", "distance_mm: '${d}'}\n  - {kind: pull, axis: +X, "
                         "speed_mm_s: 20, distance_mm: '${k}'}"),
-        says=("after this pull the arm is 50.6063 mm from where the trial started, beyond the "
-              "limit of 50 mm", "at d = 40, k = 31")),
+        says=(("after this pull the arm is 50.6063 mm from where the trial started, beyond the "
+              "limit of 50 mm"), "at d = 40, k = 31")),
     "limit-trial-time": Case(_with("limits: {max_trial_s: 10}\n", old="duration_s: 1}",
                                    new="duration_s: 9}"),
-                             says=("steps[2] (pull): the steps up to its end take at least 10.5 "
-                                   "s, beyond the limit of 10 s (limits.max_trial_s)",)),
+                             says=(("steps[2] (pull): the steps up to its end take at least 10.5 "
+                                   "s, beyond the limit of 10 s (limits.max_trial_s)"),)),
     "limit-trial-time-late": Case(_grid("d: [1, 900], k: {start: 0, stop: 49999, step: 1}").replace(
         "duration_s: 1}", "duration_s: 1000}"),
-        says=("the steps up to its end take at least 1900 s, beyond the limit of 1800 s "
-              "(limits.max_trial_s)", "at d = 900")),
+        says=(("the steps up to its end take at least 1900 s, beyond the limit of 1800 s "
+              "(limits.max_trial_s)"), "at d = 900")),
     # ---- a bad value only at late points
     "duration-negative-late": Case(_grid("d: [1, -5], k: {start: 0, stop: 1999, step: 1}"),
                                    says=("steps[0] (wait): duration_s = -5 must be above 0 s",
