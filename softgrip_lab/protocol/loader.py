@@ -196,20 +196,31 @@ def _draft(doc: SourceDoc, values: Mapping[str, Any]) -> ProtocolBase:
     model_cls = protocol_model()
     fields: dict[str, Any] = {}
     for key in model_cls.model_fields:
-        if key in doc.data and not _has_bools(doc, model_cls, key, values):
-            found = list(variants(doc.data, model_cls, (key,), values, {}))
-            if found:
-                fields[key] = found[0][1]
+        if key in doc.data:
+            value = _draft_section(doc, model_cls, key, values)
+            if value is not None:
+                fields[key] = value
     if not isinstance(fields.get("steps"), list):
         fields["steps"] = []
     return model_cls.model_construct(**fields)
 
 
-def _has_bools(doc: SourceDoc, model_cls: type, key: str, values: Mapping[str, Any]) -> bool:
-    """Whether section ``key`` has a boolean where a number belongs (pydantic would read it as
-    1 or 0, so the draft leaves the section at its default: ``K_t: true`` is no gain of 1)."""
+def _draft_section(doc: SourceDoc, model_cls: type, key: str, values: Mapping[str, Any]) -> Any:
+    """Section ``key`` validated on its own, without its booleans given as numbers (pydantic
+    would read them as 1 or 0: ``K_t: true`` is no gain of 1); None when it does not validate."""
+    adapter, tp = part_type(model_cls, (key,))
     data = _substitute(doc.data[key], values, (key,), [])
-    return next(bools_in(part_type(model_cls, (key,))[1], data), None) is not None
+    for loc in sorted(bools_in(tp, data), reverse=True):  # list items from the end
+        if not loc:
+            return None
+        holder = data
+        for elem in loc[:-1]:
+            holder = holder[elem]
+        del holder[loc[-1]]
+    try:
+        return adapter.validate_python(data)
+    except ValidationError:
+        return None
 
 
 def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[LoadedProtocol, list[Problem]]:

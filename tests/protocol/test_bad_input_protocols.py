@@ -119,6 +119,11 @@ CASES: dict[str, Case] = {
                          says=("fingers.F1: e_tr_deg = true", NOT_NUMBER)),
     "bool-controller": Case(_with("controller: {K_t: true}\n"),
                             says=("controller: K_t = true", NOT_NUMBER), never=("K_t = 1",)),
+    "bool-limits-beside-loosened": Case(_with("limits: {max_force_N: true, max_arm_speed_mm_s: "
+                                              "500}\n"),
+                                        says=("limits: max_force_N = true", NOT_NUMBER,
+                                              "limits.max_arm_speed_mm_s = 500 mm/s loosens the "
+                                              "rig's limit of 100 mm/s")),
     "bool-object": Case(_with(old="radius_mm: 20", new="radius_mm: true"),
                         says=("object: radius_mm = true", NOT_NUMBER), run=True),
     "bool-measure-q": Case(_with("measures:\n  m: {signal: Fy_N, reduce: percentile, q: true}\n"),
