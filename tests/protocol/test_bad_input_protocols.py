@@ -356,3 +356,13 @@ def test_the_base_protocol_is_valid(tmp_path: Path) -> None:
 
 def test_the_battery_is_big_enough() -> None:
     assert len(CASES) >= 80
+
+
+@pytest.mark.xfail(strict=True, reason="rig files are not walked for booleans yet "
+                   "(engine/rigfile.py belongs to the user-file reader work of issue 13 §5)")
+@pytest.mark.parametrize("rig", ["limits: {max_force_N: true}\n", "Ts_s: true\n"])
+def test_a_boolean_in_a_rig_file_is_not_a_number(rig: str, tmp_path: Path) -> None:
+    (tmp_path / "rig.yaml").write_text(rig)
+    result = CliRunner().invoke(cli, ["validate", str(_files(tmp_path, BASE)), "--rig",
+                                      str(tmp_path / "rig.yaml")])
+    assert result.exit_code == 2 and NOT_NUMBER in _clean(result)
