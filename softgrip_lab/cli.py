@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
 import sys
 from pathlib import Path
 from typing import Any, NoReturn
@@ -12,6 +10,8 @@ from typing import Any, NoReturn
 import click
 
 from softgrip_lab import __version__
+from softgrip_lab.cli_guard import GuardedGroup
+from softgrip_lab.engine import interrupts
 from softgrip_lab.errors import (
     ConfigError,
     RunInterrupted,
@@ -21,6 +21,8 @@ from softgrip_lab.errors import (
 )
 
 EXIT_FAILED, EXIT_INVALID, EXIT_VENT, EXIT_INTERRUPTED = 1, 2, 3, 130
+SEED = click.IntRange(0, 2**64 - 1)
+"""A run seed: what numpy's SeedSequence takes, refused by click before anything is made."""
 
 
 def _fail(message: str, code: int) -> NoReturn:
@@ -28,25 +30,7 @@ def _fail(message: str, code: int) -> NoReturn:
     sys.exit(code)
 
 
-_signals_seen = 0
-
-
-def _raise_interrupt(signum: int, frame: Any) -> None:
-    """First Ctrl-C/SIGTERM: stop the run cleanly (vent, flush, manifest). Second: vent, exit."""
-    global _signals_seen
-    _signals_seen += 1
-    if _signals_seen == 1:
-        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
-        raise RunInterrupted(f"interrupted by the operator ({name})")
-    from softgrip_lab.engine.rig import emergency_vent
-
-    failures = emergency_vent()
-    print("sglab: second interrupt: valves vented, exiting now" if not failures else
-          f"sglab: DANGER: emergency vent failed: {'; '.join(failures)}", file=sys.stderr)
-    os._exit(EXIT_INTERRUPTED)
-
-
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=GuardedGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="sglab")
 def cli() -> None:
     """Run declarative experiment protocols on a two-finger soft gripper (or its twin)."""
@@ -58,7 +42,8 @@ def cli() -> None:
               help="Rig file (default: rigs/sim.yaml beside the protocol, else the built-in twin).")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Run directory (default: reports/<protocol name>/<UTC timestamp>/).")
-@click.option("--seed", type=int, default=None, help="Run seed; trial seeds derive from it [default: 0].")
+@click.option("--seed", type=SEED, default=None,
+              help="Run seed; trial seeds derive from it [default: 0].")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
               help="Override a parameter's default; a swept parameter is pinned to the value.")
 @click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True,
@@ -69,6 +54,9 @@ def cli() -> None:
               help="Dask scheduler address (default: a LocalCluster of --workers processes).")
 @click.option("--resume", "resume", type=click.Path(file_okay=False, path_type=Path), default=None,
               metavar="RUN_DIR", help="Continue an unfinished run from its first unfinished trial.")
+@click.option("--retry-failed", is_flag=True,
+              help="With --resume: also redo the trials lost to the infrastructure (a worker "
+                   "that died, a full disk); --resume lists them.")
 @click.option("--fault", "faults", multiple=True, metavar="SPEC",
               help="Inject a fault (simulated or emulated devices), e.g. loadcell:status_fault@2.5 "
                    "or valves:disconnect@1.0,trials=3; docs/reliability.md.")
@@ -79,8 +67,8 @@ def cli() -> None:
                    "(the vision pipeline then measures the bending in the loop).")
 def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | None,
         sets: tuple[str, ...], workers: int, executor: str, scheduler: str | None,
-        resume: Path | None, faults: tuple[str, ...], quiet: bool, no_report: bool,
-        record_video: bool) -> None:
+        resume: Path | None, retry_failed: bool, faults: tuple[str, ...], quiet: bool,
+        no_report: bool, record_video: bool) -> None:
     """Run PROTOCOL (or --resume RUN_DIR); prints the run directory as the last line.
 
     Exit 1 if any trial failed, 2 for invalid input, 3 if venting failed, 130 if interrupted.
@@ -88,9 +76,8 @@ def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | N
     from softgrip_lab.cli_run import RunRequest, run_command
 
     request = RunRequest(protocol, rig, out, seed, sets, workers, executor, scheduler, resume,
-                         record_video, faults)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    signal.signal(signal.SIGINT, _raise_interrupt)
+                         record_video, faults, retry_failed)
+    interrupts.install()  # main() did it first; again for in-process callers (CliRunner)
     try:
         run_dir, status = run_command(request, quiet, not no_report)
     except ValidationFailed as exc:
@@ -115,7 +102,7 @@ def run(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | N
 @click.argument("protocol", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--rig", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Rig file whose timing, gains and thresholds the rehearsal uses.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the rehearsal.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the rehearsal.")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="Override a parameter.")
 @click.option("--draws", type=click.IntRange(1, 1000), default=1, show_default=True,
               help="vary: draws rehearsed per sweep point, spread over the samples.")
@@ -158,11 +145,13 @@ def validate(protocols: tuple[Path, ...], rig: Path | None) -> None:
     from softgrip_lab.engine.rigfile import load_rig
     from softgrip_lab.protocol.loader import load_protocol
 
-    bad = 0
-    if rig is not None:
-        bad += _report_problems(str(rig), lambda: load_rig(rig))
+    bad_rig = rig is not None and _report_problems(str(rig), lambda: load_rig(rig))
+    bad = int(bad_rig)
 
     def check(path: Path) -> None:
+        if bad_rig:  # its problems are said once, above, not again for every protocol
+            load_protocol(path)
+            return
         try:
             rig_file, rig_path = load_rig(rig, path)
         except SglabError:
@@ -279,12 +268,18 @@ def design(rig: Path | None, out: Path | None) -> None:
     from softgrip_lab.engine.design_gate import design_checks
 
     rig_file = _rig_or_exit(rig)
+    folder = out or design_folder(rig)
+    if folder.exists() and not folder.is_dir():  # before any line is printed or file written
+        _fail(f"--out {folder}: exists and is not a folder; choose another --out", EXIT_INVALID)
     checks = design_checks(rig_file)
     for line in design_lines(rig_file, checks):
         click.echo(line)
-    folder = out or design_folder(rig)
     label = f"{rig_file.name} ({rig})" if rig is not None else None
-    for path in design_figures(rig_file, folder, label):
+    try:
+        written = design_figures(rig_file, folder, label)
+    except OSError as exc:
+        _fail(f"--out {folder}: cannot write the figures: {exc.strerror or exc}", EXIT_FAILED)
+    for path in written:
         click.echo(f"wrote {path}", err=True)
     click.echo(str(folder))
     sys.exit(0 if all(c.ok for c in checks.values()) else EXIT_FAILED)
@@ -377,5 +372,18 @@ def vision_snapshot(rig: Path, out: Path) -> None:
 
 
 def main() -> None:
-    """Console-script entry point."""
-    cli()
+    """Console-script entry point: the interrupt handler first, before any heavy import.
+
+    An interrupt outside a run's own handling (start-up, another command) still vents what is
+    open and exits 130, without a traceback.
+    """
+    interrupts.install()
+    try:
+        interrupts.checkpoint("startup")
+        cli()
+    except RunInterrupted as exc:
+        rig = sys.modules.get("softgrip_lab.engine.rig")
+        failures = rig.close_open_rigs() if rig is not None else []
+        if failures:
+            _fail(f"DANGER: {exc}; then venting failed: {'; '.join(failures)}", EXIT_VENT)
+        _fail(str(exc), EXIT_INTERRUPTED)

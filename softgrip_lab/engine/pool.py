@@ -2,22 +2,26 @@
 
 Each executor takes trial jobs and yields their results as the trials finish. A worker that
 dies (segfault, ``kill -9``, out of memory) costs only its own trial, which comes back failed
-with the reason; a fresh worker takes its place and the others go on.
+with the reason; a fresh worker takes its place and the others go on. A worker never outlives
+the run: it ignores Ctrl-C (the run's process decides), ends its trial the way an interrupt
+does (vented, ``trial_end``) on SIGTERM, which the kernel also sends when the run dies.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
-import signal
+import os
 import sys
 import threading
 from collections.abc import Iterable, Iterator
-from multiprocessing.connection import Connection, wait
+from multiprocessing.connection import wait
 from multiprocessing.process import BaseProcess
 from typing import Any, Protocol
 
 from softgrip_lab.data.writer import trial_dir
+from softgrip_lab.devices.registry import drivers
 from softgrip_lab.engine.execute import TrialJob, TrialResult, execute_trial, lost_trial
+from softgrip_lab.engine.worker import PARENT_ENDS, worker_main
 
 #: A worker that dies before it starts a trial (it never made the trial's folder) hands the
 #: trial to a fresh worker, up to this many times.
@@ -42,30 +46,15 @@ class Executor(Protocol):
         ...
 
 
-def _worker_main(conn: Connection) -> None:
-    """A worker process: run the jobs sent over ``conn`` until told to stop (None)."""
-    # Ctrl-C reaches the whole process group: the parent alone decides what to do about it.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    while True:
-        try:
-            job = conn.recv()
-        except EOFError:
-            return
-        if job is None:
-            return
-        try:
-            result = execute_trial(job)
-        except Exception as exc:  # noqa: BLE001 - a bug in one trial must not end the sweep
-            result = lost_trial(job, f"worker error: {type(exc).__name__}: {exc}")
-        conn.send(result)
-
-
 class _Worker:
     """One worker process with its pipe and the job it is running."""
 
     def __init__(self, ctx: Any) -> None:
         self.conn, child = ctx.Pipe()
-        self.process: BaseProcess = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        PARENT_ENDS.add(self.conn)
+        parent = os.getpid() if ctx.get_start_method() == "fork" else None
+        self.process: BaseProcess = ctx.Process(target=worker_main, args=(child, parent),
+                                                daemon=True)
         self.process.start()
         child.close()
         self.job: TrialJob | None = None
@@ -75,7 +64,12 @@ class _Worker:
         self.conn.send(job)
 
     def stop(self, now: bool = False) -> None:
-        """Ask the process to end (or terminate it) and reap it."""
+        """Ask the process to end (SIGTERM: its trial vents and ends first) and reap it."""
+        self.ask_to_stop(now)
+        self.reap()
+
+    def ask_to_stop(self, now: bool = False) -> None:
+        """Tell the process to end after its job (None), or now (SIGTERM)."""
         try:
             if now:
                 self.process.terminate()
@@ -83,6 +77,9 @@ class _Worker:
                 self.conn.send(None)
         except (OSError, ValueError):
             pass
+
+    def reap(self) -> None:
+        """Wait for the process to end (killed after 5 s) and close the pipe."""
         self.process.join(timeout=5)
         if self.process.is_alive():
             self.process.kill()
@@ -98,7 +95,7 @@ def _context() -> Any:
         if threading.active_count() == 1:
             return mp.get_context("fork")
         ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["softgrip_lab.engine.execute"])
+        ctx.set_forkserver_preload(["softgrip_lab.engine.worker", "softgrip_lab.devices.builtin"])
         return ctx
     return mp.get_context("spawn")
 
@@ -140,6 +137,7 @@ class ProcessExecutor:
         if self._started:
             return
         self._started = True
+        drivers()  # loaded once here, not by every worker in its first trial (cv2 takes seconds)
         if self._ctx.get_start_method() == "fork":
             # not from a second thread: the fork would copy locks the main thread holds meanwhile
             self._spawn()
@@ -157,8 +155,10 @@ class ProcessExecutor:
     def close(self) -> None:
         """Stop the workers (those still running a trial at once)."""
         self._wait_started()
+        for w in self._pool:  # all at once: each vents its trial while the others do
+            w.ask_to_stop(now=w.job is not None)
         for w in self._pool:
-            w.stop(now=w.job is not None)
+            w.reap()
         self._pool = []
 
     def run(self, jobs: Iterable[TrialJob]) -> Iterator[TrialResult]:

@@ -4,18 +4,28 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Literal, Self
+from typing import Any, Literal, Self, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
-from softgrip_lab.engine.faults import Fault
-from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
-from softgrip_lab.protocol.messages import problems_from_validation_error
+from softgrip_lab.engine.faults import MAX_FAULTS, Fault
+from softgrip_lab.errors import Problem, ValidationFailed
+from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
 from softgrip_lab.sim.params import SimFingerParams, SimParams
+from softgrip_lab.userfile import read_user_text
 
 FingerName = Literal["F1", "F2"]
+FINGERS: tuple[FingerName, ...] = get_args(FingerName)
 
 
 class _Model(BaseModel):
@@ -37,6 +47,17 @@ class RigDevices(_Model):
     valves: DriverSpec = Field(default_factory=lambda: DriverSpec(driver="sim"))
     loadcell: DriverSpec = Field(default_factory=lambda: DriverSpec(driver="sim"))
     arm: DriverSpec = Field(default_factory=lambda: DriverSpec(driver="stub"))
+
+    @field_validator("bending", "valves", "loadcell", "arm")
+    @classmethod
+    def _known_driver(cls, spec: DriverSpec, info: ValidationInfo) -> DriverSpec:
+        from softgrip_lab.devices.registry import driver_names  # the drivers load lazily
+
+        names = driver_names(str(info.field_name))
+        if spec.driver not in names:
+            hint = did_you_mean(spec.driver, names) or f"; available: {', '.join(names)}"
+            raise ValueError(f"unknown driver '{spec.driver}'{hint}")
+        return spec
 
 
 class RigLimits(_Model):
@@ -93,20 +114,20 @@ class PlantModel(_Model):
     source: str | None = Field(None, description="Where the model comes from (the run directory "
                                "sglab identify fitted it on).")
 
-    @field_validator("a")
-    @classmethod
-    def _monic(cls, a: list[float]) -> list[float]:
-        if a[0] != 1.0:
-            raise ValueError(f"A(z) must be monic: a[0] = 1, got {a[0]:g}")
-        return a
-
     @model_validator(mode="after")
-    def _proper(self) -> Self:
-        if not any(self.b):
-            raise ValueError("B(z) is zero: the duty would not move the finger")
-        if len(self.b) > len(self.a):
-            raise ValueError(f"B(z) of degree {len(self.b) - 1} over A(z) of degree "
-                             f"{len(self.a) - 1} is not proper")
+    def _proper_and_monic(self) -> Self:
+        # The design checks and the twin need G(z) proper with a monic A(z): say so here, located.
+        if self.a[0] != 1:
+            raise ValueError(f"a[0] = {self.a[0]:g}: A(z) must be monic (a[0] = 1), e.g. "
+                             f"a: {PAPER_MODEL['a']}")
+        b = list(self.b)
+        while b and b[0] == 0:
+            b.pop(0)
+        if not b:
+            raise ValueError("b is all zeros: the model would have no gain from duty to bending")
+        if len(b) > len(self.a):
+            raise ValueError(f"b has degree {len(b) - 1} above A(z)'s degree {len(self.a) - 1}: "
+                             "the model must be proper (no more zeros than poles)")
         return self
 
 
@@ -160,10 +181,21 @@ class RigFile(_Model):
     limits: RigLimits = Field(default_factory=RigLimits, description="Hard limits.")
     sim: SimParams = Field(default_factory=SimParams, description="Digital-twin parameters.")
     faults: list[Fault] = Field(
-        default_factory=list, max_length=100,
+        default_factory=list, max_length=MAX_FAULTS,
         description="Faults to inject (simulated devices, hardware-in-the-loop emulators), "
         "each at a trial time; docs/reliability.md.",
     )
+
+    @field_validator("model", "fingers")
+    @classmethod
+    def _every_finger(cls, value: dict[str, Any], info: ValidationInfo) -> dict[str, Any]:
+        missing = [f for f in FINGERS if f not in value]
+        if missing:
+            what = "model" if info.field_name == "model" else "settings (e_tr_deg)"
+            raise ValueError(f"no {what} for {', '.join(missing)}: give one for each finger "
+                             f"({', '.join(FINGERS)}), or leave {info.field_name} out for the "
+                             "paper's")
+        return value
 
     @property
     def simulated(self) -> bool:
@@ -196,10 +228,7 @@ def _validated(model: type[_Model], text: str, path: str, root: str) -> Any:
 
 
 def _calibration(path: Path) -> tuple[CalibrationFile, SourceDoc]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read calibration file: {exc.strerror or exc}") from exc
+    text = read_user_text(path, "calibration file")
     return _validated(CalibrationFile, text, str(path), "calibration")  # type: ignore[no-any-return]
 
 
@@ -256,10 +285,7 @@ def load_rig(path: str | Path | None, protocol_path: str | Path | None = None) -
     if path is None:
         return RigFile(), "<built-in sim>"
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read rig file: {exc.strerror or exc}") from exc
+    text = read_user_text(p, "rig file")
     return load_rig_text(text, str(p)), str(p)
 
 

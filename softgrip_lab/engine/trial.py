@@ -18,6 +18,7 @@ import numpy as np
 from softgrip_lab.control.finger import FingerController, FingerOutput
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.devices.interfaces import FINGERS, Arm
+from softgrip_lab.engine.interrupts import deferred_signals
 from softgrip_lab.engine.limits import DropoutCounter, LimitChecker, effective_limits
 from softgrip_lab.engine.operator import Operator, OperatorAnswer
 from softgrip_lab.engine.rig import Reading, Rig
@@ -263,13 +264,14 @@ def run_trial(rig: Rig, protocol: ProtocolBase, writer: Any,
     except Exception as exc:  # an engine or driver bug: the trial fails with it, the sweep goes on
         status, reason = "failed", f"{type(exc).__name__}: {exc}"
     finally:
-        loop.steps.close()
-        cleanup_error = _close(rig)
-        if cleanup_error is not None:  # keep what ended the trial: a vent failure may follow it
-            reason = str(cleanup_error) if reason is None else f"{reason}; then {cleanup_error}"
-            status = "aborted"
-        writer.event("trial_end", loop.ctx.t, status=status, reason=reason,
-                     dropouts=loop.dropouts.total)
+        with deferred_signals():  # an interrupt now waits for the vent and the trial_end event
+            loop.steps.close()
+            cleanup_error = _close(rig)
+            if cleanup_error is not None:  # keep what ended the trial: a vent failure may follow
+                reason = str(cleanup_error) if reason is None else f"{reason}; then {cleanup_error}"
+                status = "aborted"
+            writer.event("trial_end", loop.ctx.t, status=status, reason=reason,
+                         dropouts=loop.dropouts.total)
     if isinstance(cleanup_error, VentFailed):
         raise cleanup_error
     return TrialOutcome(status, reason, loop.ctx.t, loop.timing.stats(rig.config.Ts_s))

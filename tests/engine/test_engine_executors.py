@@ -3,9 +3,11 @@ dies costs its own trial only; hardware rigs refuse parallel trials."""
 
 from __future__ import annotations
 
-import multiprocessing
-import os
+import json
 import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -13,7 +15,15 @@ import pytest
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import RunOptions, run_loaded
 from softgrip_lab.errors import ConfigError
-from softgrip_lab.protocol.loader import TrialPoint, load_protocol_text
+from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.testing.workers import (
+    LONG_AND_SHORT,
+    PATIENT_RIG,
+    KillEveryWorker,
+    descendants,
+    long_trials,
+    running,
+)
 
 SWEEP = """
 name: short_sweep
@@ -62,41 +72,6 @@ def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
         run_files(serial_run)["trials/000/samples.csv"]
 
 
-LONG_AND_SHORT = """
-name: long_and_short
-parameters: {hold_s: 1}
-sweep:
-  grid: {hold_s: [1, 300, 1, 1]}
-steps:
-  - {kind: wait, id: hold, duration_s: "${hold_s}"}
-measures:
-  t_end_s: {signal: t_s, reduce: last}
-"""
-
-
-class KillEveryWorker:
-    """An observer that SIGKILLs every worker process when the first trial has finished: the
-    one that ran it is idle then, the other is in the middle of the long trial 1."""
-
-    def __init__(self) -> None:
-        self.killed: list[int] = []
-        self.finished: list[int] = []
-
-    def trial_started(self, tp: TrialPoint) -> None:
-        """Nothing to do."""
-
-    def step_started(self, tp: TrialPoint, label: str, t_s: float) -> None:
-        """Not reported by worker processes."""
-
-    def trial_finished(self, tp: TrialPoint, outcome, done: int) -> None:
-        """Kill the workers once."""
-        self.finished.append(done)
-        if not self.killed:
-            for child in multiprocessing.active_children():
-                self.killed.append(child.pid)
-                os.kill(child.pid, signal.SIGKILL)
-
-
 def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     observer = KillEveryWorker()
     run = run_loaded(load_protocol_text(LONG_AND_SHORT), RigFile(), "<built-in sim>",
@@ -106,7 +81,7 @@ def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     # the busy worker's trial is lost; the idle one is replaced before it gets trial 2
     assert status == {0: "completed", 1: "failed", 2: "completed", 3: "completed"}
     reason = run.summary["reason"][1]
-    assert reason == "worker process died during the trial (exit code -9)"
+    assert reason == "infrastructure failure: worker process died during the trial (exit code -9)"
     assert run.status == "failed" and run.manifest["reason"] == "1 of 4 trials did not complete"
     assert observer.finished == [1, 2, 3, 4]  # the progress bar counts every trial
     assert (tmp_path / "run" / "trials" / "002" / "samples.csv").is_file()
@@ -195,3 +170,103 @@ def test_run_protocol_takes_workers(run_files, serial_run, tmp_path) -> None:
     run = run_protocol(path, out=tmp_path / "run", seed=7, workers=2)
     assert run.manifest["executor"] == {"kind": "local", "workers": 2}
     assert run_files(tmp_path / "run") == run_files(serial_run)
+
+
+# -- the parent dies or is interrupted: no worker outlives it, no traceback --------------------
+
+PARALLEL_LONG = long_trials([1, 3600, 1, 3600])  # trials 1 and 3 run for 8 h (simulated)
+# a thread running when the workers start: they come from the fork server instead of a fork
+WITH_A_THREAD = ("import sys, threading, time; sys.argv[0] = 'sglab'; "
+                 "threading.Thread(target=time.sleep, args=(1e6,), daemon=True).start(); "
+                 "from softgrip_lab.cli import main; main()")
+
+
+def _long_run(folder: Path) -> list[str]:
+    (folder / "long.yaml").write_text(PARALLEL_LONG)
+    (folder / "patient.yaml").write_text(PATIENT_RIG)
+    return ["run", "long.yaml", "--rig", "patient.yaml", "--out", str(folder / "run"),
+            "--workers", "2", "-q", "--no-report"]
+
+
+def _wait_for(check, what: str, seconds: float = 120) -> None:
+    """Poll ``check()`` until true; a generous bound, for a loaded machine."""
+    deadline = time.monotonic() + seconds
+    while not check():
+        assert time.monotonic() < deadline, f"{what} not within {seconds} s"
+        time.sleep(0.05)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("start", ["fork", "forkserver"])
+def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv, start) -> None:
+    out = tmp_path / "run"
+    argv = sglab_argv if start == "fork" else [sys.executable, "-c", WITH_A_THREAD]
+    proc = subprocess.Popen([*argv, *_long_run(tmp_path)], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+    try:
+        _wait_for(lambda: (out / "trials" / "001" / "samples.csv").is_file(), "trial 1's start")
+        workers = descendants(proc.pid)
+        assert len(workers) >= 2
+        proc.kill()
+        # what `out=$(sglab run ...)` waits for: every holder of its stdout gone
+        assert proc.communicate(timeout=120)[0] == b""
+        _wait_for(lambda: not any(running(p) for p in workers), "the workers' exit")
+    finally:
+        proc.kill()
+        proc.wait()
+    end = [json.loads(line) for line in
+           (out / "trials" / "001" / "events.jsonl").read_text().splitlines()][-1]
+    assert end["event"] == "trial_end" and end["status"] == "aborted"  # the worker vented first
+
+
+def test_ctrl_c_with_workers_ends_every_trial_without_a_traceback(tmp_path) -> None:
+    out = tmp_path / "run"
+    # Ctrl-C as a terminal sends it (to the process group) when trial 2 is handed out: trial 0
+    # has ended, trial 1 is running in the other worker
+    argv = [sys.executable, "-c", "from softgrip_lab.testing.signals import main; main()",
+            "trial", "SIGINT", "3", "--group", "--", *_long_run(tmp_path)]
+    started = time.monotonic()
+    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=300,
+                          stdin=subprocess.DEVNULL, check=False, start_new_session=True,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert time.monotonic() - started < 120  # generous: bench/interrupt_workers.py has the figure
+    assert proc.returncode == 130, proc.stderr
+    assert "Traceback" not in proc.stderr and "Process ForkProcess" not in proc.stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "aborted" and manifest["signal"] == "SIGINT"
+    for trial in (out / "trials").iterdir():
+        end = json.loads((trial / "events.jsonl").read_text().splitlines()[-1])
+        assert end["event"] == "trial_end", trial
+    end = json.loads((out / "trials" / "001" / "events.jsonl").read_text().splitlines()[-1])
+    assert end["status"] == "aborted" and "interrupted" in end["reason"]
+
+
+class BlockTrialOne:
+    """An observer that puts a file where trial 1's folder goes, as a full or broken disk
+    would refuse it: the worker's OSError is the machine's fault, not the trial's."""
+
+    def trial_started(self, tp) -> None:
+        """Block trial 1's folder before its job is handed out."""
+        if tp.index == 1:
+            (self.run_dir / "trials").mkdir(exist_ok=True)
+            (self.run_dir / "trials" / "001").write_text("in the way")
+
+    def step_started(self, tp, label: str, t_s: float) -> None:
+        """Not reported by workers."""
+
+    def trial_finished(self, tp, outcome, done: int) -> None:
+        """Nothing."""
+
+
+def test_a_worker_s_os_error_is_an_infrastructure_failure_a_bug_is_not(tmp_path) -> None:
+    from softgrip_lab.engine.execute import infrastructure_error, is_infrastructure
+
+    observer = BlockTrialOne()
+    observer.run_dir = tmp_path / "run"
+    run = run_loaded(load_protocol_text(SWEEP), RigFile(), "<built-in sim>", tmp_path / "run",
+                     options=RunOptions(workers=2, observer=observer))
+    reasons = dict(zip(run.summary["trial"], run.summary["reason"].fillna("")))
+    assert reasons[1].startswith("infrastructure failure: worker error: FileExistsError")
+    assert is_infrastructure(reasons[1]) and not any(is_infrastructure(reasons[i]) for i in (0, 2))
+    assert infrastructure_error(OSError(28, "No space left on device"))
+    assert not infrastructure_error(ValueError("a bug in a measure"))
