@@ -18,6 +18,8 @@ from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
 
+pytestmark = pytest.mark.usefixtures("restore_signal_handlers")  # `sglab run` in-process sets them
+
 BASE = """\
 name: p
 parameters: {v: 10, k: 1, d: 1, mu: 1, lim: 60}
