@@ -20,7 +20,7 @@ from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.protocol.checks import semantic_problems
 from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
 from softgrip_lab.protocol.models import ProtocolBase, protocol_model
-from softgrip_lab.protocol.points import UNSUBSTITUTED, point_problems, variants
+from softgrip_lab.protocol.points import UNSUBSTITUTED, part_type, point_problems, variants
 from softgrip_lab.protocol.points import substitute as _substitute
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
 from softgrip_lab.protocol.strict import bool_message, bools_in
@@ -198,12 +198,30 @@ def _draft(doc: SourceDoc, values: Mapping[str, Any]) -> ProtocolBase:
     fields: dict[str, Any] = {}
     for key in model_cls.model_fields:
         if key in doc.data:
-            found = list(variants(doc.data, model_cls, (key,), values, {}))
-            if found:
-                fields[key] = found[0][1]
+            value = _draft_section(doc, model_cls, key, values)
+            if value is not None:
+                fields[key] = value
     if not isinstance(fields.get("steps"), list):
         fields["steps"] = []
     return model_cls.model_construct(**fields)
+
+
+def _draft_section(doc: SourceDoc, model_cls: type, key: str, values: Mapping[str, Any]) -> Any:
+    """Section ``key`` validated on its own, without its booleans given as numbers (pydantic
+    would read them as 1 or 0: ``K_t: true`` is no gain of 1); None when it does not validate."""
+    adapter, tp = part_type(model_cls, (key,))
+    data = _substitute(doc.data[key], values, (key,), [])
+    for loc in sorted(bools_in(tp, data), reverse=True):  # list items from the end
+        if not loc:
+            return None
+        holder = data
+        for elem in loc[:-1]:
+            holder = holder[elem]
+        del holder[loc[-1]]
+    try:
+        return adapter.validate_python(data)
+    except ValidationError:
+        return None
 
 
 def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[LoadedProtocol, list[Problem]]:
