@@ -6,9 +6,16 @@ Not a test: franky-sim runs franky's 1 kHz control loop in real time. It needs a
     PYTHONPATH=.:/tmp/fsim/lib/python3.11/site-packages:$VIRTUAL_ENV/lib/python3.11/site-packages \\
         /tmp/fsim/bin/python bench/franky_sim_check.py
 
-It prints, for a 120 mm pull at 50 mm/s: the integral of the twist franky commanded (what the
-test stand-in models), the displacement the simulated arm reports, and the control steps; then
-the driver's own pull, a stop mid-move, and close.
+It prints, for a 120 mm pull at 50 mm/s: first the old driver's way (one velocity motion of
+distance / speed), the integral of the twist franky commanded and the displacement the simulated
+arm reports; then the driver's own pull (an absolute pose motion), its distance against
+SupervisedArm's tolerance, its cruise speed and off-axis drift; then a stop mid-move, and close.
+
+Measured (franky-control 2.0.0, franky-sim 1.0.4, dynamics_factor 0.1, a loaded 2-core machine):
+
+* velocity motion: commanded 120.00 mm, the simulated arm moved 112.2 mm (short by 7.8 mm, more
+  than SupervisedArm's 1.2 mm: "unexpected stop");
+* the driver's pose motion: RESULTS_PLACEHOLDER
 """
 
 from __future__ import annotations
@@ -48,20 +55,46 @@ def commanded_against_measured(host: str) -> None:
     print(f"measured by the sim: {(_pos(robot) - p0)[1] * 1e3:+.2f} mm")
 
 
+def _robot_time(arm: FrankyArm) -> float:
+    """The arm's own clock (libfranka's RobotState.time), not the wall's: the simulator may run
+    slower than real time on a busy machine."""
+    return float(arm._robot.state.time.to_sec())  # a bench may peek at the arm
+
+
+def _cruise(samples: list[tuple[float, np.ndarray]]) -> tuple[float, float]:
+    """Least-squares speed (mm/s) over the middle 80 % of the pull's distance, and the largest
+    off-axis drift (mm)."""
+    t = np.array([s[0] for s in samples])
+    p = np.array([s[1] for s in samples])
+    y = p[:, 1]
+    mid = (y > y[0] + 0.1 * (y[-1] - y[0])) & (y < y[0] + 0.9 * (y[-1] - y[0]))
+    speed = np.polyfit(t[mid], y[mid], 1)[0]
+    return float(speed), float(np.abs(p[:, [0, 2]] - p[0, [0, 2]]).max())
+
+
 def driver_round_trip(host: str) -> None:
-    """The driver's pull, then a stop mid-move, then close."""
+    """The driver's pull (distance, cruise speed, drift, SupervisedArm's verdict), then a stop
+    mid-move, then close."""
     real_robot = franky.Robot
     franky.Robot = lambda h: real_robot(h, realtime_config=franky.RealtimeConfig.Ignore)
     try:
         arm = FrankyArm(host, dynamics_factor=0.1, stop_force_N=20)
     finally:
         franky.Robot = real_robot
-    arm.start_move("+Y", SPEED_M_S * 1e3, DISTANCE_M * 1e3)
+    distance_mm = DISTANCE_M * 1e3
+    arm.start_move("+Y", SPEED_M_S * 1e3, distance_mm)
     t0 = time.monotonic()
+    samples = [(_robot_time(arm), np.array(arm.position_mm()))]
     while arm.is_moving():
         time.sleep(0.01)
-    print(f"driver pull: {arm.position_mm()[1]:+.2f} mm, {time.monotonic() - t0:.2f} s wall")
-    arm.start_move("-Y", SPEED_M_S * 1e3, DISTANCE_M * 1e3)
+        samples.append((_robot_time(arm), np.array(arm.position_mm())))
+    done = arm.position_mm()[1]
+    speed, drift = _cruise(samples)
+    tolerance = max(0.5, 0.01 * distance_mm)  # SupervisedArm's (engine/rig.py)
+    verdict = "ok" if abs(done - distance_mm) <= tolerance else "unexpected stop"
+    print(f"driver pull: {done:+.2f} mm ({verdict} within {tolerance:g} mm), cruise "
+          f"{speed:.2f} mm/s, off-axis drift {drift:.2f} mm, {time.monotonic() - t0:.2f} s wall")
+    arm.start_move("-Y", SPEED_M_S * 1e3, distance_mm)
     time.sleep(1.0)
     arm.stop()
     print(f"driver stop after 1 s: moving {arm.is_moving()}, at {arm.position_mm()[1]:+.2f} mm")

@@ -2,26 +2,33 @@
 
 NOT RUN ON A REAL ARM: tested against :mod:`softgrip_lab.testing.franky_standin`, a stand-in
 written from franky's documents. The calls below were checked against franky-control 1.0.0,
-1.1.4 and 2.0.0 (bindings, guide and source of TimSchneider42/franky at those tags); velocity
-motions with a duration first appear in 1.0.0, hence the pin ``franky-control>=1.0,<3``.
+1.1.4 and 2.0.0 (bindings, guide and source of TimSchneider42/franky at those tags): the
+absolute ``CartesianMotion`` with its own ``RelativeDynamicsFactor(velocity, acceleration, jerk)``,
+``CartesianStopMotion``, ``translation_velocity_limit`` and the reactions are the same in all
+three, hence the pin ``franky-control>=1.0,<3``.
 
-A pull is one :class:`franky.CartesianVelocityMotion` whose ``duration`` is distance / speed.
-franky holds a velocity motion's twist only for its duration (default 1 s: "After 1000ms, stop
-the robot again", guide "Trajectory Control"); from 1.0.0 to 2.0.0 the hold ends ``duration``
-after the start and the stop ramp mirrors the start ramp, so the arm covers speed x duration
-(franky 2.0.0 on franky-sim commands 120.00 mm for 120 mm at 50 mm/s; the simulated arm tracks
-it to 112.2 mm, which the rig would flag as an unexpected stop: ``bench/franky_sim_check.py``).
-Why this rather than a relative :class:`franky.CartesianMotion` under a velocity limit:
+A pull is one absolute :class:`franky.CartesianMotion` (``ReferenceType.Absolute``) to the pose
+the arm stands at plus the displacement along the axis, in the base frame, orientation kept.
+Its speed is set by the motion's ``relative_dynamics_factor``: velocity factor = speed /
+(``translation_velocity_limit`` x the robot's velocity factor), acceleration and jerk factors 1,
+so franky's Ruckig profile cruises at exactly the pull speed (franky multiplies the waypoint's,
+the motion's and the robot's factors: ``PositionWaypointMotion::setInputLimits``; the limit is
+1.7 m/s on an FR3, 3 on a Panda) and ramps with the robot's dynamics factor. Why this rather
+than the :class:`franky.CartesianVelocityMotion` of distance / speed used before:
 
-* the pull speed is the experiment's variable; a twist commands it in m/s whatever the
-  dynamics factor (which only shapes the ramps), while a pose motion reaches it only as the
-  translation velocity limit times three multiplied dynamics factors;
-* franky documents a relative pose target in the end-effector frame, and our axes are the
-  base frame's.
+* a pose target ends where it was asked to: franky's controller servoes to the target pose, so
+  tracking lag does not eat into the distance. With the velocity motion franky 2.0.0 commanded
+  120.00 mm but franky-sim's arm moved 112.2 mm (x and z drifting ~0.7 mm), which the rig's
+  SupervisedArm flags as an unexpected stop; the pose motion reaches 120.0 mm
+  (``bench/franky_sim_check.py``);
+* the speed is still the commanded constant over all but the ramps (38 ms each at 50 mm/s and
+  the default dynamics factor 0.1), since Ruckig cruises at its velocity limit;
+* the target is absolute in the base frame, our axes' frame (franky applies a relative
+  Cartesian target in the end-effector frame, which turns with the flange);
+* a move too short to reach the speed still ends at its distance (a triangular profile), where
+  a velocity motion shorter than its ramp was cut short.
 
-A move shorter than the start ramp (speed / (dynamics_factor x the translation acceleration
-limit, 13 m/s^2 on an FR3): 38 ms at 50 mm/s and 0.1) is cut short by franky; the rig then
-reports an unexpected stop.
+A pull faster than the arm may go under its dynamics factor is refused before anything moves.
 
 No worker thread follows the move: :meth:`FrankyArm.is_moving` asks franky
 (``join_motion(timeout=0)``), which re-raises the exception a motion ended with, so a reflex or
@@ -30,7 +37,7 @@ and a move that ends short ends ``is_moving`` at once. With ``stop_force_N`` a f
 replaces the motion by a stop motion when the force in the XY plane exceeds it; the reaction's
 callback marks the move (franky runs callbacks later, on another thread, so a move that ended
 short waits up to ``reaction_grace_s`` for it), and ``is_moving`` reports it.
-:meth:`FrankyArm.stop` takes over with a :class:`franky.CartesianVelocityStopMotion`
+:meth:`FrankyArm.stop` takes over with a :class:`franky.CartesianStopMotion`
 (``Robot.stop()`` would abort the motion with a ControlException) and waits for it. Rig file::
 
     arm: {driver: franky, host: 172.16.0.2, dynamics_factor: 0.1, stop_force_N: 20}
@@ -112,25 +119,47 @@ class FrankyArm:
         now = self._translation()
         return tuple(1000.0 * (a - b) for a, b in zip(now, self._origin))  # type: ignore[return-value]
 
+    def _speed_factor(self, speed_mm_s: float) -> Any:
+        """The motion's dynamics factor that makes Ruckig cruise at ``speed_mm_s``."""
+        robot = self._arm()
+        try:
+            limit_m_s = float(robot.translation_velocity_limit.get())
+            robot_factor = float(robot.relative_dynamics_factor.velocity)
+        except Exception as exc:
+            raise DeviceError(f"franka: cannot read the velocity limit: {exc}") from exc
+        top_mm_s = 1000.0 * limit_m_s * robot_factor
+        if speed_mm_s > top_mm_s:
+            raise ConfigError(
+                f"arm: speed_mm_s = {speed_mm_s:g} mm/s exceeds the limit of {top_mm_s:g} mm/s "
+                f"(translation velocity limit {limit_m_s:g} m/s x dynamics_factor "
+                f"{robot_factor:g})")
+        return self._fr.RelativeDynamicsFactor(speed_mm_s / top_mm_s, 1.0, 1.0)
+
     def _motion(self, axis: str, speed_mm_s: float,
                 distance_mm: float) -> tuple[Any, threading.Event]:
         index, sign = AXES[axis]
-        linear = [0.0, 0.0, 0.0]
-        linear[index] = sign * speed_mm_s / 1000.0
-        duration = self._fr.Duration(max(1, round(1000.0 * distance_mm / speed_mm_s)))  # ms
-        motion = self._fr.CartesianVelocityMotion(self._fr.Twist(linear, [0.0, 0.0, 0.0]),
-                                                  duration=duration)
+        factor = self._speed_factor(speed_mm_s)
+        try:
+            pose = self._arm().current_cartesian_state.pose.end_effector_pose
+            goal = [float(c) for c in pose.translation]
+            quaternion = [float(c) for c in pose.quaternion]
+        except Exception as exc:
+            raise DeviceError(f"franka: cannot read the pose: {exc}") from exc
+        goal[index] += sign * distance_mm / 1000.0
+        motion = self._fr.CartesianMotion(self._fr.Affine(goal, quaternion),
+                                          self._fr.ReferenceType.Absolute,
+                                          relative_dynamics_factor=factor)
         reacted = threading.Event()
         if self._stop_force_N is not None:
             force = self._fr.Measure.FORCE_X ** 2 + self._fr.Measure.FORCE_Y ** 2
             reaction = self._fr.Reaction(force > self._stop_force_N ** 2,
-                                         self._fr.CartesianVelocityStopMotion())
+                                         self._fr.CartesianStopMotion())
             reaction.register_callback(lambda *_: reacted.set())
             motion.add_reaction(reaction)
         return motion, reacted
 
     def start_move(self, axis: str, speed_mm_s: float, distance_mm: float) -> None:
-        """Start the move; it ends by itself after distance / speed."""
+        """Start the move; it ends by itself at the distance, cruising at the speed."""
         if axis not in AXES:
             raise ConfigError(f"arm: unknown axis {axis!r}; one of {', '.join(AXES)}")
         if not (speed_mm_s > 0 and distance_mm > 0):
@@ -182,7 +211,7 @@ class FrankyArm:
         try:
             if robot.join_motion(timeout=0.0):
                 return
-            robot.move(self._fr.CartesianVelocityStopMotion(), asynchronous=True)
+            robot.move(self._fr.CartesianStopMotion(), asynchronous=True)
             stopped = robot.join_motion(timeout=self._stop_timeout_s)
         except Exception as exc:
             raise DeviceError(f"franka: stopping the arm: {exc}") from exc

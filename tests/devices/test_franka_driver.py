@@ -1,8 +1,10 @@
 """The franky arm driver against the franky stand-in (softgrip_lab.testing.franky_standin).
 
-The stand-in follows franky's documents: a velocity motion holds its twist only for its duration
-(1 s by default), asynchronous moves are followed with join_motion, which re-raises the error a
-motion ended with, and reactions replace the motion mid-move. Its time is a virtual clock that
+The stand-in follows franky's documents: a pose motion goes to its target along a time-optimal
+profile whose cruise speed is the velocity limit times the dynamics factors (and a velocity
+motion holds its twist only for its duration, 1 s by default), asynchronous moves are followed
+with join_motion, which re-raises the error a motion ended with, and reactions replace the
+motion mid-move. Its time is a virtual clock that
 the tests advance, so nothing here depends on how busy the machine is.
 """
 
@@ -12,7 +14,9 @@ import sys
 import threading
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
+import scipy.integrate
 
 from softgrip_lab.engine.rig import SupervisedArm
 from softgrip_lab.errors import ConfigError, DeviceError
@@ -54,15 +58,55 @@ def test_a_120_mm_pull_at_50_mm_s_completes_and_ends_only_at_the_end(franky) -> 
     arm.start_move("-Y", 50.0, 120.0)
     trace = _run(arm, franky)
     t_end, (x, y, z), moving = trace[-1]
-    assert not moving and y == pytest.approx(-120.0, abs=0.05) and x == z == pytest.approx(0.0)
+    assert not moving and y == pytest.approx(-120.0, abs=1e-9) and x == z == pytest.approx(0.0)
     # Moving on every earlier sample, and still short of the distance until the nominal 2.4 s
     assert all(m for _, _, m in trace[:-1])
     assert all(p[1] > -119.0 for t, p, _ in trace if t < 2.3)
-    # Ends after its stop ramp (0.05 m/s / (0.1 x 13 m/s^2) = 38 ms) and franky's 50 ms at zero
-    assert t_end == pytest.approx(2.4 + 0.038 + 0.05, abs=0.015)
-    # Constant 50 mm/s between the ramps
-    at = {round(t, 2): p[1] for t, p, _ in trace}
-    assert (at[1.0] - at[2.0]) / 1.0 == pytest.approx(50.0, rel=1e-6)
+    # Time-optimal at 50 mm/s: 2.4 s plus one ramp (0.05 m/s / (0.1 x 13 m/s^2) = 38 ms) and
+    # the 10 ms franky holds the target
+    assert t_end == pytest.approx(2.4 + 0.038 + 0.010, abs=0.015)
+
+
+def test_the_pull_is_an_absolute_base_frame_pose_target_at_the_pull_speed(franky) -> None:
+    arm = _arm(dynamics_factor=0.1)
+    robot = franky.standin.robots[-1]
+    start = robot.current_cartesian_state.pose.end_effector_pose
+    arm.start_move("-Y", 50.0, 120.0)
+    motion = robot.moves[-1]
+    assert type(motion).__name__ == "CartesianMotion"
+    assert motion.reference_type is franky.ReferenceType.Absolute
+    expected = np.array(start.translation) + [0.0, -0.120, 0.0]
+    assert np.array(motion.target.translation) == pytest.approx(expected, abs=1e-12)
+    assert motion.target.quaternion == pytest.approx(start.quaternion)
+    # franky multiplies the motion's and the robot's factors (FR3: 1.7 m/s)
+    factor = motion.relative_dynamics_factor * robot.relative_dynamics_factor
+    assert factor.velocity * 1.7 == pytest.approx(0.050)
+    assert (factor.acceleration, factor.jerk) == pytest.approx((0.1, 0.1))
+
+
+def test_the_pull_cruises_at_the_commanded_speed(franky) -> None:
+    arm = _arm(dynamics_factor=0.1)
+    robot = franky.standin.robots[-1]
+    arm.start_move("-Y", 50.0, 120.0)
+    rows = []
+    while arm.is_moving():  # the arm's own velocity, every control step
+        rows.append((franky.standin.clock.now(),
+                     robot.current_cartesian_state.velocity.end_effector_twist.linear[1]))
+        franky.standin.clock.advance(0.001)
+    t, v = np.array(rows).T * [[1.0], [1000.0]]
+    assert scipy.integrate.trapezoid(v, t) == pytest.approx(-120.0, rel=1e-3)
+    cruising = np.abs(v + 50.0) < 1e-6
+    assert cruising.sum() / len(v) > 0.95  # 50 mm/s over all but the ramps
+    assert v.min() == pytest.approx(-50.0)  # never faster
+
+
+def test_a_pull_faster_than_the_arm_may_go_is_refused_before_it_moves(franky) -> None:
+    arm = _arm(dynamics_factor=0.1)
+    with pytest.raises(ConfigError, match=r"arm: speed_mm_s = 200 mm/s exceeds the limit of "
+                                          r"170 mm/s \(translation velocity limit 1.7 m/s x "
+                                          r"dynamics_factor 0.1\)"):
+        arm.start_move("-Y", 200.0, 10.0)
+    assert not franky.standin.robots[-1].moves
 
 
 @pytest.mark.parametrize("axis, vector", [("+X", (1, 0, 0)), ("-X", (-1, 0, 0)), ("+Y", (0, 1, 0)),
@@ -115,7 +159,7 @@ def test_the_pull_step_finishes_on_the_real_duration(franky) -> None:
     arm = _arm()
     with pytest.raises(StopIteration):
         _pull(arm, franky, step)
-    assert arm.position_mm()[1] == pytest.approx(-120.0, abs=0.05)
+    assert arm.position_mm()[1] == pytest.approx(-120.0, abs=1e-9)
     assert franky.standin.clock.now() == pytest.approx(2.5)  # well within the 5.8 s timeout
 
 
@@ -134,7 +178,7 @@ def test_a_force_limit_reaction_mid_move_is_reported(franky) -> None:
                                           r"stop_force_N = 20 N; the arm stopped after 4\d\.\d "
                                           r"of 120 mm"):
         _run(arm, franky)
-    assert type(robot.moves[-1]).__name__ == "CartesianVelocityStopMotion"  # franky's reaction
+    assert type(robot.moves[-1]).__name__ == "CartesianStopMotion"  # franky's reaction
     assert franky.standin.clock.now() < 1.0 and not robot.is_in_control
     y = arm.position_mm()[1]
     franky.standin.clock.advance(1.0)
@@ -182,9 +226,9 @@ def test_stop_mid_move_stops_and_the_next_move_runs(franky) -> None:
     arm.stop()
     assert not arm.is_moving() and not robot.is_in_control
     x = arm.position_mm()[0]
-    # 1 s at 50 mm/s (the start ramp's loss and the stop ramp's gain cancel)
-    assert x == pytest.approx(50.0, abs=0.05)
-    assert type(robot.moves[-1]).__name__ == "CartesianVelocityStopMotion"
+    # 1 s at 50 mm/s less the start ramp's loss; franky's pose stop returns to where it began
+    assert x == pytest.approx(50.0 - 0.5 * 50.0 * 50.0 / 1300.0, abs=1e-6)
+    assert type(robot.moves[-1]).__name__ == "CartesianStopMotion"
     franky.standin.clock.advance(1.0)
     assert arm.position_mm()[0] == x
     arm.start_move("-X", 50.0, 10.0)  # no stored error left behind
@@ -207,12 +251,13 @@ def test_close_stops_and_releases_the_arm(franky) -> None:
     arm.close()  # twice is fine
 
 
-def test_a_move_shorter_than_the_ramp_ends_short_and_at_once(franky) -> None:
+def test_a_move_shorter_than_the_ramp_still_reaches_its_distance(franky) -> None:
     arm = _arm()
     step = PullStep(kind="pull", axis="-Y", speed_mm_s=100.0, distance_mm=1.0)
-    # 10 ms at 1.3 m/s^2 reach 13 mm/s: 0.5 x 1.3 x 0.01^2 = 0.065 mm up, as much down again
-    with pytest.raises(DeviceError, match="unexpected stop: the move ended after 0.1 of 1 mm"):
+    # Too short to reach 100 mm/s at 1.3 m/s^2 (a triangle peaking at 36 mm/s), yet complete
+    with pytest.raises(StopIteration):
         _pull(arm, franky, step)
+    assert arm.position_mm()[1] == pytest.approx(-1.0, abs=1e-9)
 
 
 def test_bad_axis_and_speed_are_refused(franky) -> None:

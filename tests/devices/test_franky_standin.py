@@ -138,3 +138,53 @@ def test_motion_callbacks_see_every_step_and_the_commanded_twist(fr) -> None:
     robot.move(motion)
     # franky 2.0.0 on franky-sim: -120.00 mm in 2488-2492 steps (bench/franky_sim_check.py)
     assert sum(steps) * 1e3 == pytest.approx(-120.0, abs=0.05) and 2480 <= len(steps) <= 2495
+
+
+@pytest.mark.parametrize("speed, distance, factor", [(0.05, 0.12, 0.1), (0.02, 0.03, 0.05),
+                                                     (0.1, 0.2, 1.0)])
+def test_an_absolute_pose_motion_cruises_at_its_velocity_factor_and_ends_on_target(
+        fr, speed, distance, factor) -> None:
+    robot = _robot(fr, factor)
+    pose = robot.current_cartesian_state.pose.end_effector_pose
+    goal = list(pose.translation)
+    goal[1] -= distance
+    v_max, a_max = robot.translation_velocity_limit.get(), robot.translation_acceleration_limit.get()
+    rows = _sampled(robot, fr, fr.CartesianMotion(
+        fr.Affine(goal, pose.quaternion), fr.ReferenceType.Absolute,
+        relative_dynamics_factor=fr.RelativeDynamicsFactor(speed / (v_max * factor), 1.0, 1.0)))
+    t, v = rows[:, 0], rows[:, 2]
+    integrated = np.sum(np.diff(t) * (v[1:] + v[:-1]) / 2)  # not from the stand-in's positions
+    assert integrated == pytest.approx(-distance, rel=1e-3)
+    assert _y(robot) == pytest.approx(goal[1], abs=1e-12)  # exactly on target
+    # Cruise at the speed: product of factors x the limit; ramps at the robot's factor x 13 m/s^2
+    t_ramp = speed / (factor * a_max)
+    cruise = (t > t[0] + t_ramp + 0.01) & (t < t[-1] - t_ramp - 0.02)
+    assert v[cruise] == pytest.approx(-speed, rel=1e-9) and cruise.sum() > 0.8 * len(t)
+    # Time-optimal: distance / speed + one ramp, then the 10 ms franky holds its last waypoint
+    assert t[-1] - t[0] == pytest.approx(distance / speed + t_ramp + 0.010, abs=2e-3)
+
+
+def test_a_short_pose_motion_still_ends_on_target(fr) -> None:
+    robot = _robot(fr)
+    y0 = _y(robot)
+    robot.move(fr.CartesianMotion(fr.Affine([0.307, y0 - 0.001, 0.487], (1.0, 0.0, 0.0, 0.0)),
+                                  relative_dynamics_factor=fr.RelativeDynamicsFactor(0.6, 1, 1)))
+    assert _y(robot) - y0 == pytest.approx(-0.001, abs=1e-12)
+
+
+def test_a_cartesian_stop_motion_brakes_and_returns_to_where_it_took_over(fr) -> None:
+    robot = _robot(fr)
+    y0 = _y(robot)
+    motion = fr.CartesianMotion(fr.Affine([0.307, y0 - 0.12, 0.487], (1.0, 0.0, 0.0, 0.0)),
+                                relative_dynamics_factor=fr.RelativeDynamicsFactor(0.05 / 0.17,
+                                                                                   1, 1))
+    robot.move(motion, asynchronous=True)
+    fr.standin.clock.advance(1.0)
+    y_stop = _y(robot)
+    with pytest.raises(fr.InvalidMotionTypeException):  # a velocity stop cannot take over
+        robot.move(fr.CartesianVelocityStopMotion(), asynchronous=True)
+    robot.move(fr.CartesianStopMotion(), asynchronous=True)
+    fr.standin.clock.advance(0.02)
+    assert _y(robot) < y_stop  # still braking: it overshoots
+    assert robot.join_motion(timeout=1.0)
+    assert _y(robot) == pytest.approx(y_stop, abs=1e-12)

@@ -8,10 +8,15 @@ What it models, on a virtual clock that only moves when a test advances it or a 
 * ``CartesianVelocityMotion(target, duration=Duration(1000))`` accelerates to the target twist,
   holds it, and ``duration`` after its start ramps down to zero ("After 1000ms, stop the robot
   again"), then holds zero for 50 ms and ends. Without a duration it stops after 1 s.
-* ``CartesianVelocityStopMotion`` ramps down and ends; ``CartesianMotion`` goes to a pose,
-  relative targets in the end-effector frame, under velocity and acceleration limits times the
-  product of the robot's and the motion's ``relative_dynamics_factor``. The limits are an FR3's
-  (1.7 m/s, 13 m/s^2). Motion callbacks get the commanded twist as ``signal.O_dP_EE``.
+* ``CartesianVelocityStopMotion`` ramps down and ends. ``CartesianMotion`` goes to a pose
+  (absolute, or relative in the end-effector frame) along a time-optimal, rest-to-rest line
+  (Ruckig's profile without the jerk rounding) under the velocity and acceleration limits times
+  the product of the robot's and the motion's ``relative_dynamics_factor``, so its velocity
+  factor sets the cruise speed; it reaches the target exactly and holds it 10 ms.
+  ``CartesianStopMotion`` brakes and returns to the pose where it took over (franky's zero
+  relative waypoint), held 50 ms. The limits are an FR3's (1.7 m/s, 13 m/s^2). Motion callbacks
+  get the control signal: the commanded twist as ``signal.O_dP_EE`` for a velocity motion, the
+  commanded pose as ``signal.O_T_EE`` (an ``Affine``) for a pose motion.
 * ``Robot.move(motion, asynchronous=True)`` returns at once; a new motion of the same control
   type takes over a running one, another type raises ``InvalidMotionTypeException``; a motion
   object runs once (``MotionReuseException``).
@@ -34,6 +39,7 @@ from softgrip_lab.testing.franky_standin import _values
 from softgrip_lab.testing.franky_standin._conditions import Condition, Measure
 from softgrip_lab.testing.franky_standin._motions import (
     CartesianMotion,
+    CartesianStopMotion,
     CartesianVelocityMotion,
     CartesianVelocityStopMotion,
     Reaction,
@@ -44,7 +50,8 @@ __all__ = ["Fault", "Standin", "VirtualClock", "make_franky"]
 
 _EXPORTS = {
     "Condition": Condition, "Measure": Measure, "Reaction": Reaction, "Errors": Errors,
-    "CartesianMotion": CartesianMotion, "CartesianVelocityMotion": CartesianVelocityMotion,
+    "CartesianMotion": CartesianMotion, "CartesianStopMotion": CartesianStopMotion,
+    "CartesianVelocityMotion": CartesianVelocityMotion,
     "CartesianVelocityStopMotion": CartesianVelocityStopMotion,
     **{name: getattr(_values, name) for name in (
         "Exception", "ControlException", "CommandException", "NetworkException",

@@ -161,36 +161,65 @@ class CartesianVelocityStopMotion(Motion):
         return prof
 
 
+def line_to(prof: Profile, goal: Vec3, limits: Limits) -> None:
+    """Append a rest-to-rest straight line to ``goal``: franky's Ruckig trajectory, time-optimal
+    under the velocity and acceleration limits (a trapezoid of speed, or a triangle when the line
+    is too short to reach the velocity limit), then the 10 ms franky holds a last waypoint.
+    Ruckig limits each axis and synchronises them; for a line along one axis that is the same."""
+    p0 = prof.state(prof.t_end)[0]
+    d = tuple(g - p for g, p in zip(goal, p0))
+    length = math.sqrt(sum(c * c for c in d))
+    if length > 0.0:
+        peak = min(limits.velocity, math.sqrt(length * limits.acceleration))
+        cruise = (length - peak * peak / limits.acceleration) / peak
+        prof.ramp_to(tuple(c / length * peak for c in d), limits.acceleration)  # type: ignore[arg-type]
+        prof.hold(cruise)
+        prof.ramp_to(ZERO, limits.acceleration)
+    prof.hold(0.010)
+
+
 class CartesianMotion(Motion):
     """Move to a pose along a straight line, time-optimal under the velocity and acceleration
-    limits. A relative target is applied in the end-effector frame (``pose * target``), so its
-    direction turns with the flange; orientation targets are not modelled (kept as they are)."""
+    limits times the product of the robot's and the motion's dynamics factors, so the velocity
+    factor sets the cruise speed (``PositionWaypointMotion::setInputLimits``). A relative target
+    is applied in the end-effector frame (``pose * target``), so its direction turns with the
+    flange; orientation targets are not modelled (kept as they are)."""
 
     control = "cartesian_pose"
 
     def __init__(self, target: Affine, reference_type: ReferenceType = ReferenceType.Absolute,
                  relative_dynamics_factor: Any = 1.0, return_when_finished: bool = True) -> None:
+        if not isinstance(target, Affine):
+            raise TypeError(f"CartesianMotion(): target must be a franky.Affine (or a "
+                            f"CartesianState), not {type(target).__name__}")
         super().__init__(relative_dynamics_factor)
         self.target, self.reference_type = target, reference_type
 
     def plan(self, t0: float, p0: Vec3, v0: Vec3, limits: Limits) -> Profile:
-        """A trapezoid (or triangle) of speed along the line to the target, from rest."""
+        """The line to the target, from rest."""
         if any(v0):
             raise NotImplementedError("franky stand-in: pose motions start from rest only")
         goal = self.target
         if self.reference_type is ReferenceType.Relative:
             goal = limits.pose * self.target
-        d = tuple(g - p for g, p in zip(goal.translation, p0))
-        length = math.sqrt(sum(c * c for c in d))
         prof = Profile(t0, p0, v0)
-        if length == 0.0:
-            return prof
-        peak = min(limits.velocity, math.sqrt(length * limits.acceleration))
-        cruise = (length - peak * peak / limits.acceleration) / peak
-        cruise_v = tuple(c / length * peak for c in d)
-        prof.ramp_to(cruise_v, limits.acceleration)  # type: ignore[arg-type]
-        prof.hold(cruise)
+        line_to(prof, goal.translation, limits)
+        return prof
+
+
+class CartesianStopMotion(Motion):
+    """franky's ``StopMotion<CartesianPose>``: a waypoint motion to the zero relative pose, held
+    50 ms. franky takes the pose commanded when the stop starts as the target, so a moving arm
+    brakes, overshoots by the braking distance, and comes back to that pose."""
+
+    control = "cartesian_pose"
+
+    def plan(self, t0: float, p0: Vec3, v0: Vec3, limits: Limits) -> Profile:
+        """Brake at the acceleration limit, return along the line to ``p0``, hold 50 ms."""
+        prof = Profile(t0, p0, v0)
         prof.ramp_to(ZERO, limits.acceleration)
+        line_to(prof, p0, limits)
+        prof.hold(0.050)
         return prof
 
 

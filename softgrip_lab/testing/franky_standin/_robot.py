@@ -252,8 +252,9 @@ class Robot:
         p, self._vel = profile.state(t)
         self._pose = Affine(p, self._pose.quaternion)
         state, rel, abs_ = self._state(), t - self._rel0, t - self._abs0
-        # The control signal of a velocity motion: franky.CartesianVelocities (O_dP_EE)
-        signal = SimpleNamespace(O_dP_EE=[*self._vel, 0.0, 0.0, 0.0])
+        # The control signal: franky.CartesianVelocities (O_dP_EE) or CartesianPose (O_T_EE)
+        signal = (SimpleNamespace(O_T_EE=self._pose) if motion.control == "cartesian_pose"
+                  else SimpleNamespace(O_dP_EE=[*self._vel, 0.0, 0.0, 0.0]))
         for cb in motion.callbacks:
             self._queued.append((cb, (state, Duration(1), _ms(rel), _ms(abs_), signal)))
         if self._react(motion, state, rel, abs_):
