@@ -15,7 +15,12 @@ Measured (franky-control 2.0.0, franky-sim 1.0.4, dynamics_factor 0.1, a loaded 
 
 * velocity motion: commanded 120.00 mm, the simulated arm moved 112.2 mm (short by 7.8 mm, more
   than SupervisedArm's 1.2 mm: "unexpected stop");
-* the driver's pose motion: RESULTS_PLACEHOLDER
+* the driver's pose motion (an absolute ``CartesianMotion``), 4 runs at load averages 2.2-2.9:
+  **119.997-120.00 mm** (within SupervisedArm's max(0.5 mm, 1 %) = 1.2 mm), cruise
+  **50.01-50.02 mm/s** (least squares over the middle 80 % of the distance, on the arm's clock),
+  off-axis drift 0.04 mm (was ~0.7 mm), 2.8-3.9 s wall for 2.45 s of robot time; the stop
+  mid-move ends with the arm standing (``moving False``), and franky accepts the
+  ``CartesianStopMotion`` reaction and stop.
 """
 
 from __future__ import annotations
@@ -92,7 +97,7 @@ def driver_round_trip(host: str) -> None:
     speed, drift = _cruise(samples)
     tolerance = max(0.5, 0.01 * distance_mm)  # SupervisedArm's (engine/rig.py)
     verdict = "ok" if abs(done - distance_mm) <= tolerance else "unexpected stop"
-    print(f"driver pull: {done:+.2f} mm ({verdict} within {tolerance:g} mm), cruise "
+    print(f"driver pull: {done:+.3f} mm ({verdict} within {tolerance:g} mm), cruise "
           f"{speed:.2f} mm/s, off-axis drift {drift:.2f} mm, {time.monotonic() - t0:.2f} s wall")
     arm.start_move("-Y", SPEED_M_S * 1e3, distance_mm)
     time.sleep(1.0)

@@ -19,14 +19,17 @@ than the :class:`franky.CartesianVelocityMotion` of distance / speed used before
 * a pose target ends where it was asked to: franky's controller servoes to the target pose, so
   tracking lag does not eat into the distance. With the velocity motion franky 2.0.0 commanded
   120.00 mm but franky-sim's arm moved 112.2 mm (x and z drifting ~0.7 mm), which the rig's
-  SupervisedArm flags as an unexpected stop; the pose motion reaches 120.0 mm
-  (``bench/franky_sim_check.py``);
+  SupervisedArm flags as an unexpected stop; this driver's pose motion reaches 119.997-120.00 mm
+  cruising at 50.01-50.02 mm/s, x and z within 0.04 mm (``bench/franky_sim_check.py``);
 * the speed is still the commanded constant over all but the ramps (38 ms each at 50 mm/s and
   the default dynamics factor 0.1), since Ruckig cruises at its velocity limit;
 * the target is absolute in the base frame, our axes' frame (franky applies a relative
   Cartesian target in the end-effector frame, which turns with the flange);
 * a move too short to reach the speed still ends at its distance (a triangular profile), where
-  a velocity motion shorter than its ramp was cut short.
+  a velocity motion shorter than its ramp was cut short;
+* keeping the velocity motion and closing the loop with a correction for the remainder would
+  need a pose motion after a velocity one: franky refuses a control-type change while a motion
+  runs, so the arm would stop, then creep the last ~8 mm with two more ramps, off the pull speed.
 
 A pull faster than the arm may go under its dynamics factor is refused before anything moves.
 
@@ -38,7 +41,9 @@ replaces the motion by a stop motion when the force in the XY plane exceeds it; 
 callback marks the move (franky runs callbacks later, on another thread, so a move that ended
 short waits up to ``reaction_grace_s`` for it), and ``is_moving`` reports it.
 :meth:`FrankyArm.stop` takes over with a :class:`franky.CartesianStopMotion`
-(``Robot.stop()`` would abort the motion with a ControlException) and waits for it. Rig file::
+(``Robot.stop()`` would abort the motion with a ControlException) and waits for it; franky's
+pose stop targets the pose commanded when it took over, so the arm brakes past it by the
+braking distance (about 1 mm at 50 mm/s and 0.1) and settles back on it. Rig file::
 
     arm: {driver: franky, host: 172.16.0.2, dynamics_factor: 0.1, stop_force_N: 20}
 """
