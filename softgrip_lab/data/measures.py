@@ -139,7 +139,11 @@ def evaluate_measures(
     for name, m in measures.items():
         lo = bound_time(m.start, 0.0, events, steps)
         hi = bound_time(m.end, t_end, events, steps)
-        why = window_warning(m, lo, hi, int(((t >= lo - 1e-9) & (t <= hi + 1e-9)).sum()))
+        # a force measure reduces over forces.csv: its windows are judged on that time base
+        on_forces = fast is not None and not isinstance(m, ArxMeasure) \
+            and m.signal in FORCE_SIGNALS
+        table, times = (fast, t_fast) if on_forces else (samples, t)
+        why = window_warning(m, lo, hi, int(_window(times, lo, hi).sum()))
         if why is not None and warn is not None:
             warn(name, why)
         if math.isnan(lo) or math.isnan(hi):
@@ -149,8 +153,6 @@ def evaluate_measures(
             mask = _window(t, lo, hi)
             out[name] = identify_measure(m, samples[mask], d_bias_pct) if len(samples) else math.nan
             continue
-        table, times = (fast, t_fast) if fast is not None and m.signal in FORCE_SIGNALS \
-            else (samples, t)
         if m.signal not in table:
             out[name] = math.nan
             continue

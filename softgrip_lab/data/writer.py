@@ -304,15 +304,20 @@ class TrialWriter:
             return
         self._closed = True
         try:
-            self._samples.close()
-        except OSError as exc:
-            if self._full is None:  # already said: the trial stopped at the first full write
-                raise self._failed(exc, "samples.csv") from exc
+            self._close_one(self._samples.close, "samples.csv")
         finally:
             try:
-                self._forces.close()
+                self._close_one(self._forces.close, "forces.csv")
             finally:
                 self._events.close()
+
+    def _close_one(self, close: Callable[[], None], name: str) -> None:
+        """Close one file; a failed last write is said once (DiskFull when the disk is full)."""
+        try:
+            close()
+        except OSError as exc:
+            if self._full is None:  # already said: the trial stopped at the first full write
+                raise self._failed(exc, name) from exc
 
     @property
     def closed(self) -> bool:

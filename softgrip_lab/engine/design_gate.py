@@ -70,7 +70,10 @@ def _gain_sets(loaded: LoadedProtocol, rig: RigFile
     """Each distinct gain set the sweep gives the controller -> (its swept values, the
     protocol's overrides there); a sweep of a gain is checked at each of its values, once."""
     sets: dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]] = {}
-    for combo, controller in loaded.variants(("controller",)):
+    raw = loaded.doc.data.get("controller")
+    if isinstance(raw, dict) and any(isinstance(v, bool) for v in raw.values()):
+        raw = None  # ``K_t: true`` is reported as no number, not checked as a gain of 1
+    for combo, controller in loaded.variants(("controller",)) if raw is not None else ():
         protocol = loaded.model.model_copy(update={"controller": controller})
         sets.setdefault(gains_for(rig, protocol),
                         (combo, controller.model_dump(exclude_none=True)))

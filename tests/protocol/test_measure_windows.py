@@ -102,7 +102,7 @@ def _warnings(measure: str, tmp_path: Path) -> tuple[list[dict], str]:
     ("{signal: Fy_N, reduce: max, from: {t_s: 1000}}",
      r"the window from 't = 1000 s' \(t = 1000.00 s\) to 'trial end' \(t = \d+\.\d\d s\) is "
      "reversed; the value is empty"),
-    ("{signal: Fy_N, reduce: max, from: {step: hold, offset_s: 0.01}, "
+    ("{signal: F1_y_deg, reduce: max, from: {step: hold, offset_s: 0.01}, "
      "to: {step: hold, offset_s: 0.02}}",
      r"the window from t = \d+\.\d\d s to t = \d+\.\d\d s holds no samples; the value is empty"),
 ])
@@ -113,6 +113,13 @@ def test_a_window_found_empty_at_run_time_is_a_warning_event(measure, why, tmp_p
     assert value == "nan"
     (warning,) = warnings
     assert warning["measure"] == "m" and re.fullmatch(why, warning["reason"]), warning
+
+
+def test_a_force_window_between_two_ticks_reduces_over_the_load_cells_samples(tmp_path) -> None:
+    """10 ms inside one 100 ms tick: no tick, but ten forces.csv rows; a value, no warning."""
+    warnings, value = _warnings("{signal: Fy_N, reduce: max, from: {step: hold, offset_s: 0.01}, "
+                                "to: {step: hold, offset_s: 0.02}}", tmp_path)
+    assert warnings == [] and value != "nan"
 
 
 def test_a_window_with_samples_gives_no_warning(tmp_path) -> None:
