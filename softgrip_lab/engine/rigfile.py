@@ -21,6 +21,7 @@ from softgrip_lab.engine.faults import MAX_FAULTS, Fault
 from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
+from softgrip_lab.protocol.strict import bool_message, bools_in
 from softgrip_lab.sim.params import SimFingerParams, SimParams
 from softgrip_lab.userfile import read_user_text
 
@@ -234,10 +235,18 @@ class CalibrationFile(_Model):
 
 def _validated(model: type[_Model], text: str, path: str, root: str) -> Any:
     doc = load_yaml(text, path)
+    # pydantic's lax mode reads ``true`` as 1: walk the data as the protocol loader does
+    bools = list(bools_in(model, doc.data)) if isinstance(doc.data, dict) else []
+    problems = [doc.problem(loc, bool_message(loc, doc.data, root)) for loc in bools]
     try:
-        return model.model_validate(doc.data), doc
+        validated = model.model_validate(doc.data)
     except ValidationError as exc:
-        raise ValidationFailed(problems_from_validation_error(exc, doc, model, root=root)) from None
+        bad = {doc.locate(loc) for loc in bools}  # ``false`` read as 0 is below a minimum too
+        found = problems_from_validation_error(exc, doc, model, root=root)
+        problems += [p for p in found if (p.line, p.col) not in bad]
+    if problems:
+        raise ValidationFailed(problems)
+    return validated, doc
 
 
 def _calibration(path: Path) -> tuple[CalibrationFile, SourceDoc]:

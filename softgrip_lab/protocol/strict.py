@@ -96,8 +96,8 @@ def bools_in(tp: Any, data: Any, loc: Loc = ()) -> Iterator[Loc]:
             yield from bools_in(value_tp, value, (*loc, key))
 
 
-def where(loc: Loc, data: Mapping[str, Any]) -> str:
-    """``steps[2] (ramp).to_deg``-style rendering of a location in the protocol ``data``."""
+def where(loc: Loc, data: Mapping[str, Any], root: str = "protocol") -> str:
+    """``steps[2] (ramp).to_deg``-style rendering of a location in the ``root`` file's ``data``."""
     parts: list[str] = []
     node: Any = data
     for elem in loc:
@@ -108,15 +108,15 @@ def where(loc: Loc, data: Mapping[str, Any]) -> str:
             node = None
         if isinstance(elem, int) and isinstance(node, Mapping) and isinstance(node.get("kind"), str):
             parts.append(f" ({node['kind']})")
-    return "".join(parts) or "protocol"
+    return "".join(parts) or root
 
 
-def bool_message(loc: Loc, data: Mapping[str, Any]) -> str:
+def bool_message(loc: Loc, data: Mapping[str, Any], root: str = "protocol") -> str:
     """The problem of a boolean at ``loc``: what, where, and what is wanted instead."""
-    head, field = where(loc[:-1], data), loc[-1]
+    head, field = where(loc[:-1], data, root), loc[-1]
     value = "true" if _get(data, loc) else "false"
     return (f"{head}: {field} = {value} is not a number (a boolean is never read as 1 or 0)"
-            if isinstance(field, str) else f"{where(loc, data)}: {value} is not a number")
+            if isinstance(field, str) else f"{where(loc, data, root)}: {value} is not a number")
 
 
 def _get(data: Any, loc: Loc) -> Any:

@@ -360,11 +360,23 @@ def test_the_battery_is_big_enough() -> None:
     assert len(CASES) >= 80
 
 
-@pytest.mark.xfail(strict=True, reason="rig files are not walked for booleans yet "
-                   "(engine/rigfile.py belongs to the user-file reader work of issue 13 §5)")
-@pytest.mark.parametrize("rig", ["limits: {max_force_N: true}\n", "Ts_s: true\n"])
-def test_a_boolean_in_a_rig_file_is_not_a_number(rig: str, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("rig", "where"), [
+    ("limits: {max_force_N: true}\n", ":1:23: limits: max_force_N = true"),
+    ("Ts_s: true\n", ":1:7: rig: Ts_s = true"),
+    ("Ts_s: 0.01\nmodel:\n  F1: {b: [0.5], a: [1.0, false], Ts_s: 0.01, dead_zone_pct: 5}\n", ":3:27: model.F1.a[1]: false"),
+])
+def test_a_boolean_in_a_rig_file_is_not_a_number(rig: str, where: str, tmp_path: Path) -> None:
     (tmp_path / "rig.yaml").write_text(rig)
     result = CliRunner().invoke(cli, ["validate", str(_files(tmp_path, BASE)), "--rig",
                                       str(tmp_path / "rig.yaml")])
-    assert result.exit_code == 2 and NOT_NUMBER in _clean(result)
+    assert result.exit_code == 2 and "is not a number" in _clean(result)
+    assert f"rig.yaml{where}" in _clean(result), _clean(result)
+
+
+def test_a_boolean_in_a_calibration_file_is_not_a_number(tmp_path: Path) -> None:
+    (tmp_path / "cal.yaml").write_text("model:\n  F2: {b: [0.5], a: [1.0, -0.5], Ts_s: true, dead_zone_pct: 5}\n")
+    (tmp_path / "rig.yaml").write_text("calibration: cal.yaml\n")
+    result = CliRunner().invoke(cli, ["validate", str(_files(tmp_path, BASE)), "--rig",
+                                      str(tmp_path / "rig.yaml")])
+    assert result.exit_code == 2, result.output
+    assert "cal.yaml:2:40: model.F2: Ts_s = true " + NOT_NUMBER in _clean(result)
