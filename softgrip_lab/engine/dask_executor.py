@@ -18,6 +18,7 @@ from softgrip_lab.engine.execute import (
     TrialJob,
     TrialResult,
     execute_trial,
+    full_disk,
     infrastructure_error,
     lost_trial,
 )
@@ -125,5 +126,8 @@ class DaskExecutor:
         try:
             return future.result()
         except Exception as exc:  # noqa: BLE001 - KilledWorker, a worker's exception, ...
+            full = full_disk(exc, job)
+            if full is not None:  # no later trial has room either: the run stops
+                raise full from exc
             return lost_trial(job, f"dask task failed: {type(exc).__name__}: {exc}",
                               infra=infrastructure_error(exc))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -18,12 +19,13 @@ from softgrip_lab.data.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
 from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.summary import summary_row
+from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.writer import TrialWriter, trial_dir
 from softgrip_lab.engine.rig import build_rig
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.trial import Operator, TrialOutcome, gains_for, run_trial
 from softgrip_lab.engine.vary import apply_variation, varied_values
-from softgrip_lab.errors import RunInterrupted
+from softgrip_lab.errors import DiskFull, RunInterrupted
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
 
 
@@ -73,6 +75,9 @@ class TrialJob:
     run_seed: int
     point: TrialPoint
     record_video: bool = False
+    #: A test's fault injection (``softgrip_lab.testing``): called with the trial's writer and
+    #: index in the process that runs the trial, before the trial starts.
+    fault: Callable[[TrialWriter, int], None] | None = None
 
 
 @dataclass
@@ -100,6 +105,8 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
     force_measures = any(getattr(m, "signal", None) in FORCE_SIGNALS
                          for m in protocol.measures.values())
     with TrialWriter(folder, SAMPLE_COLUMNS, keep_forces=force_measures) as raw:
+        if job.fault is not None:
+            job.fault(raw, tp.index)
         tw = observe(raw) if observe else raw
         tw.event("trial_start", 0.0, trial=tp.index, repeat=tp.repeat, seed=seed, values=tp.values,
                  **drawn)
@@ -127,9 +134,14 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
 INFRA_PREFIX = "infrastructure failure: "
 
 
+#: The reason a worker gave a trial that found the disk full, before a full disk stopped the
+#: run (it was not marked as the infrastructure's): such a run's lost trials are redone too.
+_LEGACY_DISK_FULL = "worker error: DiskFull: no space left on device"
+
+
 def is_infrastructure(reason: object) -> bool:
     """True for the reason of a trial that failed through no fault of its own."""
-    return isinstance(reason, str) and reason.startswith(INFRA_PREFIX)
+    return isinstance(reason, str) and reason.startswith((INFRA_PREFIX, _LEGACY_DISK_FULL))
 
 
 #: Errors of the machine or the cluster, not of the trial (by name: Dask's are optional).
@@ -140,7 +152,19 @@ _INFRA_ERRORS = frozenset({"KilledWorker", "CommClosedError", "CancelledError",
 def infrastructure_error(exc: BaseException) -> bool:
     """True for an error that says nothing about the trial: a full disk, no memory, a lost
     Dask worker or connection."""
-    return isinstance(exc, (OSError, MemoryError)) or type(exc).__name__ in _INFRA_ERRORS
+    return (isinstance(exc, (OSError, MemoryError, DiskFull))
+            or type(exc).__name__ in _INFRA_ERRORS)
+
+
+def full_disk(exc: BaseException, job: TrialJob) -> DiskFull | None:
+    """``exc`` as a :class:`DiskFull` if it is one (the trial writer's, or any write's ENOSPC),
+    else None: a worker sends it back instead of a result, and the run stops."""
+    if isinstance(exc, DiskFull):
+        return exc
+    if isinstance(exc, OSError):
+        full = disk_full(exc, exc.filename or trial_dir(job.run_dir, job.point.index), job.run_dir)
+        return full if isinstance(full, DiskFull) else None
+    return None
 
 
 def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:

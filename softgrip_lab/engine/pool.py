@@ -2,7 +2,9 @@
 
 Each executor takes trial jobs and yields their results as the trials finish. A worker that
 dies (segfault, ``kill -9``, out of memory) costs only its own trial, which comes back failed
-with the reason; a fresh worker takes its place and the others go on. A worker never outlives
+with the reason; a fresh worker takes its place and the others go on. A full disk is not one
+trial's failure: the worker sends back the :class:`~softgrip_lab.errors.DiskFull`, which ends
+the run as it does in one process. A worker never outlives
 the run: it ignores Ctrl-C (the run's process decides), ends its trial the way an interrupt
 does (vented, ``trial_end``) on SIGTERM, which the kernel also sends when the run dies.
 """
@@ -22,6 +24,7 @@ from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.devices.registry import drivers
 from softgrip_lab.engine.execute import TrialJob, TrialResult, execute_trial, lost_trial
 from softgrip_lab.engine.worker import PARENT_ENDS, worker_main
+from softgrip_lab.errors import DiskFull
 
 #: A worker that dies before it starts a trial (it never made the trial's folder) hands the
 #: trial to a fresh worker, up to this many times.
@@ -219,5 +222,7 @@ class ProcessExecutor:
                 if result is None:
                     continue
             pool[i].job = None
+            if isinstance(result, DiskFull):  # no later trial has room either: the run stops
+                raise result
             yield result  # first: the runner may decide (on_failure: stop) that no more start
             self._feed(pool, i, pending)

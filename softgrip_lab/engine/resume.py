@@ -76,7 +76,7 @@ class ResumePlan:
 
 def lost_line(row: dict[str, Any]) -> str:
     """``trial 3: worker process died during the trial (exit code -9)``."""
-    return f"trial {row['trial']}: {str(row.get('reason', ''))[len(INFRA_PREFIX):]}"
+    return f"trial {row['trial']}: {str(row.get('reason', '')).removeprefix(INFRA_PREFIX)}"
 
 
 def _manifest(run_dir: Path) -> dict[str, Any]:
@@ -255,6 +255,6 @@ def resume_run(plan: ResumePlan, options: RunOptions) -> Run:
         writer.update_manifest(resumed=resumes,
                                executor={"kind": options.executor, "workers": executor.workers})
         return RunExecutor(loaded, rig, writer, int(plan.manifest.get("seed", 0)), executor,
-                           options.observer, plan.done_rows, options.record_video)
+                           options.observer, plan.done_rows, options.record_video, options.fault)
 
     return start_and_drive(executor, open_run, loaded, plan.todo)

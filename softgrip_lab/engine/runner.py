@@ -106,10 +106,11 @@ class RunExecutor:
 
     def __init__(self, loaded: LoadedProtocol, rig: RigFile, writer: RunWriter, seed: int,
                  executor: Executor, observer: RunObserver | None = None,
-                 done_rows: Sequence[Mapping[str, Any]] = (), record_video: bool = False) -> None:
+                 done_rows: Sequence[Mapping[str, Any]] = (), record_video: bool = False,
+                 fault: Any = None) -> None:
         self.loaded, self.rig, self.writer, self.seed = loaded, rig, writer, seed
         self.executor, self.observer = executor, observer
-        self.record_video = record_video
+        self.record_video, self.fault = record_video, fault
         self.summary = SummaryStream(writer.dir / "summary.csv", columns_of(loaded), done_rows)
         self.worst: dict[str, float] = {"max_lateness_ms": 0.0, "p99_lateness_ms": 0.0,
                                         "median_lateness_ms": 0.0, "overruns": 0,
@@ -130,7 +131,8 @@ class RunExecutor:
             checkpoint("trial")
             if self.observer:
                 self.observer.trial_started(tp)
-            yield TrialJob(recipe, self.rig, str(self.writer.dir), self.seed, tp, self.record_video)
+            yield TrialJob(recipe, self.rig, str(self.writer.dir), self.seed, tp, self.record_video,
+                           self.fault)
 
     def _merge_timing(self, timing: Mapping[str, float | int]) -> None:
         """Worst trial's lateness figures; counts summed over trials."""
@@ -184,6 +186,8 @@ class RunOptions:
     operator: Operator | None = None
     observer: RunObserver | None = None
     record_video: bool = False
+    fault: Any = None
+    """A test's fault injection, carried by every trial job (see :class:`TrialJob`)."""
 
 
 def rig_sha256(rig: RigFile) -> str:
@@ -214,7 +218,7 @@ def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | 
     def open_run() -> RunExecutor:
         writer = _create_run(loaded, rig, rig_path, out, root, opts, executor.workers, warnings)
         return RunExecutor(loaded, rig, writer, opts.seed, executor, opts.observer,
-                           record_video=opts.record_video)
+                           record_video=opts.record_video, fault=opts.fault)
 
     return start_and_drive(executor, open_run, loaded, None)
 

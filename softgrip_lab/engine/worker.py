@@ -17,10 +17,16 @@ import weakref
 from multiprocessing.connection import Connection
 from typing import Any
 
-from softgrip_lab.engine.execute import execute_trial, infrastructure_error, lost_trial
+from softgrip_lab.engine.execute import (
+    TrialResult,
+    execute_trial,
+    full_disk,
+    infrastructure_error,
+    lost_trial,
+)
 from softgrip_lab.engine.interrupts import interrupted
 from softgrip_lab.engine.rig import close_open_rigs
-from softgrip_lab.errors import RunInterrupted
+from softgrip_lab.errors import DiskFull, RunInterrupted
 
 #: A worker idle for this long checks that its parent is still alive (where the parent-death
 #: signal is not available; on Linux the kernel tells it at once).
@@ -91,13 +97,16 @@ def _serve(conn: Connection, parent: int) -> None:
             return
         if job is None:
             return
+        result: TrialResult | DiskFull
         try:
             result = execute_trial(job)
         except Exception as exc:  # noqa: BLE001 - a bug in one trial must not end the sweep
             close_open_rigs()  # a trial that raised before its own cleanup: vent it here
-            result = lost_trial(job, f"worker error: {type(exc).__name__}: {exc}",
-                                infra=infrastructure_error(exc))
+            # a full disk fails every later trial too: the run's process stops the run
+            result = full_disk(exc, job) or lost_trial(
+                job, f"worker error: {type(exc).__name__}: {exc}", infra=infrastructure_error(exc))
         try:
             conn.send(result)
         except OSError:  # the parent is gone (a broken pipe): nobody to tell
             return
+

@@ -21,8 +21,9 @@ from softgrip_lab.cli import cli
 from softgrip_lab.engine.resume import plan_resume, resume_run
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import RunOptions, run_loaded
-from softgrip_lab.errors import ConfigError, RunInterrupted
+from softgrip_lab.errors import ConfigError, DiskFull, RunInterrupted
 from softgrip_lab.protocol.loader import TrialPoint, load_protocol
+from softgrip_lab.testing.disk import DiskFillsUp
 from softgrip_lab.testing.workers import LONG_AND_SHORT, KillEveryWorker
 
 SWEEP = """\
@@ -387,6 +388,73 @@ def test_a_full_disk_vents_fails_the_run_and_it_resumes_once_there_is_room(
     resumed = CliRunner().invoke(cli, ["run", "--resume", str(out), "-q", "--no-report"])
     assert resumed.exit_code == 0, resumed.output
     assert run_files(out) == run_files(uninterrupted)
+
+
+def test_a_full_disk_in_a_worker_stops_the_run_and_it_resumes_once_there_is_room(
+        run_files, protocol, tmp_path, uninterrupted, monkeypatch) -> None:
+    """The fault travels with the trial jobs: trial 2's worker process finds the disk full."""
+    from functools import partial
+
+    from softgrip_lab import cli_run
+
+    out, vents = tmp_path / "run", tmp_path / "vents.log"
+    fault = DiskFillsUp(2, vent_log=str(vents))
+    monkeypatch.setattr(cli_run, "RunOptions", partial(RunOptions, fault=fault))
+    result = CliRunner().invoke(cli, ["run", str(protocol), "--out", str(out), "--seed", "3",
+                                      "--workers", "2", "-q", "--no-report"])
+    assert result.exit_code == 1, result.output
+    (line,) = result.stderr.splitlines()
+    assert line.startswith(f"sglab: no space left on device while writing {out}/trials/002/"
+                           "samples.csv") and f"sglab run --resume {out}" in line
+    assert os.getpid() not in {int(pid) for pid in vents.read_text().split()}  # the worker vented
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "no space left on device" in manifest["reason"]
+    assert manifest["trials_done"] < 6 and not (out / ".sglab.reserve").exists()
+    summary = (out / "summary.csv").read_text()
+    assert "worker error" not in summary and "infrastructure" not in summary  # no trial after
+    assert "trial_end" not in (out / "trials" / "002" / "events.jsonl").read_text()
+    monkeypatch.undo()  # space freed
+    resumed = CliRunner().invoke(cli, ["run", "--resume", str(out), "-q", "--no-report",
+                                       "--workers", "2"])
+    assert resumed.exit_code == 0, resumed.output
+    assert run_files(out) == run_files(uninterrupted)
+
+
+def test_retry_failed_redoes_the_trials_a_full_disk_failed_before_it_stopped_runs(
+        run_files, tmp_path, uninterrupted) -> None:
+    """A run recorded before: workers gave each trial after the disk filled up this reason."""
+    import shutil
+
+    out = tmp_path / "run"
+    shutil.copytree(uninterrupted, out)
+    lines = (out / "summary.csv").read_text().splitlines(keepends=True)
+    cut = lines[3].split(",")[:3]  # trial 2
+    lines[3] = ",".join([*cut, "failed", "", '"worker error: DiskFull: no space left on device '
+                         f'while writing {out}/trials/002/samples.csv"\n'])
+    (out / "summary.csv").write_text("".join(lines))
+    manifest = json.loads((out / "manifest.json").read_text())
+    (out / "manifest.json").write_text(json.dumps({**manifest, "status": "failed"}))
+    plan = plan_resume(out, retry_failed=True)
+    assert [tp.index for tp in plan.todo] == [2]
+    assert plan.notes()[1].startswith("  trial 2: worker error: DiskFull: no space left")
+    plan.lock.release()
+    resumed = CliRunner().invoke(cli, ["run", "--resume", str(out), "--retry-failed", "-q",
+                                       "--no-report"])
+    assert resumed.exit_code == 0, resumed.output
+    assert run_files(out) == run_files(uninterrupted)
+
+
+def test_a_write_error_other_than_a_full_disk_is_still_one_trials_failure(
+        protocol, tmp_path) -> None:
+    """Only ENOSPC/EDQUOT stop the run: any other OSError in a worker is that trial's."""
+    from softgrip_lab.engine.execute import TrialJob
+    from softgrip_lab.engine.execute import full_disk
+
+    job = TrialJob(None, RigFile(), str(tmp_path), 0, next(iter(load_protocol(protocol).trials(0))))  # type: ignore[arg-type]
+    assert full_disk(OSError(errno.EIO, "I/O error"), job) is None
+    assert full_disk(ValueError("no"), job) is None
+    full = full_disk(OSError(errno.ENOSPC, "No space left on device", "x.png"), job)
+    assert isinstance(full, DiskFull) and "while writing x.png" in str(full)
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux") or os.geteuid() != 0,
