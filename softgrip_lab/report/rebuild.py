@@ -6,7 +6,8 @@ unfinished run, still going, killed (manifest ``running``) or stopped with trial
 read: the report shows its missing trials, rebuilt from their events, in memory. The table of a
 finished run (manifest completed, failed or aborted, every trial recorded) is recomputed from
 the trials' data, keeping its set of trials, and rewritten only if its text changes (the file,
-and anyone holding it open, keep it otherwise).
+and anyone holding it open, keep it otherwise). The rewrite holds the run's lock, as a run or a
+resume does: while another process holds it, the run is only read, whatever its manifest says.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 from softgrip_lab.data.atomic import write_text_atomic
 from softgrip_lab.data.measures import evaluate_measures, run_d_bias
 from softgrip_lab.data.reader import RunData, load_run
+from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
 from softgrip_lab.data.summary import summary_columns, summary_row
 from softgrip_lab.data.writer import summary_text
 from softgrip_lab.errors import ConfigError
@@ -87,9 +89,35 @@ def _row(run: RunData, loaded: LoadedProtocol, index: int, varied: list[str],
     return row, status, reason
 
 
+def _lock(run_dir: Path) -> tuple[RunLock | None, str | None]:
+    """The run's lock, taken without waiting (None for a run from before the lock, which the
+    manifest alone describes), or None and the line saying which process holds it."""
+    if not (run_dir / LOCK_NAME).exists():  # creating it would hide that from --resume
+        return None, None
+    try:
+        return RunLock.acquire(run_dir), None
+    except ConfigError:
+        who = lock_holder(run_dir)
+        return None, (f"run directory {run_dir} is in use by process {who or '(just ended)'} "
+                      "(a run or resume in progress): summary.csv and manifest.json are left as "
+                      "they are; trials missing from summary.csv are rebuilt in this report only")
+
+
 def rebuild_reports(run_dir: Path) -> list[str]:
     """Recompute the measures of an ended run's recorded trials into summary.csv (see the module
     docstring for when it is left alone); returns notes on what is missing."""
+    lock, busy = _lock(Path(run_dir))
+    if busy is not None:
+        return [busy]
+    try:
+        return _rebuild(run_dir)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _rebuild(run_dir: Path) -> list[str]:
+    """:func:`rebuild_reports` with the run's lock held (or a run from before the lock)."""
     run = load_run(run_dir)
     if not isinstance(run.manifest, dict):
         raise ConfigError(f"{Path(run_dir) / 'manifest.json'}: not a JSON object")
