@@ -9,8 +9,8 @@ and the timing figures travel back.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -18,8 +18,8 @@ import numpy as np
 from softgrip_lab.data.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
 from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
-from softgrip_lab.data.summary import summary_row
 from softgrip_lab.data.runlock import disk_full
+from softgrip_lab.data.summary import summary_row
 from softgrip_lab.data.writer import TrialWriter, trial_dir
 from softgrip_lab.engine.rig import build_rig
 from softgrip_lab.engine.rigfile import RigFile

@@ -429,8 +429,8 @@ def test_retry_failed_redoes_the_trials_a_full_disk_failed_before_it_stopped_run
     shutil.copytree(uninterrupted, out)
     lines = (out / "summary.csv").read_text().splitlines(keepends=True)
     cut = lines[3].split(",")[:3]  # trial 2
-    lines[3] = ",".join([*cut, "failed", "", '"worker error: DiskFull: no space left on device '
-                         f'while writing {out}/trials/002/samples.csv"\n'])
+    reason = f"worker error: DiskFull: no space left on device while writing {out}/trials/002/x"
+    lines[3] = ",".join([*cut, "failed", "", f'"{reason}"\n'])
     (out / "summary.csv").write_text("".join(lines))
     manifest = json.loads((out / "manifest.json").read_text())
     (out / "manifest.json").write_text(json.dumps({**manifest, "status": "failed"}))
@@ -447,8 +447,7 @@ def test_retry_failed_redoes_the_trials_a_full_disk_failed_before_it_stopped_run
 def test_a_write_error_other_than_a_full_disk_is_still_one_trials_failure(
         protocol, tmp_path) -> None:
     """Only ENOSPC/EDQUOT stop the run: any other OSError in a worker is that trial's."""
-    from softgrip_lab.engine.execute import TrialJob
-    from softgrip_lab.engine.execute import full_disk
+    from softgrip_lab.engine.execute import TrialJob, full_disk
 
     job = TrialJob(None, RigFile(), str(tmp_path), 0, next(iter(load_protocol(protocol).trials(0))))  # type: ignore[arg-type]
     assert full_disk(OSError(errno.EIO, "I/O error"), job) is None

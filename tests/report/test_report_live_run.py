@@ -8,6 +8,9 @@ import json
 import multiprocessing as mp
 import os
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from multiprocessing.process import BaseProcess
 from pathlib import Path
 from typing import Any
 
@@ -84,25 +87,33 @@ def _hold(run: str, locked: Any, done: Any) -> None:
     lock.release()
 
 
+@contextmanager
+def _holding(target: Callable[[str, Any, Any], None], run: Path) -> Iterator[BaseProcess]:
+    """``target(run, locked, done)`` in a forked process, inside once it has set ``locked``;
+    ``done`` is set and the process joined on the way out."""
+    locked, done = FORK.Event(), FORK.Event()
+    child = FORK.Process(target=target, args=(str(run), locked, done))
+    child.start()
+    try:
+        assert locked.wait(TIMEOUT_S)
+        yield child
+    finally:
+        done.set()
+        child.join(TIMEOUT_S)
+
+
 @pytest.mark.skipif(FORK is None, reason="needs fork")
 def test_report_while_a_run_holds_the_lock_only_reads_and_names_it(tmp_path: Path) -> None:
     run, written = _finished(tmp_path)
     before = _records(run)
-    locked, done = FORK.Event(), FORK.Event()
-    holder = FORK.Process(target=_hold, args=(str(run), locked, done))
-    holder.start()
-    try:
-        assert locked.wait(TIMEOUT_S)
+    with _holding(_hold, run) as holder:
         result = CliRunner().invoke(cli, ["report", str(run)])
-    finally:
-        done.set()
-        holder.join(TIMEOUT_S)
     assert result.exit_code == 0, result.output
     assert _records(run) == before  # summary.csv and the manifest as they were
     busy = [line for line in result.stderr.splitlines() if "in use" in line]
-    assert busy == [f"report: run directory {run} is in use by process {holder.pid} (a run or "
-                    "resume in progress): summary.csv and manifest.json are left as they are; "
-                    "trials missing from summary.csv are rebuilt in this report only"]
+    assert busy == [(f"report: run directory {run} is in use by process {holder.pid} (a run or "
+                     "resume in progress): summary.csv and manifest.json are left as they are; "
+                     "trials missing from summary.csv are rebuilt in this report only")]
     again = CliRunner().invoke(cli, ["report", str(run)])  # the holder has ended
     assert again.exit_code == 0 and "in use" not in again.output
     assert (run / "summary.csv").read_bytes() == written
@@ -127,16 +138,9 @@ def _report_holding(run: str, locked: Any, done: Any) -> None:
 @pytest.mark.skipif(FORK is None, reason="needs fork")
 def test_a_resume_while_a_report_rewrites_the_summary_is_refused(tmp_path: Path) -> None:
     run, written = _finished(tmp_path)
-    locked, done = FORK.Event(), FORK.Event()
-    report = FORK.Process(target=_report_holding, args=(str(run), locked, done))
-    report.start()
-    try:
-        assert locked.wait(TIMEOUT_S)
+    with _holding(_report_holding, run) as report:
         assert lock_holder(run) == str(report.pid)
         resumed = CliRunner().invoke(cli, ["run", "--resume", str(run), "-q", "--no-report"])
-    finally:
-        done.set()
-        report.join(TIMEOUT_S)
     assert resumed.exit_code == 2, resumed.output
     assert f"run directory {run} is in use by process {report.pid}" in resumed.output
     assert report.exitcode == 0 and (run / "summary.csv").read_bytes() == written
