@@ -98,7 +98,9 @@ def _lock(run_dir: Path) -> tuple[RunLock | None, str | None]:
         return RunLock.acquire(run_dir), None
     except ConfigError:
         who = lock_holder(run_dir)
-        return None, (f"run directory {run_dir} is in use by process {who or '(just ended)'} "
+        if who is None:  # nobody holds it: the folder cannot be written (an archive), only read
+            return None, None
+        return None, (f"run directory {run_dir} is in use by process {who} "
                       "(a run or resume in progress): summary.csv and manifest.json are left as "
                       "they are; trials missing from summary.csv are rebuilt in this report only")
 

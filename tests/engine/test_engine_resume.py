@@ -406,7 +406,8 @@ def test_a_full_disk_in_a_worker_stops_the_run_and_it_resumes_once_there_is_room
     (line,) = result.stderr.splitlines()
     assert line.startswith(f"sglab: no space left on device while writing {out}/trials/002/"
                            "samples.csv") and f"sglab run --resume {out}" in line
-    assert os.getpid() not in {int(pid) for pid in vents.read_text().split()}  # the worker vented
+    vented = {int(pid) for pid in vents.read_text().split()}
+    assert vented and os.getpid() not in vented  # the worker vented trial 2
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "failed" and "no space left on device" in manifest["reason"]
     assert manifest["trials_done"] < 6 and not (out / ".sglab.reserve").exists()

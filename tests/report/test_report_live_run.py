@@ -154,3 +154,21 @@ def test_report_on_a_run_from_before_the_lock_still_rewrites_it(tmp_path: Path) 
     assert result.exit_code == 0, result.output
     assert (run / "summary.csv").read_bytes() == written
     assert not (run / LOCK_NAME).exists()  # --resume still sees a run from before the lock
+
+
+def test_report_on_a_run_it_cannot_lock_for_writing_still_reads_it(tmp_path: Path,
+                                                                   monkeypatch) -> None:
+    """A read-only copy (an archive): the lock file cannot be opened for writing; report reads."""
+    run, written = _finished(tmp_path)
+    (run / "summary.csv").write_bytes(written)
+    real_open = os.open
+
+    def read_only(path: Any, flags: int, *args: Any) -> int:
+        if str(path).endswith(LOCK_NAME) and flags & os.O_RDWR:
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_open(path, flags, *args)
+
+    monkeypatch.setattr(os, "open", read_only)
+    result = CliRunner().invoke(cli, ["report", str(run)])
+    assert result.exit_code == 0, result.output
+    assert "in use" not in result.output and (run / "summary.csv").read_bytes() == written
