@@ -14,8 +14,9 @@ import pytest
 
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import RunOptions, run_loaded
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.errors import ConfigError, DiskFull
 from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.testing.disk import DiskFillsUp
 from softgrip_lab.testing.workers import (
     LONG_AND_SHORT,
     PATIENT_RIG,
@@ -63,6 +64,17 @@ def test_dask_gives_byte_identical_data(run_files, serial_run, tmp_path) -> None
                      options=RunOptions(seed=7, workers=2, executor="dask"))
     assert run.status == "completed"
     assert run_files(tmp_path / "run") == run_files(serial_run)
+
+
+def test_a_full_disk_in_a_dask_task_stops_the_run(run_files, serial_run, tmp_path) -> None:
+    pytest.importorskip("distributed")
+    out = tmp_path / "run"
+    with pytest.raises(DiskFull, match="no space left on device while writing .*/trials/003/"):
+        run_loaded(load_protocol_text(SWEEP), RigFile(), "<built-in sim>", out,
+                   options=RunOptions(seed=7, workers=2, executor="dask", fault=DiskFillsUp(3)))
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and "no space left on device" in manifest["reason"]
+    assert "DiskFull" not in (out / "summary.csv").read_text()  # no trial recorded it
 
 
 def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
