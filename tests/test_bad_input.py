@@ -18,18 +18,9 @@ import pytest
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
+from softgrip_lab.testing.protocols import f1_grasp_sweep
 
-PROTOCOL = """\
-name: bad_input
-parameters: {mu: 0}
-sweep:
-  grid: {mu: [0, 2]}
-object: {radius_mm: 20, x_mm: 0, y_mm: 150}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
-  - {kind: wait, id: hold, duration_s: 0.5}
-"""
+PROTOCOL = f1_grasp_sweep("bad_input", mu=(0, 2), hold_s=0.5, measures=())
 PAPER = "{a: [1, -0.7655, 0.03624], b: [0.04074, 0.3601], dead_zone_pct: 20, Ts_s: 0.1}"
 RIGS = {
     "only_f1.yaml": f"name: r\nmodel:\n  F1: {PAPER}\n",

@@ -1,9 +1,9 @@
 """A machine that loses its worker processes: the executor and resume tests' stand-in.
 
-:data:`LONG_AND_SHORT` is a sweep whose trial 1 is long (17,000 ticks: still running when
-trial 0's result is back, with a margin of hundreds of milliseconds) and the others short; run with two
-workers and :class:`KillEveryWorker` as the observer, trial 1 dies with its worker (a trial
-lost to the infrastructure) while the others complete.
+:data:`LONG_AND_SHORT` is a sweep whose trial 1 is long (17,000 ticks) and the others short; run
+with two workers, :class:`KillEveryWorker` as the observer and :class:`StallsMidTrial` on trial 1
+(so that its worker is certainly mid-trial when trial 0's result is back), trial 1 dies with its
+worker (a trial lost to the infrastructure) while the others complete.
 """
 
 from __future__ import annotations
@@ -11,6 +11,9 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +50,40 @@ class KillEveryWorker:
             for child in multiprocessing.active_children():
                 self.killed.append(child.pid)
                 os.kill(child.pid, signal.SIGKILL)
+
+@dataclass(frozen=True)
+class StallsMidTrial:
+    """Fault injection (a job's ``fault``): trial ``trial`` stops after ``rows`` sample rows and
+    waits, in its worker process, to be killed; so a worker killed by :class:`KillEveryWorker`
+    is in the middle of that trial however busy the machine is. Gives up after ``limit_s``."""
+
+    trial: int
+    rows: int = 20
+    limit_s: float = 120.0
+
+    def __call__(self, writer: Any, index: int) -> None:
+        """Arm the stall on ``writer`` when it writes trial ``trial``."""
+        if index != self.trial:
+            return
+        if multiprocessing.parent_process() is None:  # in the test's own process it would hang
+            raise RuntimeError("StallsMidTrial stalls a worker process: run with --workers 2")
+        writer._write = _stalling(writer._write, self.rows, self.limit_s)
+
+
+def _stalling(write: Callable[[str], int], rows: int, limit_s: float) -> Callable[[str], int]:
+    left = [rows]
+
+    def write_then_stall(text: str) -> int:
+        left[0] -= 1
+        if left[0] < 0:
+            deadline = time.monotonic() + limit_s
+            while time.monotonic() < deadline:
+                time.sleep(0.05)
+            raise RuntimeError(f"StallsMidTrial: nobody killed this worker within {limit_s:g} s")
+        return write(text)
+
+    return write_then_stall
+
 
 #: A rig that lets a trial run 24 h (simulated), for :func:`long_trials`.
 PATIENT_RIG = "name: patient\nlimits: {max_trial_s: 86400}\n"

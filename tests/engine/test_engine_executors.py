@@ -17,29 +17,18 @@ from softgrip_lab.engine.runner import RunOptions, run_loaded
 from softgrip_lab.errors import ConfigError, DiskFull
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.testing.disk import DiskFillsUp
+from softgrip_lab.testing.protocols import f1_grasp_sweep
 from softgrip_lab.testing.workers import (
     LONG_AND_SHORT,
     PATIENT_RIG,
     KillEveryWorker,
+    StallsMidTrial,
     descendants,
     long_trials,
     running,
 )
 
-SWEEP = """
-name: short_sweep
-parameters: {mu: 0}
-sweep:
-  grid: {mu: [0, 2, 4]}
-  repeats: 2
-object: {radius_mm: 20, x_mm: 0, y_mm: 150}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
-  - {kind: wait, id: hold, duration_s: 2}
-measures:
-  grip_N: {signal: F_N, reduce: mean, from: {step: hold}}
-"""
+SWEEP = f1_grasp_sweep("short_sweep", repeats=2, hold_s=2)
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +76,8 @@ def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
 def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     observer = KillEveryWorker()
     run = run_loaded(load_protocol_text(LONG_AND_SHORT), RigFile(), "<built-in sim>",
-                     tmp_path / "run", options=RunOptions(workers=2, observer=observer))
+                     tmp_path / "run", options=RunOptions(workers=2, observer=observer,
+                                                         fault=StallsMidTrial(1)))
     assert len(observer.killed) == 2
     status = dict(zip(run.summary["trial"], run.summary["status"]))
     # the busy worker's trial is lost; the idle one is replaced before it gets trial 2

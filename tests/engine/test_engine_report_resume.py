@@ -21,24 +21,12 @@ from softgrip_lab.engine.resume import plan_resume
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol
+from softgrip_lab.testing.protocols import f1_grasp_sweep
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs SIGKILL and SIGSTOP")
 
 # Long holds (about 0.2 s of wall time per trial on the twin) so that a kill lands mid-trial.
-SWEEP = """\
-name: report_then_resume
-parameters: {mu: 0}
-sweep:
-  grid: {mu: [0, 2, 4]}
-  repeats: 2
-object: {radius_mm: 20, x_mm: 0, y_mm: 150}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
-  - {kind: wait, id: hold, duration_s: 200}
-measures:
-  grip_N: {signal: F_N, reduce: mean, from: {step: hold}}
-"""
+SWEEP = f1_grasp_sweep("report_then_resume", repeats=2, hold_s=200)
 SEED = 3
 
 

@@ -24,22 +24,10 @@ from softgrip_lab.engine.runner import RunOptions, run_loaded
 from softgrip_lab.errors import ConfigError, DiskFull, RunInterrupted
 from softgrip_lab.protocol.loader import TrialPoint, load_protocol
 from softgrip_lab.testing.disk import DiskFillsUp
-from softgrip_lab.testing.workers import LONG_AND_SHORT, KillEveryWorker
+from softgrip_lab.testing.protocols import f1_grasp_sweep
+from softgrip_lab.testing.workers import LONG_AND_SHORT, KillEveryWorker, StallsMidTrial
 
-SWEEP = """\
-name: resumable
-parameters: {mu: 0}
-sweep:
-  grid: {mu: [0, 2, 4]}
-  repeats: 2
-object: {radius_mm: 20, x_mm: 0, y_mm: 150}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
-  - {kind: wait, id: hold, duration_s: 3}
-measures:
-  grip_N: {signal: F_N, reduce: mean, from: {step: hold}}
-"""
+SWEEP = f1_grasp_sweep("resumable", repeats=2, hold_s=3)
 
 
 class InterruptAt:
@@ -191,7 +179,8 @@ def lost_run(tmp_path_factory) -> tuple[Path, Path]:
     loaded = load_protocol(folder / "lost.yaml")
     whole = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "whole", seed=3)
     lost = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "lost",
-                      options=RunOptions(seed=3, workers=2, observer=KillEveryWorker()))
+                      options=RunOptions(seed=3, workers=2, observer=KillEveryWorker(),
+                                         fault=StallsMidTrial(1)))
     assert whole.status == "completed" and lost.status == "failed"
     assert list(lost.summary["status"]) == ["completed", "failed", "completed", "completed"]
     return folder / "lost", folder / "whole"

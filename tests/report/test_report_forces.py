@@ -13,21 +13,11 @@ from softgrip_lab.engine.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.report import figures as F
 from softgrip_lab.report.rebuild import rebuild_reports
+from softgrip_lab.testing.protocols import f1_grasp_sweep
 
-PROTOCOL = """
-name: held
-parameters: {mu: 1}
-sweep:
-  grid: {mu: [1, 3]}
-object: {radius_mm: 20, x_mm: 0, y_mm: 150}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
-  - {kind: wait, id: hold, duration_s: 1}
-measures:
-  peak_N: {signal: F_N, reduce: max, from: {step: hold}}
-  mean_Fy_N: {signal: Fy_N, reduce: mean}
-"""
+PROTOCOL = f1_grasp_sweep("held", mu=(1, 3), hold_s=1, measures=(
+    "peak_N: {signal: F_N, reduce: max, from: {step: hold}}",
+    "mean_Fy_N: {signal: Fy_N, reduce: mean}"))
 
 
 @pytest.fixture(scope="module")

@@ -22,19 +22,9 @@ from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.testing.protocols import f1_grasp_sweep
 
-SWEEP = """\
-name: live
-parameters: {mu: 0}
-sweep: {grid: {mu: [0, 3]}}
-object: {radius_mm: 20, x_mm: 0, y_mm: 150}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
-  - {kind: wait, id: hold, duration_s: 1}
-measures:
-  grip_N: {signal: F_N, reduce: mean, from: {step: hold}}
-"""
+SWEEP = f1_grasp_sweep("live", mu=(0, 3), hold_s=1)
 RECORDS = ("summary.csv", "manifest.json", "protocol.yaml", "trials")
 
 

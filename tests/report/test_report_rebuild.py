@@ -14,20 +14,9 @@ from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.report.rebuild import rebuild_reports
+from softgrip_lab.testing.protocols import f1_grasp_sweep
 
-SWEEP = """\
-name: rebuild
-parameters: {mu: 0}
-sweep:
-  grid: {mu: [0, 3]}
-object: {radius_mm: 20, x_mm: 0, y_mm: 150}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: "${mu}"}
-  - {kind: wait, id: hold, duration_s: 2}
-measures:
-  grip_N: {signal: F_N, reduce: mean, from: {step: hold}}
-"""
+SWEEP = f1_grasp_sweep("rebuild", mu=(0, 3), hold_s=2)
 
 
 @pytest.fixture(scope="module")
