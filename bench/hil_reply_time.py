@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from softgrip_lab.devices.valveboard.driver import ValveBoard
-from softgrip_lab.engine.hil import REPLY_TIMEOUT_MS, HilBench
+from softgrip_lab.testing.hil import REPLY_TIMEOUT_MS, HilBench
 
 
 def main() -> None:

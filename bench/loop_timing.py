@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from softgrip_lab.engine.clock import RealTimeClock
-from softgrip_lab.engine.hil import HilBench
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.testing.hil import HilBench
 
 PROTOCOL = """
 name: loop_timing

@@ -1,7 +1,8 @@
 """Injecting a trial's faults: the devices that can show them, and the injector on the clock.
 
 A fault's target is the device itself when it takes faults (the twin's devices), else the
-emulator a registered resolver finds behind a real driver (:class:`softgrip_lab.engine.hil.HilBench`).
+emulator a registered resolver finds behind a real driver
+(:class:`softgrip_lab.testing.hil.HilBench`).
 The injector is a clock listener: on each tick it ends the faults that are over and starts the
 ones due, and writes each start and end as a ``fault`` event.
 """
@@ -34,7 +35,7 @@ class FaultTarget(Protocol):
 FaultResolver = Callable[[str, Mapping[str, Any]], FaultTarget | None]
 FAULT_RESOLVERS: list[FaultResolver] = []
 """Emulator benches register here: given a role and its rig-file device entry, the fault target
-of the emulator that entry points at, else None (see :class:`softgrip_lab.engine.hil.HilBench`)."""
+of the emulator that entry points at, else None (see :class:`softgrip_lab.testing.hil.HilBench`)."""
 EventLog = Callable[..., None]
 
 

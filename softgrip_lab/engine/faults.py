@@ -2,7 +2,7 @@
 
 A fault is switched on, at a trial time, inside the device that would show it: a simulated
 device of the twin (``softgrip_lab.sim.devices``), or the emulator that a hardware-in-the-loop
-bench put behind a real driver (``softgrip_lab.engine.hil``). The engine never learns that a
+bench put behind a real driver (``softgrip_lab.testing.hil``). The engine never learns that a
 fault was injected; it sees only the symptom the real device gives (a ``DeviceError``, missing
 bending, a stale frame), so an injected fault is handled on the same code path as a real one.
 Injection itself: :mod:`softgrip_lab.engine.fault_injection`.

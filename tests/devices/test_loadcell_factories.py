@@ -14,10 +14,10 @@ import pytest
 
 import softgrip_lab.devices.loadcell  # noqa: F401  (registers the drivers)
 from softgrip_lab.devices.loadcell import factories
-from softgrip_lab.devices.loadcell.emulator_udp import NetFTUdpEmulator
-from softgrip_lab.devices.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
 from softgrip_lab.devices.registry import drivers
 from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
+from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
 

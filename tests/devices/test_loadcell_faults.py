@@ -11,13 +11,13 @@ from typing import Any
 import pytest
 
 from softgrip_lab.devices.loadcell.base import GAMMA_RANGE
-from softgrip_lab.devices.loadcell.emulator_udp import NetFTUdpEmulator
 from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
-from softgrip_lab.engine.hil import NetFTFaults
 from softgrip_lab.errors import DeviceError
 from softgrip_lab.sim.devices import SimLoadCell
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.world import Scene, SimWorld
+from softgrip_lab.testing.hil import NetFTFaults
+from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
 OVERLOAD = (0.0, 0.0, 150.0, 0.0, 0.0, 0.0)
@@ -129,8 +129,8 @@ def bus(channel: str) -> Iterator[Any]:
 
 
 def test_can_error_frames_read_the_same_on_the_twin(bus, channel) -> None:
-    from softgrip_lab.devices.loadcell.emulators_can import NetFTCanEmulator
     from softgrip_lab.devices.loadcell.netft_can import NetFTCan
+    from softgrip_lab.testing.loadcell.emulators_can import NetFTCanEmulator
 
     with NetFTCanEmulator(bus, base_id=0x120, wrench_source=lambda: LOAD) as emu:
         cell = NetFTCan(channel, "virtual", base_id=0x120, counts_per_force=1000,
@@ -149,9 +149,9 @@ def test_can_error_frames_read_the_same_on_the_twin(bus, channel) -> None:
 
 @pytest.mark.parametrize("board", ["netft_can", "netcanoem"])
 def test_can_boards_overload_with_an_extra_load(board: str, bus, channel) -> None:
-    from softgrip_lab.devices.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
     from softgrip_lab.devices.loadcell.netcanoem import NetCanOem
     from softgrip_lab.devices.loadcell.netft_can import NetFTCan
+    from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
 
     if board == "netft_can":
         emu: Any = NetFTCanEmulator(bus, base_id=0x120, counts_per_force=100,

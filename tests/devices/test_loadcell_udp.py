@@ -11,9 +11,9 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
-from softgrip_lab.devices.loadcell.emulator_udp import NetFTUdpEmulator
 from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
 from softgrip_lab.errors import DeviceError
+from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
 

@@ -21,9 +21,9 @@ import pytest
 serial = pytest.importorskip("serial", reason="the valve board driver needs pyserial")
 
 from softgrip_lab.devices.valveboard.driver import ValveBoard
-from softgrip_lab.devices.valveboard.emulator import BoardEmulator
 from softgrip_lab.devices.valveboard.protocol import frame
 from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.testing.valveboard.emulator import BoardEmulator
 
 REPO = Path(__file__).resolve().parents[2]
 ZERO = {"F1": 0.0, "F2": 0.0}

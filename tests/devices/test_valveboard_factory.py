@@ -65,9 +65,9 @@ def test_settings_are_checked_before_any_port_is_opened():
 def test_a_rig_built_with_the_board_vents_it_and_reports_a_dead_link_as_vent_failed():
     pytest.importorskip("serial", reason="the valve board driver needs pyserial")
     from softgrip_lab.devices.valveboard.driver import ValveBoard
-    from softgrip_lab.devices.valveboard.emulator import BoardEmulator
     from softgrip_lab.engine.rig import build_rig
     from softgrip_lab.engine.rigfile import load_rig_text
+    from softgrip_lab.testing.valveboard.emulator import BoardEmulator
 
     with BoardEmulator.tcp() as emulator:
         rig_text = f"devices:\n  valves: {{driver: board, port: '{emulator.url}', timeout_ms: 200}}\n"

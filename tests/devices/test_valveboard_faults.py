@@ -12,12 +12,12 @@ import pytest
 pytest.importorskip("serial", reason="the valve board driver needs pyserial")
 
 from softgrip_lab.devices.valveboard.driver import ValveBoard
-from softgrip_lab.devices.valveboard.emulator import BoardEmulator
-from softgrip_lab.engine.hil import BoardFaults
 from softgrip_lab.errors import DeviceError
 from softgrip_lab.sim.devices import SimValves
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.world import Scene, SimWorld
+from softgrip_lab.testing.hil import BoardFaults
+from softgrip_lab.testing.valveboard.emulator import BoardEmulator
 
 OPEN = {"F1": 40.0, "F2": 30.0}
 ZERO = {"F1": 0.0, "F2": 0.0}

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from softgrip_lab.devices.valveboard.board import BoardLogic
 from softgrip_lab.devices.valveboard.protocol import encode_command, encode_duty, frame
+from softgrip_lab.testing.valveboard.board import BoardLogic
 
 REPO = Path(__file__).resolve().parents[2]
 SKETCH = REPO / "examples" / "firmware" / "valve_board" / "valve_board.ino"

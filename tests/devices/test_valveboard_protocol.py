@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import pytest
 
-from softgrip_lab.devices.valveboard.board import BoardLogic
 from softgrip_lab.devices.valveboard.protocol import (
     CommandRejected,
     CrcMismatch,
@@ -26,6 +25,7 @@ from softgrip_lab.devices.valveboard.protocol import (
     unframe,
 )
 from softgrip_lab.errors import DeviceError
+from softgrip_lab.testing.valveboard.board import BoardLogic
 
 # --- CRC-8/SMBus -----------------------------------------------------------------------------
 

@@ -10,7 +10,6 @@ import pytest
 
 pytest.importorskip("serial", reason="the valve board driver needs pyserial")
 
-from softgrip_lab.devices.valveboard.emulator import BoardEmulator
 from softgrip_lab.devices.valveboard.protocol import (
     encode_command,
     find_ready,
@@ -18,6 +17,7 @@ from softgrip_lab.devices.valveboard.protocol import (
     unframe,
 )
 from softgrip_lab.devices.valveboard.serial_line import SerialLine
+from softgrip_lab.testing.valveboard.emulator import BoardEmulator
 
 
 @pytest.fixture

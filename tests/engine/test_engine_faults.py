@@ -296,7 +296,7 @@ HIL_LABEL = {"valves": "devices.valves (board) at t = ", "loadcell": "devices.lo
 
 @pytest.fixture
 def bench() -> Iterator[Any]:
-    from softgrip_lab.engine.hil import HilBench
+    from softgrip_lab.testing.hil import HilBench
 
     b = HilBench()
     yield b

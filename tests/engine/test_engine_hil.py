@@ -11,12 +11,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from softgrip_lab.engine.hil import HilBench
 from softgrip_lab.engine.rig import WORLD_HOOKS
 from softgrip_lab.engine.rigfile import load_rig
 from softgrip_lab.engine.runner import run_loaded
 from softgrip_lab.errors import VentFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
+from softgrip_lab.testing.hil import HilBench
 
 ROOT = Path(__file__).resolve().parents[2]
 SIM = load_rig(ROOT / "protocols" / "rigs" / "sim.yaml")[0]

@@ -3,7 +3,7 @@
 // For the Soft Robotics Toolkit fluidic control board (an Arduino driving solenoid valves
 // through MOSFETs): the PWM duty of a valve sets a finger's inflation pressure. The PC talks to
 // it with softgrip-lab's `valves: board` driver; docs/valve-board-protocol.md is the reference
-// and softgrip_lab/devices/valveboard/board.py is this sketch's logic in Python (keep in step).
+// and softgrip_lab/testing/valveboard/board.py is this sketch's logic in Python (keep in step).
 //
 //   host -> board   D 17 F1=35.5 F2=0.0 *CB      set duty (0..100 %, one decimal)
 //                   V 18 *8F                     vent: every valve to 0 %, re-arm the watchdog

@@ -2,7 +2,8 @@
 
 Every line, in both directions, is ASCII ``BODY *CC\\n`` where ``CC`` is the CRC-8/SMBus
 (poly 0x07, init 0x00) of ``BODY`` in two hex digits. ``docs/valve-board-protocol.md`` is the
-reference; the firmware sketch and :mod:`.board` implement the board's side of it.
+reference; the firmware sketch and :mod:`softgrip_lab.testing.valveboard.board` implement the
+board's side of it.
 """
 
 from __future__ import annotations

@@ -18,8 +18,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any, Self
 
-from softgrip_lab.devices.valveboard.board import FIRMWARE_VERSION, BoardLogic
-from softgrip_lab.devices.valveboard.links import Link, PtyLink, TcpLink
+from softgrip_lab.testing.valveboard.board import FIRMWARE_VERSION, BoardLogic
+from softgrip_lab.testing.valveboard.links import Link, PtyLink, TcpLink
 
 BOOT_NOISE = b"\x00\xf0\xfe\x7f\xff junk from the last sketch\r\n\x80\x81partial line, no newline"
 DutyCallback = Callable[[dict[str, float]], None]

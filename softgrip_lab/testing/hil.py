@@ -19,13 +19,13 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.devices.loadcell.base import GAMMA_RANGE
-from softgrip_lab.devices.loadcell.emulator_udp import NetFTUdpEmulator
-from softgrip_lab.devices.valveboard.emulator import BoardEmulator
 from softgrip_lab.engine.fault_injection import FAULT_RESOLVERS, FaultTarget
 from softgrip_lab.engine.rig import WORLD_HOOKS
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.sim import faults as sim_faults
 from softgrip_lab.sim.world import SimWorld
+from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
+from softgrip_lab.testing.valveboard.emulator import BoardEmulator
 
 COUNTS = 1_000_000.0  # counts per N and per N m of the emulated Net F/T
 # The emulated board is a thread of this process: its reply waits for the same CPUs and GIL
