@@ -1,0 +1,35 @@
+"""The package contracts: the emulators live in softgrip_lab.testing, never imported at runtime."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+from importlinter.application.use_cases import lint_imports
+from importlinter.configuration import configure
+
+ROOT = Path(__file__).resolve().parents[1]
+
+MOVED = {
+    "softgrip_lab.devices.valveboard.board": "softgrip_lab.testing.valveboard.board",
+    "softgrip_lab.devices.valveboard.emulator": "softgrip_lab.testing.valveboard.emulator",
+    "softgrip_lab.devices.valveboard.links": "softgrip_lab.testing.valveboard.links",
+    "softgrip_lab.devices.loadcell.emulator_udp": "softgrip_lab.testing.loadcell.emulator_udp",
+    "softgrip_lab.devices.loadcell.emulators_can": "softgrip_lab.testing.loadcell.emulators_can",
+    "softgrip_lab.engine.hil": "softgrip_lab.testing.hil",
+}
+
+
+@pytest.mark.parametrize(("old", "new"), sorted(MOVED.items()))
+def test_the_emulators_and_the_hil_bench_live_in_testing(old: str, new: str) -> None:
+    """Each emulator module is under softgrip_lab.testing and no longer in a runtime package."""
+    assert importlib.util.find_spec(old) is None
+    assert importlib.util.find_spec(new) is not None
+
+
+def test_the_import_contracts_hold(monkeypatch: pytest.MonkeyPatch) -> None:
+    """pyproject.toml's import-linter contracts (runtime never imports testing, layers) hold."""
+    monkeypatch.chdir(ROOT)
+    configure()  # what the lint-imports command does first: pick the TOML reader
+    assert lint_imports(config_filename=str(ROOT / "pyproject.toml"), cache_dir=None, no_logo=True)
