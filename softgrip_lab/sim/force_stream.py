@@ -26,20 +26,23 @@ class TwinSamples:
     then many control samples at once (:meth:`concat`): the twin's 1 kHz stream would
     otherwise cost a dozen numpy calls per tick.
 
-    ``z``: the sample's force noise draws (X, Y, Z per load-cell sample); the noise-free force
-    (rig frame) is ``f0 + w df`` at the fraction ``w`` of the way through the sample, or the
-    rows ``forces`` when given. ``t0``: the previous control sample's time.
+    ``zf``: the sample's force noise draws (X, Y, Z per load-cell sample) but the last;
+    ``ends``: the previous control sample's time ``t0``, the noise-free force (rig frame) at
+    its start ``f0`` and its change ``df`` over it (the force is ``f0 + w df`` at the fraction
+    ``w`` of the way through, unless ``forces`` gives it at each load-cell sample), then the
+    last sample's noise draws (the world's own generator draws them, with the bending noise):
+    floats in one tuple, made into one array for many samples at once.
     """
 
-    __slots__ = ("df", "f0", "forces", "frame", "t0", "z")
+    __slots__ = ("ends", "forces", "frame", "zf")
 
-    def __init__(self, frame: SampleFrame, t0: float, z: np.ndarray,
-                 f0: tuple[float, float] = (0.0, 0.0), df: tuple[float, float] = (0.0, 0.0),
+    def __init__(self, frame: SampleFrame, zf: np.ndarray,
+                 ends: tuple[float, float, float, float, float, float, float, float],
                  forces: np.ndarray | None = None) -> None:
-        self.frame, self.t0, self.z, self.f0, self.df, self.forces = frame, t0, z, f0, df, forces
+        self.frame, self.zf, self.ends, self.forces = frame, zf, ends, forces
 
     def __len__(self) -> int:
-        return len(self.z) // 3
+        return len(self.zf) // 3 + 1
 
     def __array__(self, dtype: object = None, copy: object = None) -> np.ndarray:
         return TwinSamples.concat([self])
@@ -59,28 +62,29 @@ class TwinSamples:
             return np.concatenate([head, TwinSamples.rows(items[1:])]) if items[1:] else head
         T, n = len(items), frame.n
         out = np.empty((T, n, 5))
-        out[..., 1:4] = np.stack([it.z for it in items]).reshape(T, n, 3)
+        ends = np.array([it.ends for it in items])
+        if n > 1:
+            out[:, :-1, 1:4] = np.concatenate([it.zf for it in items]).reshape(T, n - 1, 3)
+        out[:, -1, 1:4] = ends[:, 5:8]
         out[..., 1:4] *= frame.sigma_N
         if frame.on_load_cell:
-            f = np.asarray([it.f0 for it in items])[:, None, :] + \
-                frame.w[None, :, None] * np.asarray([it.df for it in items])[:, None, :]
-            for i, it in enumerate(items):
-                if it.forces is not None:
-                    f[i] = it.forces
+            f = ends[:, None, 1:3] + frame.w[None, :, None] * ends[:, None, 3:5]
+            for i in [i for i, it in enumerate(items) if it.forces is not None]:
+                f[i] = items[i].forces
             out[..., 1:3] += f @ frame.to_sensor
-        out[..., 0] = np.asarray([it.t0 for it in items])[:, None] + frame.t_after[None, :]
+        out[..., 0] = ends[:, 0, None] + frame.t_after[None, :]
         out[..., 4] = np.hypot(out[..., 1], out[..., 2])
         return out.reshape(T * n, 5)
 
     @staticmethod
     def _one(it: TwinSamples) -> np.ndarray:
         """One control sample's samples, whatever its count."""
-        frame, n = it.frame, len(it)
+        frame, n, ends = it.frame, len(it), it.ends
         out = np.empty((n, 5))
-        out[:, 1:4] = it.z.reshape(n, 3) * frame.sigma_N
+        out[:, 1:4] = np.concatenate([it.zf, ends[5:8]]).reshape(n, 3) * frame.sigma_N
         if frame.on_load_cell:
-            f = np.asarray(it.forces if it.forces is not None else [it.f0])
+            f = np.asarray(it.forces if it.forces is not None else [ends[1:3]])
             out[:, 1:3] += f @ frame.to_sensor
-        out[:, 0] = it.t0 + frame.t_after[-1]  # the control sample's own time
+        out[:, 0] = ends[0] + frame.t_after[-1]  # the control sample's own time
         out[:, 4] = np.hypot(out[:, 1], out[:, 2])
         return out

@@ -62,6 +62,9 @@ FORCE_NOISE_TAG = 0xF0CE
 """Mixed with the trial seed into the seed of the load cell's noise generator."""
 FORCE_NOISE_BLOCK = 1 << 15
 """Force noise numbers drawn at once (one call per ~100 control samples at 1 kHz)."""
+_NO_DRAWS = np.empty(0)
+OWN_NOISE_BLOCK = 512
+"""Control samples whose own draws (bending F1, F2, then X, Y, Z) are drawn at once."""
 
 Mount = Literal["plate", "loadcell", "arm"]
 
@@ -138,6 +141,8 @@ class SimWorld:
         self._force_rng = np.random.default_rng(np.random.SeedSequence([int(seed),
                                                                         FORCE_NOISE_TAG]))
         self._force_noise, self._force_used = np.empty(0), 0
+        self._own_list: list[list[float]] = []  # drawn ahead: OWN_NOISE_BLOCK samples' worth
+        self._own_used = 0
         factors = self._rng.lognormal(0.0, params.stiffness_jitter_sigma, size=len(FINGERS))
         self._fingers = {n: SimFinger(n, params, float(f)) for n, f in zip(FINGERS, factors)}
         self._duty: dict[str, float] = {n: 0.0 for n in FINGERS}
@@ -370,15 +375,19 @@ class SimWorld:
         load-cell samples: the noise-free net force (rig frame) goes linearly from ``f0`` to
         the current one over the sample, unless ``forces`` gives it at each load-cell sample."""
         n = 1 if self._k == 0 else self._n
-        own = self._rng.standard_normal(len(FINGERS) + 3)
-        self._noise = own[:len(FINGERS)]
-        z = np.concatenate([self._force_draws(3 * (n - 1)), own[len(FINGERS):]]) if n > 1 \
-            else own[len(FINGERS):]
+        i = self._own_used
+        if i == len(self._own_list):
+            self._own_list = self._rng.standard_normal((OWN_NOISE_BLOCK, len(FINGERS) + 3)).tolist()
+            i = 0
+        self._own_used = i + 1
+        own = self._noise = self._own_list[i]
+        zf = self._force_draws(3 * (n - 1)) if n > 1 else _NO_DRAWS
         f1 = self._f_rig
         df = (f1[0] - f0[0], f1[1] - f0[1])
-        samples = TwinSamples(self._frame, self.t_s - self.Ts_s, z, f0, df, forces)
-        self._blocks.append((self._k, samples))
-        sigma, (nx, ny, nz) = self.params.force_noise_N, z[-3:].tolist()
+        nx, ny, nz = own[len(FINGERS):]
+        ends = (self.t_s - self.Ts_s, f0[0], f0[1], df[0], df[1], nx, ny, nz)
+        self._blocks.append((self._k, TwinSamples(self._frame, zf, ends, forces)))
+        sigma = self.params.force_noise_N
         fx, fy = f1 if self.scene.on_load_cell else (0.0, 0.0)
         c, s = self._yaw  # rig -> sensor: rotate by -yaw
         self._wrench = Wrench(c * fx + s * fy + sigma * nx, c * fy - s * fx + sigma * ny,
@@ -406,7 +415,7 @@ class SimWorld:
     def measured_bending(self) -> dict[str, float | None]:
         """Camera bending per finger (deg): what the finger shows plus camera noise."""
         return {
-            name: f.contact.y_seen_deg + f.params.bending_noise_deg * float(self._noise[i])
+            name: f.contact.y_seen_deg + f.params.bending_noise_deg * self._noise[i]
             for i, (name, f) in enumerate(self._fingers.items())
         }
 
