@@ -79,14 +79,15 @@ def format_block(values: np.ndarray) -> bytes:
 
 def _format_chunk(values: np.ndarray) -> bytes:
     """:func:`format_block` of at most a few thousand rows that fit."""
-    small = float(np.abs(values).max()) <= _SMALL
-    q = np.rint(np.abs(values) * 1e6).astype(np.int32 if small else np.int64)
-    whole = q // 1_000_000
+    r = np.rint(values * 1e6)  # rint is symmetric: |r| is rint(|v| 10^6)
+    negative = r < 0.0  # not a -0.0 (a value that rounds to zero has no sign)
+    small = float(np.abs(r).max()) <= _SMALL * 1e6
+    q = np.abs(r, out=r).astype(np.int32 if small else np.int64)
+    whole = q // 1_000_000  # numpy divides by a constant fast; its divmod is 2x slower
     frac = q - whole * 1_000_000
     f_hi = frac // 1000
     last = frac - f_hi * 1000
     last[:, -1] += 1000  # the last field of a row ends the line
-    negative = (values < 0) & (q != 0)
     if small:
         words = np.empty((*values.shape, 3), np.uint32)
         words[..., 0] = _S0.take(whole + negative * 1000)

@@ -10,6 +10,7 @@ from softgrip_lab.sim.contact import ContactLaw, FingerContact, StickSlip, finge
 from softgrip_lab.sim.geometry import FingerGeometry, Touch
 from softgrip_lab.sim.params import FingerName, SimParams
 from softgrip_lab.sim.plant import ArxPlant
+from softgrip_lab.sim.substeps import Between
 
 
 class SimFinger:
@@ -71,7 +72,7 @@ class Grip:
         return (pos[0] - self.centre[0]) * self.axis[0] + (pos[1] - self.centre[1]) * self.axis[1]
 
 
-def grip_for(t: Touch, centre: tuple[float, float], axis: tuple[float, float]) -> Grip:
+def grip_for(t: Touch | Between, centre: tuple[float, float], axis: tuple[float, float]) -> Grip:
     """The grip of a finger touching as ``t`` an object at ``centre`` that starts moving on axis.
 
     The fingertip holds the object at the contact point ``p``; while ``p`` lies ahead of the

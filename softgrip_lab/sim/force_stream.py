@@ -64,14 +64,15 @@ class TwinSamples:
         out = np.empty((T, n, 5))
         ends = np.array([it.ends for it in items])
         if n > 1:
-            out[:, :-1, 1:4] = np.concatenate([it.zf for it in items]).reshape(T, n - 1, 3)
-        out[:, -1, 1:4] = ends[:, 5:8]
-        out[..., 1:4] *= frame.sigma_N
+            np.multiply(np.concatenate([it.zf for it in items]).reshape(T, n - 1, 3),
+                        frame.sigma_N, out=out[:, :-1, 1:4])
+        np.multiply(ends[:, 5:8], frame.sigma_N, out=out[:, -1, 1:4])
         if frame.on_load_cell:
             f = ends[:, None, 1:3] + frame.w[None, :, None] * ends[:, None, 3:5]
             for i in [i for i, it in enumerate(items) if it.forces is not None]:
                 f[i] = items[i].forces
-            out[..., 1:3] += f @ frame.to_sensor
+            # one (T n, 2) product: numpy's stacked product of T small matrices is 3x slower
+            out[..., 1:3] += (f.reshape(T * n, 2) @ frame.to_sensor).reshape(T, n, 2)
         out[..., 0] = ends[:, 0, None] + frame.t_after[None, :]
         out[..., 4] = np.hypot(out[..., 1], out[..., 2])
         return out.reshape(T * n, 5)

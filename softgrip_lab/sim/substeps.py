@@ -20,6 +20,7 @@ only; in between it is taken linear (the valve's duty is held over the sample). 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -54,7 +55,18 @@ def substeps_per_sample(rate_hz: float) -> int:
     return max(1, math.ceil(1.0 / (rate_hz * MAX_SUBSTEP_S) - 1e-9))
 
 
-def lerp_touch(a: Touch | None, b: Touch | None, lam: float) -> Touch | None:
+class Between(NamedTuple):
+    """A touch interpolated between two control samples' touches: only the fields that a
+    sub-step's contact, grip and release read (a full :class:`Touch` costs twice as much)."""
+
+    y_touch_deg: float
+    point_mm: tuple[float, float]
+    normal: tuple[float, float]
+    wrap_rad: float
+    lever_mm: float
+
+
+def lerp_between(a: Touch | None, b: Touch | None, lam: float) -> Touch | Between | None:
     """The touch a fraction ``lam`` of the way from ``a`` to ``b`` (the nearer one if either
     is None: the object enters or leaves the finger's reach at mid-sample)."""
     if a is None or b is None:
@@ -66,15 +78,11 @@ def lerp_touch(a: Touch | None, b: Touch | None, lam: float) -> Touch | None:
     nx = a.normal[0] + lam * (b.normal[0] - a.normal[0])
     ny = a.normal[1] + lam * (b.normal[1] - a.normal[1])
     norm = math.hypot(nx, ny) or 1.0
-    return Touch(a.y_touch_deg + lam * (b.y_touch_deg - a.y_touch_deg),
-                 a.theta_rad + lam * (b.theta_rad - a.theta_rad),
-                 (a.point_mm[0] + lam * (b.point_mm[0] - a.point_mm[0]),
-                  a.point_mm[1] + lam * (b.point_mm[1] - a.point_mm[1])),
-                 (nx / norm, ny / norm), a.s_mm + lam * (b.s_mm - a.s_mm),
-                 (a.tip_mm[0] + lam * (b.tip_mm[0] - a.tip_mm[0]),
-                  a.tip_mm[1] + lam * (b.tip_mm[1] - a.tip_mm[1])),
-                 a.wrap_rad + lam * (b.wrap_rad - a.wrap_rad),
-                 a.lever_mm + lam * (b.lever_mm - a.lever_mm))
+    return Between(a.y_touch_deg + lam * (b.y_touch_deg - a.y_touch_deg),
+                   (a.point_mm[0] + lam * (b.point_mm[0] - a.point_mm[0]),
+                    a.point_mm[1] + lam * (b.point_mm[1] - a.point_mm[1])),
+                   (nx / norm, ny / norm), a.wrap_rad + lam * (b.wrap_rad - a.wrap_rad),
+                   a.lever_mm + lam * (b.lever_mm - a.lever_mm))
 
 
 def regime(law: ContactLaw, excess_deg: float) -> int:

@@ -49,7 +49,8 @@ from softgrip_lab.sim.force_stream import SampleFrame, TwinSamples
 from softgrip_lab.sim.geometry import Touch, touch
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.substeps import (
-    lerp_touch,
+    Between,
+    lerp_between,
     normal_forces,
     regime,
     samples_per_tick,
@@ -245,15 +246,16 @@ class SimWorld:
         start, m, q = self._obj, len(path), self._q
         span = math.hypot(path[-1][0] - start[0], path[-1][1] - start[1])
         out = np.empty((self._n, 2))
+        now: list[Touch | Between | None] = list(starts)  # each finger's touch at this sub-step
         for j, pos in enumerate(path, start=1):
             before, self._obj = self._obj, pos
             dx, dy = pos[0] - before[0], pos[1] - before[1]
             lam = math.hypot(pos[0] - start[0], pos[1] - start[1]) / span if span else 1.0
             w = j / m
             fx = fy = 0.0
-            for finger, a, b, ya, yb in zip(fingers, starts, ends, y0, y1):
-                t_prev = finger.touch
-                t = finger.touch = lerp_touch(a, b, lam) if j < m else b
+            for i, (finger, a, b, ya, yb) in enumerate(zip(fingers, starts, ends, y0, y1)):
+                t_prev = now[i]
+                t = now[i] = lerp_between(a, b, lam) if j < m else b
                 if finger.released:
                     if t is not None:
                         continue  # let go: no contact while the object is in its reach
@@ -264,11 +266,13 @@ class SimWorld:
             if j % q == 0:
                 out[j // q - 1] = (fx, fy)
         self._touched_at = self._obj
-        for finger in fingers:
+        for finger, b in zip(fingers, ends):
+            finger.touch = b
             finger.update_contact()
         return out
 
-    def _substep_force(self, finger: SimFinger, t: Touch | None, t_prev: Touch | None,
+    def _substep_force(self, finger: SimFinger, t: Touch | Between | None,
+                       t_prev: Touch | Between | None,
                        y: float, before: tuple[float, float], dx: float,
                        dy: float) -> tuple[float, float] | None:
         """One finger over one sub-step (object moved by dx, dy from ``before``): its contact
