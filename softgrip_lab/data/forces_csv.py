@@ -56,7 +56,7 @@ _SMALL = 999.9999995  # the largest magnitude three integer digits hold
 
 def _fits(values: np.ndarray) -> bool:
     """True when every value fits the six-decimal format."""
-    return bool(np.isfinite(values).all()) and float(np.abs(values).max()) <= _LIMIT
+    return float(np.abs(values).max()) <= _LIMIT  # NaN propagates to the max and fails
 
 
 def as_stored(values: np.ndarray) -> np.ndarray:

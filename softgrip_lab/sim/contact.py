@@ -124,17 +124,17 @@ class StickSlip:
         if moved_mm == 0.0 or (self._slipping and moved_mm * self._stretch < 0.0):
             self._slipping = False  # the motion stopped or reversed: the contact sticks again
         before = self._stretch
-        self._stretch += moved_mm
-        limit = self.capacity(normal_N, wrap_rad, kinetic=self._slipping)
-        if self._k_t * abs(self._stretch) > limit:
+        stretch = before + moved_mm
+        mu = self._mu_k if self._slipping else self._mu_s  # capacity(), inlined: the hot path
+        if self._k_t * abs(stretch) > mu * normal_N * math.exp(mu * wrap_rad):
             self._slipping = True
-            kinetic = self.capacity(normal_N, wrap_rad, kinetic=True)
-            self._stretch = math.copysign(kinetic / self._k_t if self._k_t > 0 else 0.0,
-                                          self._stretch)
-            self.force = -math.copysign(kinetic, self._stretch)
+            kinetic = self._mu_k * normal_N * math.exp(self._mu_k * wrap_rad)
+            stretch = math.copysign(kinetic / self._k_t if self._k_t > 0 else 0.0, stretch)
+            self.force = -math.copysign(kinetic, stretch)
         else:
-            self.force = -self._k_t * self._stretch
-        self.slid_mm += abs(moved_mm - (self._stretch - before))
+            self.force = -self._k_t * stretch
+        self._stretch = stretch
+        self.slid_mm += abs(moved_mm - (stretch - before))
         return self.force
 
 

@@ -139,6 +139,10 @@ class SimLoadCell:
         """Every load-cell sample since the previous call (at the world's ``force_rate_hz``):
         ``np.asarray`` of it is ``(n, 4)``: t_s, Fx, Fy, Fz. None arrive while the sensor is
         silent (a timeout fault)."""
+        newest = self._world.newest_samples()
+        if newest[0] == self._taken + 1 and self._fault is None:  # the usual tick: one sample
+            self._taken = newest[0]
+            return newest[1]
         blocks = self._world.force_samples(self._taken)
         if not blocks:
             return _NO_SAMPLES

@@ -439,6 +439,10 @@ class SimWorld:
             newer.append((k, b))
         return newer[::-1]
 
+    def newest_samples(self) -> tuple[int, TwinSamples]:
+        """``(k, samples)`` of the newest control sample (see :meth:`force_samples`)."""
+        return self._blocks[-1]
+
     def object_position(self) -> tuple[float, float]:
         """The object's centre (mm, rig frame)."""
         return self._obj
