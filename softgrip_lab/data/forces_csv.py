@@ -66,22 +66,31 @@ def as_stored(values: np.ndarray) -> np.ndarray:
     return np.rint(values * 1e6) / 1e6 + 0.0  # q / 10^6 is the double nearest the decimal text
 
 
-def format_block(values: np.ndarray) -> bytes:
-    """CSV lines of a 2-D float array: every value with six decimals, a line per row."""
+def format_block(values: np.ndarray, stored: np.ndarray | None = None) -> bytes:
+    """CSV lines of a 2-D float array: every value with six decimals, a line per row; when
+    ``stored`` (same shape) is given, it receives :func:`as_stored` of the values as well."""
     values = np.asarray(values, dtype=float)
     if values.size == 0:
         return b""
-    if not _fits(values):
+    largest = float(np.abs(values).max())  # NaN propagates to the max and fails the checks
+    if not largest <= _LIMIT:
+        if stored is not None:
+            stored[...] = values
         return "".join(",".join(map(repr, row)) + "\n" for row in values.tolist()).encode()
-    return b"".join(_format_chunk(values[i:i + _CHUNK_ROWS])
+    small = largest <= _SMALL  # every chunk then takes the shorter words
+    return b"".join(_format_chunk(values[i:i + _CHUNK_ROWS], small,
+                                  None if stored is None else stored[i:i + _CHUNK_ROWS])
                     for i in range(0, len(values), _CHUNK_ROWS))
 
 
-def _format_chunk(values: np.ndarray) -> bytes:
-    """:func:`format_block` of at most a few thousand rows that fit."""
+def _format_chunk(values: np.ndarray, small: bool, stored: np.ndarray | None) -> bytes:
+    """:func:`format_block` of at most a few thousand rows that fit (``small``: all below
+    1000 in magnitude)."""
     r = np.rint(values * 1e6)  # rint is symmetric: |r| is rint(|v| 10^6)
+    if stored is not None:
+        np.divide(r, 1e6, out=stored)
+        stored += 0.0  # as_stored(): no negative zero
     negative = r < 0.0  # not a -0.0 (a value that rounds to zero has no sign)
-    small = float(np.abs(r).max()) <= _SMALL * 1e6
     q = np.abs(r, out=r).astype(np.int32 if small else np.int64)
     whole = q // 1_000_000  # numpy divides by a constant fast; its divmod is 2x slower
     frac = q - whole * 1_000_000
@@ -156,9 +165,10 @@ class ForceFile:
         if self._pending:
             rows = _rows_of(self._pending)
             self._pending, self._rows = [], 0
-            self._file.write(format_block(rows))
-            if self._kept is not None:
-                self._kept.append(as_stored(rows))
+            stored = None if self._kept is None else np.empty_like(rows)
+            self._file.write(format_block(rows, stored))
+            if stored is not None:
+                self._kept.append(stored)
 
     def kept(self) -> np.ndarray:
         """Every row written so far, as reading the file gives them back (``keep`` only)."""

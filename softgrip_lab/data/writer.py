@@ -273,7 +273,8 @@ class TrialWriter:
         """forces.csv as reading it back gives it (a DataFrame), from memory (``keep_forces``)."""
         import pandas as pd  # only the measures need it, after the trial
 
-        return pd.DataFrame(self._forces.kept(), columns=list(FORCE_COLUMNS))
+        # kept() is a fresh array: the frame may own it (pandas 3 would copy it again)
+        return pd.DataFrame(self._forces.kept(), columns=list(FORCE_COLUMNS), copy=False)
 
     def event(self, kind: str, t_s: float, /, **data: Any) -> None:
         """Append one event line ``{"t_s", "event", **data}`` to ``events.jsonl``, flushed at once."""
