@@ -14,7 +14,8 @@ All randomness comes from two generators seeded with the trial seed, each in a f
 whatever happens in the trial. The world's: at creation the per-trial stiffness factors (F1,
 F2), then per control sample the bending noise (F1, F2) and the force noise (X, Y, Z) of the
 load-cell sample at the control sample itself (the one the engine reads): 2 + 5 (k + 1) draws
-after sample k, as before the load cell had its own rate. The load cell's (seeded with the
+after sample k, as before the load cell had its own rate (drawn ahead for
+:data:`OWN_NOISE_BLOCK` samples at a time: the same numbers). The load cell's (seeded with the
 trial seed and :data:`FORCE_NOISE_TAG`): X, Y, Z of every other load-cell sample in time order
 (the n - 1 before each control sample k >= 1), drawn ahead in blocks of
 :data:`FORCE_NOISE_BLOCK` numbers (a generator's normals do not depend on how they are split

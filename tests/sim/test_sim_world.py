@@ -24,7 +24,7 @@ from softgrip_lab.sim import (
 )
 from softgrip_lab.sim.contact import STANDARD_GRAVITY, ContactLaw
 from softgrip_lab.sim.params import F2_PLANT
-from softgrip_lab.sim.world import FORCE_NOISE_TAG
+from softgrip_lab.sim.world import FORCE_NOISE_TAG, OWN_NOISE_BLOCK
 
 TS = 0.1
 PINCH = Scene(x_mm=0.0, y_mm=150.0, mount="loadcell")
@@ -241,9 +241,13 @@ def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
         clock.sleep_until(6.0)
         ref = np.random.default_rng(7)
         ref.lognormal(0.0, p.stiffness_jitter_sigma, size=2)
-        for _ in range(world.truth().sample):
+        k = world.truth().sample
+        for _ in range(k):
             ref.standard_normal(5)
         own = ref.standard_normal(5)  # the last sample's
+        assert world._noise == own.tolist()
+        # drawn ahead in whole blocks (the same numbers): the generator is where they end
+        ref.standard_normal(5 * (-(k + 1) % OWN_NOISE_BLOCK))
         assert world._rng.bit_generator.state == ref.bit_generator.state
         stream = np.random.default_rng(np.random.SeedSequence([7, FORCE_NOISE_TAG]))
         others = stream.standard_normal(3 * 99 * world.truth().sample)[-3 * 99:]
