@@ -14,7 +14,8 @@ All randomness comes from two generators seeded with the trial seed, each in a f
 whatever happens in the trial. The world's: at creation the per-trial stiffness factors (F1,
 F2), then per control sample the bending noise (F1, F2) and the force noise (X, Y, Z) of the
 load-cell sample at the control sample itself (the one the engine reads): 2 + 5 (k + 1) draws
-after sample k, as before the load cell had its own rate. The load cell's (seeded with the
+after sample k, as before the load cell had its own rate (drawn ahead for
+:data:`OWN_NOISE_BLOCK` samples at a time: the same numbers). The load cell's (seeded with the
 trial seed and :data:`FORCE_NOISE_TAG`): X, Y, Z of every other load-cell sample in time order
 (the n - 1 before each control sample k >= 1), drawn ahead in blocks of
 :data:`FORCE_NOISE_BLOCK` numbers (a generator's normals do not depend on how they are split
@@ -49,7 +50,8 @@ from softgrip_lab.sim.force_stream import SampleFrame, TwinSamples
 from softgrip_lab.sim.geometry import Touch, touch
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.substeps import (
-    lerp_touch,
+    Between,
+    lerp_between,
     normal_forces,
     regime,
     samples_per_tick,
@@ -62,6 +64,9 @@ FORCE_NOISE_TAG = 0xF0CE
 """Mixed with the trial seed into the seed of the load cell's noise generator."""
 FORCE_NOISE_BLOCK = 1 << 15
 """Force noise numbers drawn at once (one call per ~100 control samples at 1 kHz)."""
+_NO_DRAWS = np.empty(0)
+OWN_NOISE_BLOCK = 512
+"""Control samples whose own draws (bending F1, F2, then X, Y, Z) are drawn at once."""
 
 Mount = Literal["plate", "loadcell", "arm"]
 
@@ -138,6 +143,8 @@ class SimWorld:
         self._force_rng = np.random.default_rng(np.random.SeedSequence([int(seed),
                                                                         FORCE_NOISE_TAG]))
         self._force_noise, self._force_used = np.empty(0), 0
+        self._own_list: list[list[float]] = []  # drawn ahead: OWN_NOISE_BLOCK samples' worth
+        self._own_used = 0
         factors = self._rng.lognormal(0.0, params.stiffness_jitter_sigma, size=len(FINGERS))
         self._fingers = {n: SimFinger(n, params, float(f)) for n, f in zip(FINGERS, factors)}
         self._duty: dict[str, float] = {n: 0.0 for n in FINGERS}
@@ -240,15 +247,16 @@ class SimWorld:
         start, m, q = self._obj, len(path), self._q
         span = math.hypot(path[-1][0] - start[0], path[-1][1] - start[1])
         out = np.empty((self._n, 2))
+        now: list[Touch | Between | None] = list(starts)  # each finger's touch at this sub-step
         for j, pos in enumerate(path, start=1):
             before, self._obj = self._obj, pos
             dx, dy = pos[0] - before[0], pos[1] - before[1]
             lam = math.hypot(pos[0] - start[0], pos[1] - start[1]) / span if span else 1.0
             w = j / m
             fx = fy = 0.0
-            for finger, a, b, ya, yb in zip(fingers, starts, ends, y0, y1):
-                t_prev = finger.touch
-                t = finger.touch = lerp_touch(a, b, lam) if j < m else b
+            for i, (finger, a, b, ya, yb) in enumerate(zip(fingers, starts, ends, y0, y1)):
+                t_prev = now[i]
+                t = now[i] = lerp_between(a, b, lam) if j < m else b
                 if finger.released:
                     if t is not None:
                         continue  # let go: no contact while the object is in its reach
@@ -259,11 +267,13 @@ class SimWorld:
             if j % q == 0:
                 out[j // q - 1] = (fx, fy)
         self._touched_at = self._obj
-        for finger in fingers:
+        for finger, b in zip(fingers, ends):
+            finger.touch = b
             finger.update_contact()
         return out
 
-    def _substep_force(self, finger: SimFinger, t: Touch | None, t_prev: Touch | None,
+    def _substep_force(self, finger: SimFinger, t: Touch | Between | None,
+                       t_prev: Touch | Between | None,
                        y: float, before: tuple[float, float], dx: float,
                        dy: float) -> tuple[float, float] | None:
         """One finger over one sub-step (object moved by dx, dy from ``before``): its contact
@@ -370,15 +380,19 @@ class SimWorld:
         load-cell samples: the noise-free net force (rig frame) goes linearly from ``f0`` to
         the current one over the sample, unless ``forces`` gives it at each load-cell sample."""
         n = 1 if self._k == 0 else self._n
-        own = self._rng.standard_normal(len(FINGERS) + 3)
-        self._noise = own[:len(FINGERS)]
-        z = np.concatenate([self._force_draws(3 * (n - 1)), own[len(FINGERS):]]) if n > 1 \
-            else own[len(FINGERS):]
+        i = self._own_used
+        if i == len(self._own_list):
+            self._own_list = self._rng.standard_normal((OWN_NOISE_BLOCK, len(FINGERS) + 3)).tolist()
+            i = 0
+        self._own_used = i + 1
+        own = self._noise = self._own_list[i]
+        zf = self._force_draws(3 * (n - 1)) if n > 1 else _NO_DRAWS
         f1 = self._f_rig
         df = (f1[0] - f0[0], f1[1] - f0[1])
-        samples = TwinSamples(self._frame, self.t_s - self.Ts_s, z, f0, df, forces)
-        self._blocks.append((self._k, samples))
-        sigma, (nx, ny, nz) = self.params.force_noise_N, z[-3:].tolist()
+        nx, ny, nz = own[len(FINGERS):]
+        ends = (self.t_s - self.Ts_s, f0[0], f0[1], df[0], df[1], nx, ny, nz)
+        self._blocks.append((self._k, TwinSamples(self._frame, zf, ends, forces)))
+        sigma = self.params.force_noise_N
         fx, fy = f1 if self.scene.on_load_cell else (0.0, 0.0)
         c, s = self._yaw  # rig -> sensor: rotate by -yaw
         self._wrench = Wrench(c * fx + s * fy + sigma * nx, c * fy - s * fx + sigma * ny,
@@ -406,7 +420,7 @@ class SimWorld:
     def measured_bending(self) -> dict[str, float | None]:
         """Camera bending per finger (deg): what the finger shows plus camera noise."""
         return {
-            name: f.contact.y_seen_deg + f.params.bending_noise_deg * float(self._noise[i])
+            name: f.contact.y_seen_deg + f.params.bending_noise_deg * self._noise[i]
             for i, (name, f) in enumerate(self._fingers.items())
         }
 
@@ -425,6 +439,10 @@ class SimWorld:
                 break
             newer.append((k, b))
         return newer[::-1]
+
+    def newest_samples(self) -> tuple[int, TwinSamples]:
+        """``(k, samples)`` of the newest control sample (see :meth:`force_samples`)."""
+        return self._blocks[-1]
 
     def object_position(self) -> tuple[float, float]:
         """The object's centre (mm, rig frame)."""
