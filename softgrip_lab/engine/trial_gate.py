@@ -132,7 +132,7 @@ def trial_problems(loaded: LoadedProtocol, rig: RigLimits) -> list[Problem]:
     if not isinstance(raw, list):
         return []
     tables = {i: _table(loaded, ("steps", i), r) for i, r in enumerate(raw)
-              if isinstance(r, dict) and r.get("kind") in TIMED}
+              if isinstance(r, dict) and isinstance(r.get("kind"), str) and r["kind"] in TIMED}
     if any(not t.by_key for t in tables.values()):
         return []  # a step valid nowhere: the loader reports it
     limits = _table(loaded, ("limits",), loaded.doc.data.get("limits"))

@@ -31,11 +31,16 @@ measures:
 
 class KillEveryWorker:
     """An observer that SIGKILLs every worker process when the first trial has finished: the
-    one that ran it is idle then, the other is in the middle of the long trial 1."""
+    one that ran it is idle then, the other is in the middle of the long trial 1.
 
-    def __init__(self) -> None:
+    With ``stalled`` (a :class:`StallsMidTrial`'s ``flag``), it first waits for that file: the
+    trial has then certainly started in its worker (a worker still starting up, as under a
+    fork server on a busy machine, would hand its trial on to a fresh one instead)."""
+
+    def __init__(self, stalled: Path | None = None, wait_s: float = 120.0) -> None:
         self.killed: list[int] = []
         self.finished: list[int] = []
+        self.stalled, self.wait_s = stalled, wait_s
 
     def trial_started(self, tp: Any) -> None:
         """Nothing to do."""
@@ -47,6 +52,10 @@ class KillEveryWorker:
         """Kill the workers once."""
         self.finished.append(done)
         if not self.killed:
+            deadline = time.monotonic() + self.wait_s
+            while self.stalled is not None and not self.stalled.exists() \
+                    and time.monotonic() < deadline:
+                time.sleep(0.01)
             for child in multiprocessing.active_children():
                 self.killed.append(child.pid)
                 os.kill(child.pid, signal.SIGKILL)
@@ -58,6 +67,8 @@ class StallsMidTrial:
     is in the middle of that trial however busy the machine is. Gives up after ``limit_s``."""
 
     trial: int
+    flag: str | None = None
+    """A file created when the stall begins (for :class:`KillEveryWorker`'s ``stalled``)."""
     rows: int = 20
     limit_s: float = 120.0
 
@@ -67,15 +78,18 @@ class StallsMidTrial:
             return
         if multiprocessing.parent_process() is None:  # in the test's own process it would hang
             raise RuntimeError("StallsMidTrial stalls a worker process: run with --workers 2")
-        writer._write = _stalling(writer._write, self.rows, self.limit_s)
+        writer._write = _stalling(writer._write, self.rows, self.limit_s, self.flag)
 
 
-def _stalling(write: Callable[[str], int], rows: int, limit_s: float) -> Callable[[str], int]:
+def _stalling(write: Callable[[str], int], rows: int, limit_s: float,
+              flag: str | None) -> Callable[[str], int]:
     left = [rows]
 
     def write_then_stall(text: str) -> int:
         left[0] -= 1
         if left[0] < 0:
+            if flag is not None:
+                Path(flag).touch()
             deadline = time.monotonic() + limit_s
             while time.monotonic() < deadline:
                 time.sleep(0.05)

@@ -74,10 +74,11 @@ def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
 
 
 def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
-    observer = KillEveryWorker()
+    flag = tmp_path / "stalled"
+    observer = KillEveryWorker(flag)
     run = run_loaded(load_protocol_text(LONG_AND_SHORT), RigFile(), "<built-in sim>",
                      tmp_path / "run", options=RunOptions(workers=2, observer=observer,
-                                                         fault=StallsMidTrial(1)))
+                                                         fault=StallsMidTrial(1, str(flag))))
     assert len(observer.killed) == 2
     status = dict(zip(run.summary["trial"], run.summary["status"]))
     # the busy worker's trial is lost; the idle one is replaced before it gets trial 2

@@ -176,11 +176,12 @@ def lost_run(tmp_path_factory) -> tuple[Path, Path]:
     """A run whose trial 1 was lost with its worker, and the same run uninterrupted."""
     folder = tmp_path_factory.mktemp("lost")
     (folder / "lost.yaml").write_text(LONG_AND_SHORT)
+    flag = folder / "stalled"
     loaded = load_protocol(folder / "lost.yaml")
     whole = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "whole", seed=3)
     lost = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "lost",
-                      options=RunOptions(seed=3, workers=2, observer=KillEveryWorker(),
-                                         fault=StallsMidTrial(1)))
+                      options=RunOptions(seed=3, workers=2, observer=KillEveryWorker(flag),
+                                         fault=StallsMidTrial(1, str(flag))))
     assert whole.status == "completed" and lost.status == "failed"
     assert list(lost.summary["status"]) == ["completed", "failed", "completed", "completed"]
     return folder / "lost", folder / "whole"
