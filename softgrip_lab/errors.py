@@ -12,6 +12,9 @@ from dataclasses import dataclass
 class SglabError(Exception):
     """Base class of every error softgrip-lab raises on purpose."""
 
+    exit_code: int = 2
+    """The exit code of ``sglab`` when a command ends with this error (README, "Exit codes")."""
+
 
 @dataclass(frozen=True)
 class Problem:
@@ -41,17 +44,25 @@ class ConfigError(SglabError):
 class DeviceError(SglabError):
     """A device failed: it did not answer, answered garbage, or its link broke."""
 
+    exit_code = 1
+
 
 class VentFailed(DeviceError):
     """Venting the valves failed: the rig may still be pressurised. Always stops the run."""
+
+    exit_code = 3
 
 
 class DiskFull(SglabError):
     """The disk (or quota) holding the run directory is full: the run stops, and can be resumed."""
 
+    exit_code = 1
+
 
 class TrialFailed(SglabError):
     """A trial could not complete; ``reason`` is recorded in the run data and the sweep goes on."""
+
+    exit_code = 1
 
     def __init__(self, reason: str) -> None:
         self.reason = reason
@@ -73,6 +84,8 @@ class RunInterrupted(BaseException):
     A :class:`BaseException`, as :class:`KeyboardInterrupt` is, and not an :class:`SglabError`:
     no ``except Exception`` (a report's figure, a library's optional import) may swallow it.
     """
+
+    exit_code = 130
 
     def __init__(self, message: str, run_dir: object | None = None,
                  signal: str | None = None) -> None:

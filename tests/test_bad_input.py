@@ -304,12 +304,12 @@ def test_resume_refuses_seed_0_too(stopped_run: Path) -> None:
 
 def test_an_unexpected_exception_is_one_line_with_a_crash_log(
         monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    import softgrip_lab.cli_docs
+    import softgrip_lab.cli.steps
 
     def broken() -> None:
         raise ZeroDivisionError("a bug\nwith a second line")
 
-    monkeypatch.setattr(softgrip_lab.cli_docs, "print_steps", broken)
+    monkeypatch.setattr(softgrip_lab.cli.steps, "print_steps", broken)
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     import tempfile
 

@@ -231,7 +231,7 @@ def test_a_rig_stays_on_the_emergency_list_until_its_vent_succeeds() -> None:
 def test_the_handler_comes_before_the_heavy_imports() -> None:
     # main() installs it first thing; what `sglab` imports before main() runs must stay light
     code = ("import sys; from softgrip_lab import cli; "
-            "print(sorted(m for m in ('pandas', 'numpy', 'matplotlib', 'softgrip_lab.cli_run') "
+            "print(sorted(m for m in ('pandas', 'numpy', 'matplotlib', 'softgrip_lab.engine.runner') "
             "if m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120, check=True)

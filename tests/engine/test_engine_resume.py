@@ -395,11 +395,11 @@ def test_a_full_disk_in_a_worker_stops_the_run_and_it_resumes_once_there_is_room
     """The fault travels with the trial jobs: trial 2's worker process finds the disk full."""
     from functools import partial
 
-    from softgrip_lab import cli_run
+    from softgrip_lab.engine import runner
 
     out, vents = tmp_path / "run", tmp_path / "vents.log"
     fault = DiskFillsUp(2, vent_log=str(vents))
-    monkeypatch.setattr(cli_run, "RunOptions", partial(RunOptions, fault=fault))
+    monkeypatch.setattr(runner, "RunOptions", partial(RunOptions, fault=fault))
     result = CliRunner().invoke(cli, ["run", str(protocol), "--out", str(out), "--seed", "3",
                                       "--workers", "2", "-q", "--no-report"])
     assert result.exit_code == 1, result.output

@@ -215,7 +215,7 @@ def test_vision_measure_without_opencv_gives_the_install_hint(
     from softgrip_lab.cli import cli
 
     monkeypatch.setitem(sys.modules, "cv2", None)  # ``import cv2`` now raises ImportError
-    for name in [m for m in sys.modules if m == "softgrip_lab.cli_vision"
+    for name in [m for m in sys.modules if m == "softgrip_lab.vision.video"
                  or m.startswith(("softgrip_lab.vision.markers", "softgrip_lab.vision.overlay",
                                   "softgrip_lab.vision.bending"))]:
         monkeypatch.delitem(sys.modules, name)

@@ -1,13 +1,12 @@
-"""``sglab vision``: bending from a recorded video, and an annotated snapshot of a live camera.
+"""Bending per frame per finger from a recorded video or image sequence, with an overlay.
 
-OpenCV (the ``[lab]`` extra) is imported only when a command runs, so that without it the
-command says how to install it instead of failing on an import.
+OpenCV (the ``[lab]`` extra) is imported only when a function runs, so that without it the
+caller gets the install hint instead of an ImportError.
 """
 
 from __future__ import annotations
 
 import csv
-import math
 from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
@@ -16,8 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from softgrip_lab.devices.interfaces import FINGERS
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.errors import ConfigError
 from softgrip_lab.vision.config import VisionSettings
 
 if TYPE_CHECKING:
@@ -37,19 +35,13 @@ def opencv() -> ModuleType:
     return cv2
 
 
-def vision_settings(rig: RigFile) -> VisionSettings:
-    """The marker settings of the rig's camera entry, else the defaults (the renderer's colors)."""
-    entry = rig.devices.bending.model_dump()
-    return VisionSettings.model_validate(entry["vision"]) if "vision" in entry else VisionSettings()
-
-
 def frames(video: Path) -> Iterator[np.ndarray]:
     """Every frame of a video file or image sequence, in order."""
     cv2 = opencv()
     api = cv2.CAP_IMAGES if "%" in video.name else cv2.CAP_ANY
     cap = cv2.VideoCapture(str(video), api)
     if not cap.isOpened():
-        raise DeviceError(f"{video}: cannot open as a video or image sequence")
+        raise ConfigError(f"{video}: cannot open as a video or image sequence")
     try:
         while True:
             ok, frame = cap.read()
@@ -97,14 +89,13 @@ def _row(index: int, t_s: float, m: FrameMeasurement) -> list[object]:
     return row
 
 
-def measure_video(video: Path, rig: RigFile, out_csv: Path | None, overlay: Path | None,
-                  fps: float) -> tuple[int, dict[str, int]]:
+def measure_video(video: Path, settings: VisionSettings, out_csv: Path | None,
+                  overlay: Path | None, fps: float) -> tuple[int, dict[str, int]]:
     """Measure every frame; write the CSV (and the overlay). Returns (frames, misses per finger)."""
     opencv()  # before any file is opened
     from softgrip_lab.vision.bending import measure_frame
     from softgrip_lab.vision.overlay import draw_overlay
 
-    settings = vision_settings(rig)
     sink = OverlaySink(overlay, fps) if overlay is not None else None
     misses = dict.fromkeys(FINGERS, 0)
     handle = out_csv.open("w", newline="", encoding="utf-8") if out_csv else None
@@ -130,30 +121,3 @@ def measure_video(video: Path, rig: RigFile, out_csv: Path | None, overlay: Path
     if n == 0:
         raise ConfigError(f"{video}: no frames")
     return n, misses
-
-
-def snapshot(rig: RigFile, out: Path) -> FrameMeasurement:
-    """One annotated frame of the rig's live camera, written to ``out``."""
-    from softgrip_lab.engine.clock import RealTimeClock
-    from softgrip_lab.engine.rig import RigEnv, _make, scene_of  # the same assembly as a run
-
-    cv2 = opencv()
-    from softgrip_lab.vision.overlay import draw_overlay
-
-    if rig.devices.bending.driver != "camera":
-        raise ConfigError("vision snapshot: the rig's bending sensor is not a camera "
-                          f"(devices.bending.driver = {rig.devices.bending.driver})")
-    cam = _make("bending", rig.devices.bending, RigEnv(rig, RealTimeClock(), 0, scene_of(None)))
-    try:
-        frame, m = cam.snapshot()
-    finally:
-        cam.close()
-    cv2.imwrite(str(out), draw_overlay(frame, m))
-    return m
-
-
-def describe(m: FrameMeasurement) -> list[str]:
-    """One line per finger: its bending or why there is none."""
-    values, reasons = m.bending(), m.reasons()
-    return [f"{f}: {values[f]:.2f} deg" if values.get(f) is not None and not math.isnan(values[f])
-            else f"{f}: no value ({reasons.get(f)})" for f in FINGERS]

@@ -1,4 +1,7 @@
-"""``sglab run``: load, run with a progress display on the terminal, return the run directory."""
+"""``sglab run``: load, run with a progress display on the terminal, print the run directory.
+
+Everything heavy (rich, the engine, pandas) is imported when the command runs.
+"""
 
 from __future__ import annotations
 
@@ -6,29 +9,70 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TaskID,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
+import click
 
-from softgrip_lab.data.atomic import write_json_atomic
-from softgrip_lab.engine.faults import with_faults
-from softgrip_lab.engine.interrupts import checkpoint, deferred_signals
-from softgrip_lab.engine.limit_gate import load_checked
-from softgrip_lab.engine.operator import TerminalOperator
-from softgrip_lab.engine.resume import plan_resume, resume_run
-from softgrip_lab.engine.rigfile import load_rig
-from softgrip_lab.engine.runner import Run, RunOptions, run_loaded
-from softgrip_lab.engine.trial import TrialOutcome
-from softgrip_lab.errors import ConfigError, RunInterrupted
-from softgrip_lab.protocol.loader import TrialPoint, parse_overrides
+from softgrip_lab.cli.common import FILE, SEED
+from softgrip_lab.engine import interrupts
+from softgrip_lab.errors import ConfigError, RunInterrupted, TrialFailed
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.progress import Progress, TaskID
+
+    from softgrip_lab.engine.runner import Run, RunOptions
+    from softgrip_lab.engine.trial import TrialOutcome
+    from softgrip_lab.protocol.loader import TrialPoint
+
+RUN_DIR = click.Path(file_okay=False, path_type=Path)
+
+
+@click.command("run")
+@click.argument("protocol", type=FILE, required=False)
+@click.option("--rig", type=FILE, default=None,
+              help="Rig file (default: rigs/sim.yaml beside the protocol, else the built-in twin).")
+@click.option("--out", type=RUN_DIR, default=None,
+              help="Run directory (default: reports/<protocol name>/<UTC timestamp>/).")
+@click.option("--seed", type=SEED, default=None,
+              help="Run seed; trial seeds derive from it [default: 0].")
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
+              help="Override a parameter's default; a swept parameter is pinned to the value.")
+@click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True,
+              help="Trials in parallel processes (simulated rigs only).")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
+              show_default=True,
+              help="local processes, or a Dask distributed cluster ([dask] extra).")
+@click.option("--scheduler", metavar="ADDRESS", default=None,
+              help="Dask scheduler address (default: a LocalCluster of --workers processes).")
+@click.option("--resume", "resume", type=RUN_DIR, default=None,
+              metavar="RUN_DIR", help="Continue an unfinished run from its first unfinished trial.")
+@click.option("--retry-failed", is_flag=True,
+              help="With --resume: also redo the trials lost to the infrastructure (a worker "
+                   "that died, a full disk); --resume lists them.")
+@click.option("--fault", "faults", multiple=True, metavar="SPEC",
+              help="Inject a fault (simulated or emulated devices), e.g. loadcell:status_fault@2.5 "
+                   "or valves:disconnect@1.0,trials=3; docs/reliability.md.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar and no stats table.")
+@click.option("--no-report", is_flag=True,
+              help="Skip stats.csv, fits.csv, figures/ and report.pdf.")
+@click.option("--record-video", is_flag=True,
+              help="Simulated rig: render the fingers and record trials/NNN/camera.avi "
+                   "(an observer: the data are the same as without it).")
+def command(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | None,
+            sets: tuple[str, ...], workers: int, executor: str, scheduler: str | None,
+            resume: Path | None, retry_failed: bool, faults: tuple[str, ...], quiet: bool,
+            no_report: bool, record_video: bool) -> None:
+    """Run PROTOCOL (or --resume RUN_DIR); prints the run directory as the last line.
+
+    Exit 1 if any trial failed (the exit codes: sglab --help).
+    """
+    request = RunRequest(protocol, rig, out, seed, sets, workers, executor, scheduler, resume,
+                         record_video, faults, retry_failed)
+    interrupts.install()  # main() did it first; again for in-process callers (CliRunner)
+    run_dir, status = run_command(request, quiet, not no_report)
+    click.echo(str(run_dir))
+    sys.exit(0 if status == "completed" else TrialFailed.exit_code)
 
 
 def _values(tp: TrialPoint) -> str:
@@ -61,6 +105,15 @@ class ProgressObserver:
 
 def make_progress(console: Console, enabled: bool) -> Progress:
     """The progress bar's columns (disabled: prints nothing)."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
     return Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
         TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
@@ -100,9 +153,12 @@ class RunRequest:
 
     def options(self, observer: ProgressObserver) -> RunOptions:
         """The runner's options."""
+        from softgrip_lab.engine import runner
+        from softgrip_lab.engine.operator import TerminalOperator
+
         seed = 0 if self.seed is None else self.seed  # None: not given (0 is a seed)
         # prompts go to stderr, so that stdout stays the run directory alone
-        return RunOptions(seed, self.workers, self.executor, self.scheduler,
+        return runner.RunOptions(seed, self.workers, self.executor, self.scheduler,
                           TerminalOperator.for_stdin(), observer, self.record_video)
 
 
@@ -119,6 +175,13 @@ def _check_resume(req: RunRequest) -> None:
 
 def _start(req: RunRequest, progress: Progress) -> tuple[Run, ProgressObserver]:
     """Start a new run or resume one, with the progress observer."""
+    from softgrip_lab.engine.faults import with_faults
+    from softgrip_lab.engine.limit_gate import load_checked
+    from softgrip_lab.engine.resume import plan_resume, resume_run
+    from softgrip_lab.engine.rigfile import load_rig
+    from softgrip_lab.engine.runner import run_loaded
+    from softgrip_lab.protocol.loader import parse_overrides
+
     if req.resume is not None:
         _check_resume(req)
         plan = plan_resume(req.resume, retry_failed=req.retry_failed)
@@ -139,6 +202,8 @@ def _start(req: RunRequest, progress: Progress) -> tuple[Run, ProgressObserver]:
 
 def run_command(req: RunRequest, quiet: bool, report: bool = True) -> tuple[Path, str]:
     """Validate, run with progress on stderr (a terminal only), report; (run dir, status)."""
+    from rich.console import Console
+
     console = Console(stderr=True)
     progress = make_progress(console, not quiet and console.is_terminal)
     with progress:
@@ -149,10 +214,10 @@ def run_command(req: RunRequest, quiet: bool, report: bool = True) -> tuple[Path
             for line in observer.failed:
                 print(line, file=sys.stderr)
         if report:
-            checkpoint("report")
+            interrupts.checkpoint("report")
             report_command(result.dir, console, show_table=not quiet and console.is_terminal)
         during = "at shutdown"
-        checkpoint("shutdown")
+        interrupts.checkpoint("shutdown")
     except RunInterrupted as exc:
         raise abort_after_trials(result.dir, exc, during) from None
     return result.dir, result.status
@@ -161,8 +226,10 @@ def run_command(req: RunRequest, quiet: bool, report: bool = True) -> tuple[Path
 def abort_after_trials(run_dir: Path, exc: RunInterrupted, during: str) -> RunInterrupted:
     """An interrupt after the trials ended: the manifest says aborted, with the signal, and
     keeps the status the trials had ended with; the exception to raise."""
+    from softgrip_lab.data.atomic import write_json_atomic
+
     path = run_dir / "manifest.json"
-    with deferred_signals():
+    with interrupts.deferred_signals():
         manifest = json.loads(path.read_text(encoding="utf-8"))
         ended, why = manifest.get("status"), manifest.get("reason")
         manifest.update(status="aborted", signal=exc.signal or "SIGINT", trials_status=ended,

@@ -1,4 +1,4 @@
-"""``sglab identify`` and ``sglab design``: the paper's design process from the command line."""
+"""What ``sglab identify`` and ``sglab design`` print and draw: models, poles, gain ranges, figures."""
 
 from __future__ import annotations
 

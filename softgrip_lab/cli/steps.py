@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 from types import UnionType
-from typing import Any, Literal, Union, get_args, get_origin
+from typing import TYPE_CHECKING, Any, Literal, Union, get_args, get_origin
 
-from pydantic.fields import FieldInfo
-from rich.console import Console
-from rich.table import Table
+import click
 
-from softgrip_lab.data.columns import SAMPLE_COLUMNS
-from softgrip_lab.devices.registry import ROLES, driver_names
-from softgrip_lab.steps.registry import step_kinds
+if TYPE_CHECKING:
+    from pydantic.fields import FieldInfo
+    from rich.table import Table
+
+
+@click.command("steps")
+def command() -> None:
+    """List every step kind with its fields, the sample columns, and the device drivers."""
+    print_steps()
 
 
 def _type_name(info: FieldInfo) -> str:
@@ -44,6 +48,8 @@ def _limits(info: FieldInfo) -> str:
 
 def step_table(kind: str, cls: type) -> Table:
     """A table of one step kind's fields, titled with the kind and what it does."""
+    from rich.table import Table
+
     doc = (cls.__doc__ or "").strip().splitlines()[0]
     table = Table(title=f"[bold]{kind}[/bold]: {doc}", title_justify="left", expand=False)
     for col in ("field", "type", "default", "limits", "description"):
@@ -56,6 +62,12 @@ def step_table(kind: str, cls: type) -> Table:
 
 def print_steps() -> None:
     """Print the step kinds, the columns measures can use, and the registered drivers."""
+    from rich.console import Console
+
+    from softgrip_lab.data.columns import SAMPLE_COLUMNS
+    from softgrip_lab.devices.registry import ROLES, driver_names
+    from softgrip_lab.steps.registry import step_kinds
+
     console = Console()
     if not console.is_terminal:  # a pipe or file: do not squeeze the tables into 80 columns
         console = Console(width=140)

@@ -1,13 +1,54 @@
-"""``sglab plan``: print a rehearsal of a protocol on the rig's twin."""
+"""``sglab plan``: rehearse a protocol on the rig's twin and print its timelines."""
 
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
 
-from rich.console import Console
-from rich.table import Table
+import click
 
-from softgrip_lab.engine.plan import Plan, PointPlan, hms
+from softgrip_lab.cli.common import FILE, SEED
+from softgrip_lab.errors import TrialFailed
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.table import Table
+
+    from softgrip_lab.engine.plan import Plan, PointPlan
+
+
+@click.command("plan")
+@click.argument("protocol", type=FILE)
+@click.option("--rig", type=FILE, default=None,
+              help="Rig file whose timing, gains and thresholds the rehearsal uses.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the rehearsal.")
+@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="Override a parameter.")
+@click.option("--draws", type=click.IntRange(1, 1000), default=1, show_default=True,
+              help="vary: draws rehearsed per sweep point, spread over the samples.")
+def command(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...],
+            draws: int) -> None:
+    """Rehearse PROTOCOL on the rig's twin: timelines, durations, predicted failures.
+
+    Applies the checks of `sglab run` first (exit 2). Touches no hardware. Exit 1 when the twin
+    predicts a trial fails.
+    """
+    from rich.console import Console
+
+    from softgrip_lab.engine.limit_gate import load_checked
+    from softgrip_lab.engine.plan import plan_protocol
+    from softgrip_lab.engine.rigfile import load_rig
+    from softgrip_lab.protocol.loader import parse_overrides
+
+    rig_file, rig_path = load_rig(rig, protocol)
+    loaded = load_checked(protocol, rig_file, rig_path, parse_overrides(sets))  # one pass
+    result = plan_protocol(loaded, rig_file, seed, rig_path, draws)
+    console = Console()
+    if not console.is_terminal:
+        console = Console(width=120)
+    print_plan(result, console)
+    sys.exit(TrialFailed.exit_code if result.failures else 0)
 
 
 def _point_title(p: PointPlan, plan: Plan) -> str:
@@ -19,6 +60,8 @@ def _point_title(p: PointPlan, plan: Plan) -> str:
 
 def point_table(p: PointPlan, plan: Plan) -> Table:
     """The timeline of one rehearsed trial, every contact marked in the step it happened in."""
+    from rich.table import Table
+
     table = Table(title=_point_title(p, plan), title_justify="left")
     for col, justify in (("#", "right"), ("step", "left"), ("start s", "right"),
                          ("end s", "right"), ("takes s", "right"), ("", "left")):
@@ -50,6 +93,8 @@ def _rehearsed(plan: Plan) -> str:
 
 def print_plan(plan: Plan, console: Console) -> None:
     """Timelines per rehearsed trial, predicted measures, the sweep's duration and failures."""
+    from softgrip_lab.engine.plan import hms
+
     for warning in plan.warnings:
         console.print(f"[yellow]{warning}[/yellow]")
     for p in plan.points:
