@@ -9,7 +9,7 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import click
 
@@ -59,16 +59,12 @@ RUN_DIR = click.Path(file_okay=False, path_type=Path)
 @click.option("--record-video", is_flag=True,
               help="Simulated rig: render the fingers and record trials/NNN/camera.avi "
                    "(an observer: the data are the same as without it).")
-def command(protocol: Path | None, rig: Path | None, out: Path | None, seed: int | None,
-            sets: tuple[str, ...], workers: int, executor: str, scheduler: str | None,
-            resume: Path | None, retry_failed: bool, faults: tuple[str, ...], quiet: bool,
-            no_report: bool, record_video: bool) -> None:
+def command(quiet: bool, no_report: bool, **options: Any) -> None:
     """Run PROTOCOL (or --resume RUN_DIR); prints the run directory as the last line.
 
     Exit 1 if any trial failed (the exit codes: sglab --help).
     """
-    request = RunRequest(protocol, rig, out, seed, sets, workers, executor, scheduler, resume,
-                         record_video, faults, retry_failed)
+    request = RunRequest(**options)  # the options above are its fields, by name
     interrupts.install()  # main() did it first; again for in-process callers (CliRunner)
     run_dir, status = run_command(request, quiet, not no_report)
     click.echo(str(run_dir))
@@ -136,7 +132,7 @@ def report_command(run_dir: Path, console: Console, show_table: bool) -> None:
 
 @dataclass
 class RunRequest:
-    """What ``sglab run`` was asked for."""
+    """What ``sglab run`` was asked for: its options, field by field (but --quiet, --no-report)."""
 
     protocol: Path | None
     rig: Path | None = None
