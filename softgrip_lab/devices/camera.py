@@ -25,7 +25,8 @@ import numpy as np
 
 from softgrip_lab.devices.interfaces import FINGERS
 from softgrip_lab.devices.registry import register_driver
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.errors import DeviceError
+from softgrip_lab.extras import optional_module
 from softgrip_lab.vision.config import (
     CameraBendingSpec,
     CameraSettings,
@@ -47,12 +48,8 @@ _RENDER_SEED_TAG = 0x5EE1CA  # separates the rendered camera's noise stream from
 
 def opencv() -> ModuleType:
     """The cv2 module; ConfigError with the install hint when OpenCV is not installed."""
-    try:
-        import cv2
-    except ImportError as exc:
-        raise ConfigError("devices.bending: the camera drivers need OpenCV: "
-                          "pip install 'softgrip-lab[lab]'") from exc
-    return cv2
+    return optional_module("cv2", "devices.bending: the camera drivers need OpenCV: "
+                           "pip install 'softgrip-lab[lab]'")
 
 
 def measure_frame(frame: np.ndarray, vision: VisionSettings) -> FrameMeasurement:

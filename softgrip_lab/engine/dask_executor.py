@@ -23,6 +23,7 @@ from softgrip_lab.engine.execute import (
     lost_trial,
 )
 from softgrip_lab.errors import ConfigError
+from softgrip_lab.extras import optional_module
 
 #: Trials submitted ahead of the finished ones per worker: enough to keep workers busy without
 #: holding a 100,000-trial sweep's futures at once.
@@ -30,12 +31,8 @@ _AHEAD_PER_WORKER = 4
 
 
 def _import_distributed() -> Any:
-    try:
-        import distributed
-    except ImportError as exc:
-        raise ConfigError("--executor dask needs Dask distributed: pip install "
-                          "'softgrip-lab[dask]'") from exc
-    return distributed
+    return optional_module("distributed", "--executor dask needs Dask distributed: pip install "
+                           "'softgrip-lab[dask]'")
 
 
 def _parent_decides(distributed: Any) -> Any:

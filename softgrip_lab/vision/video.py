@@ -16,6 +16,7 @@ import numpy as np
 
 from softgrip_lab.devices.interfaces import FINGERS
 from softgrip_lab.errors import ConfigError
+from softgrip_lab.extras import optional_module
 from softgrip_lab.vision.config import VisionSettings
 
 if TYPE_CHECKING:
@@ -28,11 +29,7 @@ VIDEO_SUFFIXES = (".avi", ".mp4", ".mkv", ".mov")
 
 def opencv() -> ModuleType:
     """The cv2 module; ConfigError with the install hint when OpenCV is not installed."""
-    try:
-        import cv2
-    except ImportError as exc:
-        raise ConfigError("sglab vision needs OpenCV: pip install 'softgrip-lab[lab]'") from exc
-    return cv2
+    return optional_module("cv2", "sglab vision needs OpenCV: pip install 'softgrip-lab[lab]'")
 
 
 def frames(video: Path) -> Iterator[np.ndarray]:

@@ -12,6 +12,7 @@ from typing import Any
 
 from softgrip_lab.devices.valveboard.protocol import MAX_REPLY_LINE
 from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.extras import optional_module
 
 
 class LinkLost(DeviceError):
@@ -20,12 +21,8 @@ class LinkLost(DeviceError):
 
 def pyserial() -> ModuleType:
     """The ``serial`` module, or a ConfigError saying how to install it."""
-    try:
-        import serial  # type: ignore[import-untyped]
-    except ImportError as exc:
-        raise ConfigError("the valve board driver needs pyserial: pip install "
-                          "'softgrip-lab[lab]' (or pyserial)") from exc
-    return serial
+    return optional_module("serial", "the valve board driver needs pyserial: pip install "
+                           "'softgrip-lab[lab]' (or pyserial)")
 
 
 class SerialLine:
