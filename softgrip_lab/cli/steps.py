@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, Literal, Union, get_args, get_origin
 import click
 
 if TYPE_CHECKING:
+    from pydantic import BaseModel
     from pydantic.fields import FieldInfo
     from rich.table import Table
 
@@ -46,7 +47,7 @@ def _limits(info: FieldInfo) -> str:
     return " ".join(parts) + (f" {unit}" if unit else "")
 
 
-def step_table(kind: str, cls: type) -> Table:
+def step_table(kind: str, cls: type[BaseModel]) -> Table:
     """A table of one step kind's fields, titled with the kind and what it does."""
     from rich.table import Table
 

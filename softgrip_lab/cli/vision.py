@@ -96,5 +96,5 @@ def describe(m: FrameMeasurement) -> list[str]:
     from softgrip_lab.devices.interfaces import FINGERS
 
     values, reasons = m.bending(), m.reasons()
-    return [f"{f}: {values[f]:.2f} deg" if values.get(f) is not None and not math.isnan(values[f])
+    return [f"{f}: {v:.2f} deg" if (v := values.get(f)) is not None and not math.isnan(v)
             else f"{f}: no value ({reasons.get(f)})" for f in FINGERS]

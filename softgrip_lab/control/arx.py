@@ -135,7 +135,8 @@ class ArxModel:
         """Steady-state gain G(1) = B(1)/A(1) (deg per % duty beyond the dead zone)."""
         return float(np.sum(self.b) / np.sum(self.a))
 
-    def simulate(self, u: np.ndarray | Sequence[float], y_init: Sequence[float] = ()) -> np.ndarray:
+    def simulate(self, u: np.ndarray | Sequence[float],
+                 y_init: np.ndarray | Sequence[float] = ()) -> np.ndarray:
         """Free-run output for raw duty ``u`` (dead zone removed), from rest or from ``y_init``.
 
         The first ``len(y_init)`` outputs are the given ones (measured initial conditions);

@@ -56,7 +56,9 @@ def loop_transfer_functions(
             "T_t": ct.feedback(L_t, 1), "T_f": ct.feedback(L_f, 1)}
 
 
-def open_loops(model_a: Poly, model_b: Poly, gains: ControllerGains) -> dict[str, tuple]:
+def open_loops(
+    model_a: Poly, model_b: Poly, gains: ControllerGains
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """(num, den) of each loop gain with its controller gain left out: L = K num/den."""
     out = {}
     for loop, (c_num, c_den) in controller_polynomials(gains).items():

@@ -91,7 +91,7 @@ def _format_chunk(values: np.ndarray, small: bool, stored: np.ndarray | None) ->
         np.divide(r, 1e6, out=stored)
         stored += 0.0  # as_stored(): no negative zero
     negative = r < 0.0  # not a -0.0 (a value that rounds to zero has no sign)
-    q = np.abs(r, out=r).astype(np.int32 if small else np.int64)
+    q: np.ndarray = np.abs(r, out=r).astype(np.int32 if small else np.int64)
     whole = q // 1_000_000  # numpy divides by a constant fast; its divmod is 2x slower
     frac = q - whole * 1_000_000
     f_hi = frac // 1000
@@ -165,9 +165,11 @@ class ForceFile:
         if self._pending:
             rows = _rows_of(self._pending)
             self._pending, self._rows = [], 0
-            stored = None if self._kept is None else np.empty_like(rows)
-            self._file.write(format_block(rows, stored))
-            if stored is not None:
+            if self._kept is None:
+                self._file.write(format_block(rows, None))
+            else:
+                stored = np.empty_like(rows)
+                self._file.write(format_block(rows, stored))
                 self._kept.append(stored)
 
     def kept(self) -> np.ndarray:

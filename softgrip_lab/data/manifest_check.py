@@ -50,7 +50,7 @@ def _type_problem(name: str, value: Any) -> str | None:
     kinds = _TYPES[name]
     if isinstance(value, bool) or not isinstance(value, kinds):
         return f"field '{name}' = {str(value)[:60]!r} is not {_KIND_WORDS[kinds[0]]}"
-    if name in ("seed", "n_trials") and value < 0:
+    if name in ("seed", "n_trials") and isinstance(value, int) and value < 0:
         return f"field '{name}' = {value} is negative"
     return None
 

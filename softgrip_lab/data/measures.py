@@ -142,7 +142,7 @@ def evaluate_measures(
         # a force measure reduces over forces.csv: its windows are judged on that time base
         on_forces = fast is not None and not isinstance(m, ArxMeasure) \
             and m.signal in FORCE_SIGNALS
-        table, times = (fast, t_fast) if on_forces else (samples, t)
+        table, times = (fast, t_fast) if on_forces and fast is not None else (samples, t)
         why = window_warning(m, lo, hi, int(_window(times, lo, hi).sum()))
         if why is not None and warn is not None:
             warn(name, why)

@@ -19,7 +19,7 @@ def summary_columns(swept: Iterable[str], measures: Iterable[str],
 
 def summary_row(trial: int, repeat: Any, values: Mapping[str, Any], status: str,
                 reason: str | None, measures: Mapping[str, float],
-                varied: Mapping[str, float] | None = None,
+                varied: Mapping[str, float | None] | None = None,
                 sample: int | None = None) -> dict[str, Any]:
     """One trial's row; a measure that could not be computed (NaN) is left empty.
 

@@ -85,8 +85,9 @@ class FaultInjector:
 
     def _event(self, t_s: float, a: _Armed, state: str) -> None:
         data = {"device": a.fault.device, "fault": a.fault.fault, "state": state}
-        if getattr(a.fault, "finger", None):
-            data["finger"] = a.fault.finger  # type: ignore[union-attr]
+        finger = getattr(a.fault, "finger", None)  # only some kinds of fault name a finger
+        if finger:
+            data["finger"] = finger
         if self._log is None:
             self._backlog.append((t_s, data))
         else:

@@ -230,6 +230,7 @@ def checked_protocol(path: str | Path, rig: RigFile, rig_path: str,
     from softgrip_lab.engine.design_gate import design_problems  # it imports this module
     from softgrip_lab.engine.vary import variation_problems
 
+    loaded: LoadedProtocol | None
     try:
         loaded, problems = load_protocol(path, overrides), []
     except ValidationFailed as exc:

@@ -150,7 +150,7 @@ def plan_protocol(loaded: LoadedProtocol, rig: RigFile, seed: int = 0, rig_path:
     warnings = preflight(loaded, rig, rig_path)
     twin = twin_of(rig)
     points = [rehearse_trial(loaded, twin, tp, seed) for tp in rehearsed_trials(loaded, seed, draws)]
-    prompts = sum(1 for s in loaded.model.steps if s.kind == "prompt")  # type: ignore[attr-defined]
+    prompts = sum(s.kind == "prompt" for s in loaded.model.steps)  # type: ignore[attr-defined]
     return Plan(loaded.name, rig.name, loaded.repeats, points, prompts, loaded.samples,
                 len(loaded.points()), warnings)
 

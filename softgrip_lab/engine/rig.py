@@ -177,7 +177,7 @@ class Rig:
             raw = self.bending.read_bending()
         except DeviceError as exc:
             raise self._seen("bending", exc) from exc
-        bending = {f: (math.nan if raw.get(f) is None else float(raw[f])) for f in FINGERS}
+        bending = {f: (math.nan if (v := raw.get(f)) is None else float(v)) for f in FINGERS}
         obj = self.world.object_position() if self.world is not None else (math.nan, math.nan)
         try:
             wrench = self.loadcell.read_wrench()
@@ -295,7 +295,8 @@ def build_rig(config: RigFile, obj: ObjectSpec | None, seed: int,
             with contextlib.suppress(Exception):
                 dev.close()
         raise
-    labels = {role: f"devices.{role} ({spec.driver})" for role, spec in specs.items()}
+    labels: dict[str, str] = {
+        role: f"devices.{role} ({spec.driver})" for role, spec in specs.items()}
     arm = SupervisedArm(made["arm"], clock, labels["arm"])
     rig = Rig(config, clock, made["bending"], made["valves"], made["loadcell"], arm,
               env._world, faults, labels)

@@ -148,7 +148,9 @@ class RunExecutor:
         policy = self.loaded.model.on_failure
         return policy or ("continue" if self.rig.simulated else "stop")
 
-    def run_all(self, todo: Sequence[TrialPoint] | None = None) -> tuple[str, str | None]:
+    def run_all(
+        self, todo: Sequence[TrialPoint] | None = None
+    ) -> tuple[FinalStatus, str | None]:
         """Run ``todo`` (default: every trial); with on_failure: stop, no new trial starts after
         a failure (those already running in parallel finish). Returns status and reason."""
         todo = list(self.loaded.trials(self.seed)) if todo is None else list(todo)
@@ -164,7 +166,7 @@ class RunExecutor:
         self.summary.finalize()
         return self._status()
 
-    def _status(self) -> tuple[str, str | None]:
+    def _status(self) -> tuple[FinalStatus, str | None]:
         rows = self.summary.rows.values()
         failed = sum(r["status"] != "completed" for r in rows)
         left = self.loaded.n_trials - len(self.summary.rows)

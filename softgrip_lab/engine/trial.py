@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,10 +22,12 @@ from softgrip_lab.engine.interrupts import deferred_signals
 from softgrip_lab.engine.limits import DropoutCounter, LimitChecker, effective_limits
 from softgrip_lab.engine.operator import Operator, OperatorAnswer
 from softgrip_lab.engine.rig import Reading, Rig
+from softgrip_lab.engine.rigfile import FINGERS as FINGER_NAMES
 from softgrip_lab.engine.rigfile import RigFile
 from softgrip_lab.engine.rt import collect_in_slack, quiet_gc
 from softgrip_lab.errors import DeviceError, LimitExceeded, RunInterrupted, TrialFailed, VentFailed
 from softgrip_lab.protocol.models import ProtocolBase
+from softgrip_lab.steps.base import StepRun
 
 
 def gains_for(rig: RigFile, protocol: ProtocolBase) -> ControllerGains:
@@ -40,7 +42,7 @@ def gains_for(rig: RigFile, protocol: ProtocolBase) -> ControllerGains:
 
 def finger_settings(rig: RigFile, protocol: ProtocolBase) -> dict[str, FingerSettings]:
     """Per-finger settings: the rig's, replaced by the protocol's where it gives them."""
-    return {f: protocol.fingers.get(f, rig.fingers[f]) for f in FINGERS}  # type: ignore[index]
+    return {f: protocol.fingers.get(f, rig.fingers[f]) for f in FINGER_NAMES}
 
 
 @dataclass
@@ -119,7 +121,7 @@ class StepRunner:
         self._steps = steps
         self._ctx = ctx
         self.index = 0
-        self._gen: Iterator[None] | None = None
+        self._gen: StepRun | None = None
 
     def advance(self) -> bool:
         """Advance by one tick; non-blocking steps chain within it. True when all are done."""
@@ -249,6 +251,7 @@ def run_trial(rig: Rig, protocol: ProtocolBase, writer: Any,
     """Run one trial to its end; failures are recorded, interrupts and vent failures re-raised
     after venting."""
     loop = TickLoop(rig, protocol, writer, operator)
+    reason: str | None
     status, reason = "aborted", "stopped by an unexpected exit"  # SystemExit and the like
     try:
         loop.run()

@@ -82,7 +82,8 @@ def _release_fork_server() -> None:
     if fd is not None:
         with contextlib.suppress(OSError):
             os.close(fd)
-        server._forkserver_alive_fd = None
+        # a private CPython attribute (read with getattr above), absent from typeshed's ForkServer
+        server._forkserver_alive_fd = None  # type: ignore[attr-defined]
 
 
 def _serve(conn: Connection, parent: int) -> None:

@@ -227,7 +227,8 @@ def _draft_section(doc: SourceDoc, model_cls: type, key: str, values: Mapping[st
 def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[LoadedProtocol, list[Problem]]:
     """The protocol (a draft when invalid) and every problem of it, in one pass."""
     doc = load_yaml(text, path)
-    declared = doc.data.get("parameters") if isinstance(doc.data.get("parameters"), dict) else {}
+    raw = doc.data.get("parameters")
+    declared: dict[str, Any] = raw if isinstance(raw, dict) else {}
     for name in overrides:
         if name not in declared:
             hint = did_you_mean(name, declared) or f"; declared: {', '.join(declared) or 'none'}"

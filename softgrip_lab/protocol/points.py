@@ -103,6 +103,7 @@ def parts(data: Mapping[str, Any], swept: Sequence[str]) -> list[Part]:
     for key, value in data.items():
         if key in UNSUBSTITUTED or key in UNSWEPT:
             continue
+        pieces: list[tuple[Loc, Any]]
         if key in SPLIT and isinstance(value, (list, dict)):
             items = enumerate(value) if isinstance(value, list) else value.items()
             pieces = [((key, k), v) for k, v in items]
@@ -209,13 +210,14 @@ def _scan(part: Part, model: type, params: Mapping[str, Any],
 def _placed(data: Mapping[str, Any], loc: Loc, value: Any) -> Mapping[str, Any]:
     """A shallow view of ``data`` with ``value`` at ``loc`` (for rendering a location)."""
     top = dict(data)
+    key = str(loc[0])  # a location starts at a top-level key
     if len(loc) == 1:
-        top[loc[0]] = value
+        top[key] = value
     else:
-        holder = top.get(loc[0])
+        holder = top.get(key)
         copy: Any = list(holder) if isinstance(holder, list) else dict(holder or {})
         copy[loc[1]] = value
-        top[loc[0]] = copy
+        top[key] = copy
     return top
 
 

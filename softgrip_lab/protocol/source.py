@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import yaml
 from yaml.constructor import SafeConstructor
@@ -56,7 +56,10 @@ class _Alias:
 class _ProtocolLoader(yaml.SafeLoader):
     """SafeLoader that bounds nesting and node count while composing and records alias uses."""
 
-    yaml_implicit_resolvers: ClassVar[dict[str | None, list[tuple[str, re.Pattern[str]]]]] = {
+    # PyYAML keeps its resolvers on the class (add_implicit_resolver is a classmethod); the stub
+    # declares them as an instance variable.
+    yaml_implicit_resolvers: ClassVar[  # type: ignore[misc]
+        dict[str | None, list[tuple[str, re.Pattern[str]]]]] = {
         first: [(tag, rx) for tag, rx in resolvers if tag not in _UNRESOLVED]
         for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
     }
@@ -66,11 +69,15 @@ class _ProtocolLoader(yaml.SafeLoader):
         self._depth = 0
         self._composed = 0
 
-    def compose_node(self, parent: Node | None, index: Any) -> Node:
+    def compose_node(self, parent: Node | None, index: Any) -> Node | None:
         """Compose one node, refusing documents too deep or too large to build safely."""
         event = self.peek_event()
         if isinstance(event, yaml.AliasEvent):
             target = super().compose_node(parent, index)
+            # The parser gives every alias event its anchor and a pure-Python mark, and the
+            # composer resolves it to the anchored node or raises.
+            assert target is not None and event.anchor is not None
+            assert isinstance(event.start_mark, Mark)
             return _Alias(target, event.anchor, event.start_mark)  # type: ignore[return-value]
         self._composed += 1
         mark = event.start_mark
@@ -150,7 +157,8 @@ class _Builder:
                 return [
                     self.build(item, loc + (i,), depth + 1) for i, item in enumerate(node.value)
                 ]
-            return self._mapping(node, loc, depth)
+            # The tag check above admits only the three kinds of _KIND_TAGS.
+            return self._mapping(cast(MappingNode, node), loc, depth)
         finally:
             self._active.discard(id(node))
 
@@ -257,7 +265,7 @@ class _Builder:
         items = node.value if isinstance(node, SequenceNode) else [merge]
         sources = [item.target if isinstance(item, _Alias) else item for item in items]
         if all(isinstance(s, MappingNode) and s.tag == _YAML + "map" for s in sources):
-            return sources
+            return cast(list[MappingNode], sources)
         self._refuse(
             merge, "a '<<' merge needs a mapping or a list of mappings, e.g. '<<: *defaults'"
         )
@@ -314,7 +322,8 @@ def _compose(text: str, path: str) -> Node | None:
     try:
         return yaml.compose(text, Loader=_ProtocolLoader)
     except yaml.MarkedYAMLError as exc:
-        message = exc.problem if isinstance(exc, _Refused) else _syntax_message(exc, text)
+        refused = exc.problem if isinstance(exc, _Refused) else None
+        message = refused if refused is not None else _syntax_message(exc, text)
         problem = Problem(path, *_pos(exc.problem_mark or exc.context_mark), message)
     except ReaderError as exc:
         message = f"YAML syntax error: character #x{exc.character:04x} is not allowed"

@@ -322,7 +322,7 @@ def _unit(target: Target) -> str:
     return "" if target.unit == "1" else f" {target.unit}"
 
 
-def _path_problem(doc: SourceDoc, model: Any, name: str, dist: _Dist,
+def _path_problem(doc: SourceDoc, model: Any, name: str, dist: Distribution,
                   swept: Collection[str]) -> Problem | None:
     """What is wrong with varying ``name`` by ``dist`` in ``model``, if anything."""
     loc, where = ("vary", "parameters", name), f"vary.parameters.{name}"

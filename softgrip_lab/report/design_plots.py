@@ -147,8 +147,8 @@ def _rect(x: float, y: float, w: float, h: float):
     return Rectangle((x, y), w, h, fill=False, ls="--", lw=0.9, ec="k", zorder=4)
 
 
-def plot_root_locus(data: RootLocusData, chosen_gain: float, zeros: Sequence[complex],
-                    poles: Sequence[complex], ax: Axes | None = None, *,
+def plot_root_locus(data: RootLocusData, chosen_gain: float, zeros: np.ndarray | Sequence[complex],
+                    poles: np.ndarray | Sequence[complex], ax: Axes | None = None, *,
                     highlight_zero: float | None = None, gain_name: str = "K",
                     label: str = "") -> Figure:
     """Root locus as the paper's Fig. 6: branches with arrows, unit circle, inset zoom.

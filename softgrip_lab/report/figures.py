@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import textwrap
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -41,7 +41,8 @@ def use_agg() -> None:
         matplotlib.use("Agg")
 
 
-def new_figure(figsize: tuple[float, float], layout: str | None = "constrained") -> Any:
+def new_figure(figsize: tuple[float, float],
+               layout: Literal["constrained", "tight"] | None = "constrained") -> Any:
     """A figure outside pyplot (no global state, nothing to close, no display)."""
     from matplotlib.figure import Figure
 

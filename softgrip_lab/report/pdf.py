@@ -7,7 +7,7 @@ import io
 import os
 import re
 import secrets
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -119,8 +119,9 @@ def _fit_pages(view: S.RunView, fits: pd.DataFrame) -> list[Page]:
     pages = []
     for measure in view.measures:
         for param in view.swept:
-            pages += _guard(view, f"{measure} vs {param}",
-                            lambda m=measure, p=param: [_fit_page(view, done, fits, m, p, numeric)])
+            def page(m: str = measure, p: str = param) -> list[Page]:
+                return [_fit_page(view, done, fits, m, p, numeric)]
+            pages += _guard(view, f"{measure} vs {param}", page)
     return pages
 
 
@@ -148,7 +149,7 @@ def _fit_page(view: S.RunView, done: pd.DataFrame, fits: pd.DataFrame, measure: 
     points = points[np.isfinite(points["x"]) & np.isfinite(points["y"])]
     means = points.groupby("x", sort=True)["y"].mean().reset_index(name="mean")
     band = R.percentile_band(points["x"], points["y"]) if view.varied else None
-    fit: dict[str, float] = {}
+    fit: Mapping[Any, Any] = {}  # a row of the fits table: names, numbers
     if is_num:
         row = fits[(fits["measure"] == measure) & (fits["parameter"] == param)]
         fit = row.iloc[0].to_dict() if len(row) else {}

@@ -282,12 +282,13 @@ def _rebuilt_row(view: RunView, index: int, measures: Sequence[str]) -> dict[str
         view.note(f"trial {index} did not finish (no trial_end event): counted as aborted")
     else:
         status, reason = str(end.get("status")), str(end.get("reason") or "")
-    values = start.get("values") if isinstance(start.get("values"), dict) else {}
+    raw_values, raw_drawn = start.get("values"), start.get("varied")
+    values: dict[str, Any] = raw_values if isinstance(raw_values, dict) else {}
     row: dict[str, Any] = {"trial": index, "repeat": start.get("repeat", np.nan),
                            "status": status, "reason": reason}
     row.update({p: values.get(p, np.nan) for p in view.swept})
     if view.varied:
-        drawn = start.get("varied") if isinstance(start.get("varied"), dict) else {}
+        drawn: dict[str, Any] = raw_drawn if isinstance(raw_drawn, dict) else {}
         row.update({p: drawn.get(p, np.nan) for p in view.varied}, sample=start.get("sample"))
     row.update(_recompute_measures(view, index, values, events, measures))
     return row

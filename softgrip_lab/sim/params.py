@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 FingerName = Literal["F1", "F2"]
 
 
-def _f(default: float, unit: str, description: str, **bounds: float) -> Any:
+def _f(default: float, unit: str, description: str, **bounds: Any) -> Any:
     """A documented float field: default, description with unit, and the unit as schema metadata."""
     return Field(
         default, description=f"{description} ({unit})", json_schema_extra={"unit": unit}, **bounds

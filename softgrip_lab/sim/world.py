@@ -36,7 +36,7 @@ import math
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 
@@ -48,7 +48,7 @@ from softgrip_lab.sim.contact import plate_friction_N, slide_step
 from softgrip_lab.sim.finger import SimFinger, grip_for
 from softgrip_lab.sim.force_stream import SampleFrame, TwinSamples
 from softgrip_lab.sim.geometry import Touch, touch
-from softgrip_lab.sim.params import SimParams
+from softgrip_lab.sim.params import FingerName, SimParams
 from softgrip_lab.sim.substeps import (
     Between,
     lerp_between,
@@ -146,7 +146,9 @@ class SimWorld:
         self._own_list: list[list[float]] = []  # drawn ahead: OWN_NOISE_BLOCK samples' worth
         self._own_used = 0
         factors = self._rng.lognormal(0.0, params.stiffness_jitter_sigma, size=len(FINGERS))
-        self._fingers = {n: SimFinger(n, params, float(f)) for n, f in zip(FINGERS, factors)}
+        # FINGERS is typed as plain names; its two are exactly FingerName's
+        self._fingers = {n: SimFinger(cast(FingerName, n), params, float(f))
+                         for n, f in zip(FINGERS, factors)}
         self._duty: dict[str, float] = {n: 0.0 for n in FINGERS}
         self._arm = ArmMotion()
         self._yaw = yaw_rotation(params.sensor_yaw_deg)

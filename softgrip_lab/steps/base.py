@@ -9,7 +9,7 @@ such as ``ramp`` or ``hold``); a step ends when its generator returns and fails 
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Generator
 from typing import Any, ClassVar, Literal, Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -18,7 +18,7 @@ from softgrip_lab.control.finger import FingerController
 from softgrip_lab.devices.interfaces import FINGERS, Arm
 
 FingerSel = Literal["F1", "F2", "both"]
-StepRun = Iterator[None]
+StepRun = Generator[None, None, None]  # a generator: the engine closes an unfinished one
 
 
 class Answer(Protocol):

@@ -57,6 +57,7 @@ class KillEveryWorker:
                     and time.monotonic() < deadline:
                 time.sleep(0.01)
             for child in multiprocessing.active_children():
+                assert child.pid is not None  # an active child has been started
                 self.killed.append(child.pid)
                 os.kill(child.pid, signal.SIGKILL)
 

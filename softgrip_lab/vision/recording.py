@@ -29,7 +29,7 @@ class RecordedBending:
                  path: Path, fps: float) -> None:
         self._sensor, self._world, self._scene, self._rng = sensor, world, scene, rng
         self._video: cv2.VideoWriter | None = cv2.VideoWriter(
-            str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps,
+            str(path), cv2.VideoWriter.fourcc(*"MJPG"), fps,
             (scene.camera.width, scene.camera.height))
         if not self._video.isOpened():
             raise DeviceError(f"cannot record the rendered camera to {path}")

@@ -161,7 +161,9 @@ def _sensor_noise(shape: tuple[int, ...], sigma: float, rng: np.random.Generator
     # cv2.randn is several times faster than numpy's normal on a full frame; its RNG is
     # per thread, and seeding it from rng on every frame keeps frames reproducible
     cv2.setRNGSeed(int(rng.integers(1, 2**31)))
-    cv2.randn(noise.reshape(shape[0], -1), 0.0, float(sigma))  # one channel: all get sigma
+    # one channel: all get sigma. The stub types mean and stddev as arrays, but OpenCV takes a
+    # float there as a Scalar (its documented InputArray conversion).
+    cv2.randn(noise.reshape(shape[0], -1), 0.0, float(sigma))  # type: ignore[call-overload]
     return noise
 
 

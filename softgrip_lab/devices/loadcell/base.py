@@ -221,10 +221,10 @@ class StreamingLoadCell:
         with self._lock:
             sample = self._checked_sample()
             offset = self._offset
-        values = tuple(v - o for v, o in zip(sample.values, offset, strict=True))
+        fx, fy, fz, tx, ty, tz = (v - o for v, o in zip(sample.values, offset, strict=True))
         # checked after the bias: the raw gauge zero offset is not load, the bias removes it
-        check_range(values, self._ranges)
-        return Wrench(*values, t_s=sample.t_s + self._trial_shift())
+        check_range((fx, fy, fz, tx, ty, tz), self._ranges)
+        return Wrench(fx, fy, fz, tx, ty, tz, t_s=sample.t_s + self._trial_shift())
 
     def _trial_shift(self) -> float:
         """Trial clock minus the arrival clock, now (0 without a trial clock)."""
