@@ -63,6 +63,7 @@ class CablePuller:
 
     def __init__(self, bench: HilBench, at_s: float) -> None:
         self.bench, self.at_s, self.stop = bench, at_s, threading.Event()
+        self.pulled = threading.Event()
 
     def __call__(self, world) -> None:
         threading.Thread(target=self._watch, args=(world,), daemon=True).start()
@@ -72,23 +73,38 @@ class CablePuller:
             if self.stop.wait(0.005):
                 return
         self.bench.board.disconnect()
+        self.pulled.set()
+
+
+def _run_to_the_pull(bench: HilBench, text: str, folder: Path, attempts: int = 3) -> Path:
+    """Run ``text`` with the cable pulled at 2.0 s of trial time until the run stops with
+    VentFailed; a run that ended before the pull (the host stalled so long that the trial was
+    aborted first: the scenario never happened) is run again. The run directory."""
+    for attempt in range(attempts):
+        hook = CablePuller(bench, at_s=2.0)
+        WORLD_HOOKS.append(hook)
+        run_dir = folder / f"run{attempt}"
+        try:
+            run_loaded(load_protocol_text(text), bench.rig(SIM), "hil", run_dir, seed=0)
+        except VentFailed as exc:
+            assert f"watchdog vents within {WATCHDOG_MS} ms" in str(exc), exc
+            return run_dir
+        finally:
+            WORLD_HOOKS.remove(hook)
+            hook.stop.set()
+        reason = json.loads((run_dir / "manifest.json").read_text())["reason"]
+        # the cable was pulled and yet a vent was confirmed: that is the failure under test
+        assert not hook.pulled.is_set(), f"no VentFailed after the cable was pulled: {reason}"
+    pytest.fail(f"the trial never reached the pull at 2.0 s in {attempts} runs: {reason}")
 
 
 def test_a_dead_serial_link_aborts_vents_and_keeps_the_data(bench, tmp_path) -> None:
     text = ("name: long_hold\nobject: {radius_mm: 20, x_mm: 0, y_mm: 150}\nsteps:\n"
             "  - kind: ramp\n    finger: F1\n    slope_deg_s: 8\n"
             "  - kind: wait\n    duration_s: 30\n")
-    hook = CablePuller(bench, at_s=2.0)
-    WORLD_HOOKS.append(hook)
-    run_dir = tmp_path / "run"
-    # the host cannot confirm a vent over a dead link: the run stops loudly, the board's
-    # firmware watchdog vents the fingers
-    try:
-        with pytest.raises(VentFailed, match=f"watchdog vents within {WATCHDOG_MS} ms"):
-            run_loaded(load_protocol_text(text), bench.rig(SIM), "hil", run_dir, seed=0)
-    finally:
-        WORLD_HOOKS.remove(hook)
-        hook.stop.set()
+    # the host cannot confirm a vent over a dead link: the run stops loudly (VentFailed), the
+    # board's firmware watchdog vents the fingers
+    run_dir = _run_to_the_pull(bench, text, tmp_path)
     deadline = time.monotonic() + 30.0  # a poll, not a timing: the watchdog acts within 2 s
     while any(bench.board.duties().values()) and time.monotonic() < deadline:
         time.sleep(0.02)
