@@ -281,11 +281,15 @@ steps:
   - {kind: wait, duration_s: 1.5}
 """
 HIL_AT_S = 0.5
+#: The emulated board's watchdog: a whole-machine stall (a load of 5 on 2 cores) silences the
+#: host for a few hundred ms now and then, which would trip a real rig's 300 ms before the
+#: injected fault; these tests are about each fault's handling, not about the watchdog period.
+HIL_WATCHDOG_MS = 2000
 HIL_EXPECT = {  # the real driver's words, and whether the host's vent is confirmed
     ("valves", "disconnect"): ("link lost during", False),
     ("valves", "timeout"): ("no reply to D", False),
     ("valves", "corrupt_reply"): ("no valid reply to D", False),
-    ("valves", "watchdog_trip"): ("the board's watchdog tripped (no command for 300 ms)", True),
+    ("valves", "watchdog_trip"): (f"the board's watchdog tripped (no command for {HIL_WATCHDOG_MS} ms)", True),
     ("loadcell", "timeout"): ("load cell: no data for", True),
     ("loadcell", "error_frame"): ("rejected since the last sample (last: RDT packet of 35 bytes", True),
     ("loadcell", "status_fault"): ("load cell status 0x80000000", True),
@@ -298,7 +302,7 @@ HIL_LABEL = {"valves": "devices.valves (board) at t = ", "loadcell": "devices.lo
 def bench() -> Iterator[Any]:
     from softgrip_lab.testing.hil import HilBench
 
-    b = HilBench()
+    b = HilBench(watchdog_ms=HIL_WATCHDOG_MS)
     yield b
     b.close()
 
@@ -308,10 +312,10 @@ def _commands(bench: Any) -> list[tuple[str, int]]:
     return [(line.split()[0], int(line.split()[1])) for line in bench.board.received()]
 
 
-def _wait_vented(bench: Any, timeout_s: float = 3.0) -> None:
+def _wait_vented(bench: Any, timeout_s: float = 10.0) -> None:
     import time
 
-    deadline = time.monotonic() + timeout_s  # the firmware watchdog acts within 300 ms
+    deadline = time.monotonic() + timeout_s  # a poll: the firmware watchdog acts within 2 s
     while any(bench.board.duties().values()) and time.monotonic() < deadline:
         time.sleep(0.02)
 
