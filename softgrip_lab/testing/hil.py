@@ -141,7 +141,10 @@ class HilBench:
         return RigFile.model_validate(data)
 
     def close(self) -> None:
-        """Stop the emulators and detach."""
+        """Stop the emulators and detach (once; a second call does nothing)."""
+        if getattr(self, "_closed", False):
+            return
+        self._closed = True
         if self.attach in WORLD_HOOKS:
             WORLD_HOOKS.remove(self.attach)
         if self.fault_target in FAULT_RESOLVERS:

@@ -320,19 +320,46 @@ def _wait_vented(bench: Any, timeout_s: float = 10.0) -> None:
         time.sleep(0.02)
 
 
+def _run_to_the_fault(bench: Any, device: str, fault: str, folder: Path,
+                      attempts: int = 3) -> tuple[Any, Path, VentFailed | None]:
+    """Run the faulty protocol until the fault was injected: a trial that a host stall ended
+    before HIL_AT_S (the scenario never happened) is run again, on a fresh bench."""
+    from softgrip_lab.testing.hil import HilBench
+
+    for attempt in range(attempts):
+        run_dir, raised = folder / f"run{attempt}", None
+        rig = with_faults(bench.rig(), [f"{device}:{fault}@{HIL_AT_S}"])
+        try:
+            run_loaded(load_protocol_text(HIL_PROTOCOL), rig, "hil", run_dir, seed=0)
+        except VentFailed as exc:
+            raised = exc
+        events = _events(run_dir / "trials" / "000")
+        if any(e["event"] == "fault" for e in events):
+            return bench, run_dir, raised
+        bench.close()
+        bench = HilBench(watchdog_ms=HIL_WATCHDOG_MS)
+    pytest.fail(f"the fault was never injected in {attempts} runs: {events[-1]}")
+
+
 @pytest.mark.parametrize(("device", "fault"), [pytest.param(d, f, id=f"{d}-{f}") for d, f in HIL_EXPECT])
 def test_fault_on_hil(device: str, fault: str, bench: Any, tmp_path: Path) -> None:
     """On hardware the default policy stops the sweep at the first aborted trial."""
     text, confirmed = HIL_EXPECT[(device, fault)]
-    rig = with_faults(bench.rig(), [f"{device}:{fault}@{HIL_AT_S}"])
-    run_dir = tmp_path / "run"
+    used, run_dir, raised = _run_to_the_fault(bench, device, fault, tmp_path)
+    try:
+        _check_fault_on_hil(used, device, fault, run_dir, raised, text, confirmed)
+    finally:
+        used.close()  # a fresh bench of a second run (the fixture closes its own, once)
+
+
+def _check_fault_on_hil(bench: Any, device: str, fault: str, run_dir: Path,
+                        raised: VentFailed | None, text: str, confirmed: bool) -> None:
+    manifest = json.loads((run_dir / "manifest.json").read_text())
     if confirmed:
-        run = run_loaded(load_protocol_text(HIL_PROTOCOL), rig, "hil", run_dir, seed=0)
-        assert list(run.summary["status"]) == ["aborted"]
-        assert run.manifest["reason"].startswith("stopped after trial 0 aborted (on_failure: stop)")
+        assert raised is None and manifest["status"] == "failed", manifest["reason"]
+        assert manifest["reason"].startswith("stopped after trial 0 aborted (on_failure: stop)")
     else:
-        with pytest.raises(VentFailed, match="venting the valves failed"):
-            run_loaded(load_protocol_text(HIL_PROTOCOL), rig, "hil", run_dir, seed=0)
+        assert raised is not None and "venting the valves failed" in str(raised), manifest
     assert not (run_dir / "trials" / "001").exists()
     events = _events(run_dir / "trials" / "000")
     start = next(e for e in events if e["event"] == "fault")
