@@ -43,13 +43,13 @@ from types import ModuleType
 from typing import Any, TextIO
 
 from softgrip_lab.control.finger import FingerController
-from softgrip_lab.data.columns import SAMPLE_COLUMNS
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.data.writer import TrialWriter
-from softgrip_lab.devices.interfaces import FINGERS
-from softgrip_lab.engine.clock import SimClock
-from softgrip_lab.engine.rig import build_rig, scene_of
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.trial import run_trial
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.core.clock import SimClock
+from softgrip_lab.rig.assembly import build_rig, scene_of
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.trial.loop import run_trial
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.sim.world import build_sim_world

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from softgrip_lab.engine.clock import RealTimeClock
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.core.clock import RealTimeClock
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.testing.hil import HilBench
 

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import run_loaded
-from softgrip_lab.engine.trial import TrialOutcome
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
+from softgrip_lab.trial.loop import TrialOutcome
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
 
 POINTS = 10

@@ -16,9 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from softgrip_lab.engine.design_gate import design_problems
-from softgrip_lab.engine.rigfile import load_rig
-from softgrip_lab.engine.runner import RunOptions, run_loaded
+from softgrip_lab.preflight.design_gate import design_problems
+from softgrip_lab.rig.rigfile import load_rig
+from softgrip_lab.run.runner import RunOptions, run_loaded
 from softgrip_lab.protocol.loader import load_protocol
 
 PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import Run, run_loaded
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import Run, run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 
 PROTOCOL = """

@@ -19,7 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from softgrip_lab.engine.runner import run_protocol
+from softgrip_lab.run.runner import run_protocol
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "pullout_sweep.yaml"
 SIM_RIG = PROTOCOL.parent / "rigs" / "sim.yaml"

@@ -14,8 +14,8 @@ import argparse
 import time
 from collections.abc import Callable
 
-from softgrip_lab.engine.limit_gate import limit_problems
-from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.preflight.limit_gate import limit_problems
+from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.protocol.loader import load_protocol_text
 
 SWEEP = """\

@@ -18,7 +18,7 @@ import numpy as np
 
 from softgrip_lab.vision.bending import measure_frame
 from softgrip_lab.vision.config import VisionSettings
-from softgrip_lab.vision.render import RenderScene, render_frame
+from softgrip_lab.sim.render import RenderScene, render_frame
 
 TARGET_MS = 2.0
 

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 from typing import Any
 
-__version__ = "0.1.0"
+from softgrip_lab.core.version import __version__
 __all__ = ["__version__", "load_protocol", "load_run", "run_protocol"]
 
 
 def __getattr__(name: str) -> Any:
     """Import the heavy parts (pandas, the engine) only when they are used."""
     if name == "run_protocol":
-        from softgrip_lab.engine.runner import run_protocol
+        from softgrip_lab.api import run_protocol
 
         return run_protocol
     if name == "load_run":

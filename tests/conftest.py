@@ -16,8 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from softgrip_lab.engine.rigfile import RigFile, load_rig_text
-from softgrip_lab.engine.runner import Run, run_loaded
+from softgrip_lab.rig.rigfile import RigFile, load_rig_text
+from softgrip_lab.run.runner import Run, run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 
 REPO = Path(__file__).resolve().parents[1]
@@ -114,7 +114,7 @@ def run_text(tmp_path: Path):
 def _no_rig_left_listed():
     """A rig left on the emergency-vent list (its vent failed on purpose) is no other test's."""
     yield
-    rig = sys.modules.get("softgrip_lab.engine.rig")
+    rig = sys.modules.get("softgrip_lab.rig.assembly")
     if rig is not None:
         rig.ACTIVE_RIGS.clear()
 @pytest.fixture

@@ -183,9 +183,9 @@ class _StopAt:
 @pytest.fixture(scope="module")
 def stopped_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A run of 2 trials stopped after its first: reportable and resumable."""
-    from softgrip_lab.engine.rigfile import RigFile
-    from softgrip_lab.engine.runner import RunOptions, run_loaded
-    from softgrip_lab.errors import RunInterrupted
+    from softgrip_lab.rig.rigfile import RigFile
+    from softgrip_lab.run.runner import RunOptions, run_loaded
+    from softgrip_lab.core.errors import RunInterrupted
     from softgrip_lab.protocol.loader import load_protocol
 
     folder = tmp_path_factory.mktemp("stopped")

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import softgrip_lab
-from softgrip_lab.engine.rigfile import load_rig
+from softgrip_lab.rig.rigfile import load_rig
 from softgrip_lab.protocol.loader import load_protocol
 
 PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"

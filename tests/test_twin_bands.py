@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 import softgrip_lab
-from softgrip_lab.engine.rigfile import load_rig
+from softgrip_lab.rig.rigfile import load_rig
 
 PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"
 NAMES = ("tracking_validation", "light_touch", "force_modulation", "single_finger_sweep",

@@ -24,8 +24,8 @@ from ophyd.status import Status
 
 from softgrip_lab.control.finger import FingerController, FingerOutput
 from softgrip_lab.control.references import Ramp
-from softgrip_lab.devices.interfaces import FINGERS
-from softgrip_lab.engine.clock import SimClock
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.core.clock import SimClock
 from softgrip_lab.sim.world import SimWorld
 
 Plan = Generator[Any, Any, Any]

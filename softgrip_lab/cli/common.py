@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import click
 
 if TYPE_CHECKING:
-    from softgrip_lab.engine.rigfile import RigFile
+    from softgrip_lab.rig.rigfile import RigFile
 
 SEED = click.IntRange(0, 2**64 - 1)
 """A run seed: what numpy's SeedSequence takes, refused by click before anything is made."""
@@ -19,6 +19,6 @@ FILE = click.Path(dir_okay=False, path_type=Path)
 
 def rig_file(path: Path | None) -> RigFile:
     """The rig file at ``path`` (the built-in twin when None); its problems raise (exit 2)."""
-    from softgrip_lab.engine.rigfile import load_rig
+    from softgrip_lab.rig.rigfile import load_rig
 
     return load_rig(path)[0]

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from softgrip_lab.cli.common import FILE, rig_file
-from softgrip_lab.errors import ConfigError, TrialFailed
+from softgrip_lab.core.errors import ConfigError, TrialFailed
 
 
 @click.command("design")
@@ -20,7 +20,7 @@ def command(rig: Path | None, out: Path | None) -> None:
 
     Exit 1 when a loop is unstable.
     """
-    from softgrip_lab.engine.design_gate import design_checks
+    from softgrip_lab.preflight.design_gate import design_checks
     from softgrip_lab.report.design_summary import design_figures, design_folder, design_lines
 
     rig_ = rig_file(rig)

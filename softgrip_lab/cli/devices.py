@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from softgrip_lab.cli.common import FILE, rig_file
-from softgrip_lab.errors import DeviceError
+from softgrip_lab.core.errors import DeviceError
 
 
 @click.group("devices")
@@ -24,7 +24,7 @@ def check(rig: Path) -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    from softgrip_lab.engine.devcheck import check_devices
+    from softgrip_lab.rig.devcheck import check_devices
 
     rig_ = rig_file(rig)
     checks = check_devices(rig_)

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from softgrip_lab.cli.common import FILE
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 
 
 @click.command("identify")
@@ -21,7 +21,7 @@ from softgrip_lab.errors import ConfigError
 def command(run_dir: Path, out: Path | None, percentile: float, dead_zone: float | None) -> None:
     """Fit each finger's ARX model (prbs runs) and threshold (triangle runs) -> calibration.yaml."""
     from softgrip_lab.report.design_summary import identification_lines
-    from softgrip_lab.report.identify import identify_run, write_calibration
+    from softgrip_lab.report.identification import identify_run, write_calibration
 
     out = out or run_dir / "calibration.yaml"
     try:

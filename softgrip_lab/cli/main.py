@@ -1,6 +1,6 @@
 """The ``sglab`` group and ``main()``: every command's errors end here, as one exit code each.
 
-The exit code is the error class's own ``exit_code`` (softgrip_lab/errors.py), the way click's
+The exit code is the error class's own ``exit_code`` (softgrip_lab/core/errors.py), the way click's
 ``ClickException`` carries its own: no command body maps errors to codes. An exception that is
 not an ``SglabError`` is a bug: one line naming a crash log with the traceback, exit 1.
 """
@@ -17,7 +17,7 @@ from typing import Any, NoReturn
 
 import click
 
-from softgrip_lab import __version__
+from softgrip_lab.core.version import __version__
 from softgrip_lab.cli import (
     design,
     devices,
@@ -30,8 +30,8 @@ from softgrip_lab.cli import (
     validate,
     vision,
 )
-from softgrip_lab.engine import interrupts
-from softgrip_lab.errors import RunInterrupted, SglabError, ValidationFailed, VentFailed
+from softgrip_lab.core import interrupts
+from softgrip_lab.core.errors import RunInterrupted, SglabError, ValidationFailed, VentFailed
 
 EXIT_CRASHED = 1
 EXIT_CODES = """\b
@@ -71,7 +71,7 @@ def error_exit(exc: SglabError) -> NoReturn:
 
 def interrupted_exit(exc: RunInterrupted) -> NoReturn:
     """Vent what is still open, say so, print the run directory if there is one; exit 130."""
-    rig = sys.modules.get("softgrip_lab.engine.rig")  # no rig module: nothing to vent
+    rig = sys.modules.get("softgrip_lab.rig.assembly")  # no rig module: nothing to vent
     failures = rig.close_open_rigs() if rig is not None else []
     if failures:
         click.echo(f"sglab: DANGER: {exc}; then venting failed: {'; '.join(failures)}", err=True)

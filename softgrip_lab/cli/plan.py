@@ -10,13 +10,13 @@ from typing import TYPE_CHECKING
 import click
 
 from softgrip_lab.cli.common import FILE, SEED
-from softgrip_lab.errors import TrialFailed
+from softgrip_lab.core.errors import TrialFailed
 
 if TYPE_CHECKING:
     from rich.console import Console
     from rich.table import Table
 
-    from softgrip_lab.engine.plan import Plan, PointPlan
+    from softgrip_lab.run.rehearsal import Plan, PointPlan
 
 
 @click.command("plan")
@@ -36,9 +36,9 @@ def command(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...],
     """
     from rich.console import Console
 
-    from softgrip_lab.engine.limit_gate import load_checked
-    from softgrip_lab.engine.plan import plan_protocol
-    from softgrip_lab.engine.rigfile import load_rig
+    from softgrip_lab.preflight.limit_gate import load_checked
+    from softgrip_lab.run.rehearsal import plan_protocol
+    from softgrip_lab.rig.rigfile import load_rig
     from softgrip_lab.protocol.loader import parse_overrides
 
     rig_file, rig_path = load_rig(rig, protocol)
@@ -93,7 +93,7 @@ def _rehearsed(plan: Plan) -> str:
 
 def print_plan(plan: Plan, console: Console) -> None:
     """Timelines per rehearsed trial, predicted measures, the sweep's duration and failures."""
-    from softgrip_lab.engine.plan import hms
+    from softgrip_lab.run.rehearsal import hms
 
     for warning in plan.warnings:
         console.print(f"[yellow]{warning}[/yellow]")

@@ -14,15 +14,15 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from softgrip_lab.cli.common import FILE, SEED
-from softgrip_lab.engine import interrupts
-from softgrip_lab.errors import ConfigError, RunInterrupted, TrialFailed
+from softgrip_lab.core import interrupts
+from softgrip_lab.core.errors import ConfigError, RunInterrupted, TrialFailed
 
 if TYPE_CHECKING:
     from rich.console import Console
     from rich.progress import Progress, TaskID
 
-    from softgrip_lab.engine.runner import Run, RunOptions
-    from softgrip_lab.engine.trial import TrialOutcome
+    from softgrip_lab.run.runner import Run, RunOptions
+    from softgrip_lab.trial.loop import TrialOutcome
     from softgrip_lab.protocol.loader import TrialPoint
 
 RUN_DIR = click.Path(file_okay=False, path_type=Path)
@@ -149,8 +149,8 @@ class RunRequest:
 
     def options(self, observer: ProgressObserver) -> RunOptions:
         """The runner's options."""
-        from softgrip_lab.engine import runner
-        from softgrip_lab.engine.operator import TerminalOperator
+        from softgrip_lab.run import runner
+        from softgrip_lab.trial.operator import TerminalOperator
 
         seed = 0 if self.seed is None else self.seed  # None: not given (0 is a seed)
         # prompts go to stderr, so that stdout stays the run directory alone
@@ -171,11 +171,11 @@ def _check_resume(req: RunRequest) -> None:
 
 def _start(req: RunRequest, progress: Progress) -> tuple[Run, ProgressObserver]:
     """Start a new run or resume one, with the progress observer."""
-    from softgrip_lab.engine.faults import with_faults
-    from softgrip_lab.engine.limit_gate import load_checked
-    from softgrip_lab.engine.resume import plan_resume, resume_run
-    from softgrip_lab.engine.rigfile import load_rig
-    from softgrip_lab.engine.runner import run_loaded
+    from softgrip_lab.rig.fault_schedule import with_faults
+    from softgrip_lab.preflight.limit_gate import load_checked
+    from softgrip_lab.run.resume import plan_resume, resume_run
+    from softgrip_lab.rig.rigfile import load_rig
+    from softgrip_lab.run.runner import run_loaded
     from softgrip_lab.protocol.loader import parse_overrides
 
     if req.resume is not None:

@@ -10,6 +10,6 @@ import click
 @click.command("schema")
 def command() -> None:
     """Print the JSON Schema of the protocol language (for editor completion)."""
-    from softgrip_lab.protocol.schema import protocol_json_schema
+    from softgrip_lab.protocol.json_schema import protocol_json_schema
 
     click.echo(json.dumps(protocol_json_schema(), indent=2))

@@ -65,9 +65,9 @@ def print_steps() -> None:
     """Print the step kinds, the columns measures can use, and the registered drivers."""
     from rich.console import Console
 
-    from softgrip_lab.data.columns import SAMPLE_COLUMNS
-    from softgrip_lab.devices.registry import ROLES, driver_names
-    from softgrip_lab.steps.registry import step_kinds
+    from softgrip_lab.core.columns import SAMPLE_COLUMNS
+    from softgrip_lab.devices.driver_registry import ROLES, driver_names
+    from softgrip_lab.steps.step_registry import step_kinds
 
     console = Console()
     if not console.is_terminal:  # a pipe or file: do not squeeze the tables into 80 columns

@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from softgrip_lab.cli.common import FILE
-from softgrip_lab.errors import SglabError, ValidationFailed
+from softgrip_lab.core.errors import SglabError, ValidationFailed
 
 
 @click.command("validate")
@@ -18,8 +18,8 @@ from softgrip_lab.errors import SglabError, ValidationFailed
 @click.option("--rig", type=FILE, default=None, help="Also validate this rig file.")
 def command(protocols: tuple[Path, ...], rig: Path | None) -> None:
     """Check protocols (and a rig) without running anything. Exit 2 on any problem."""
-    from softgrip_lab.engine.limit_gate import checked_protocol
-    from softgrip_lab.engine.rigfile import load_rig
+    from softgrip_lab.preflight.limit_gate import checked_protocol
+    from softgrip_lab.rig.rigfile import load_rig
     from softgrip_lab.protocol.loader import load_protocol
 
     bad_rig = rig is not None and _report_problems(str(rig), lambda: load_rig(rig))

@@ -13,10 +13,10 @@ from typing import TYPE_CHECKING
 import click
 
 from softgrip_lab.cli.common import FILE, rig_file
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 
 if TYPE_CHECKING:
-    from softgrip_lab.engine.rigfile import RigFile
+    from softgrip_lab.rig.rigfile import RigFile
     from softgrip_lab.vision.bending import FrameMeasurement
     from softgrip_lab.vision.config import VisionSettings
 
@@ -72,8 +72,8 @@ def vision_settings(rig: RigFile) -> VisionSettings:
 
 def snapshot(rig: RigFile, out: Path) -> FrameMeasurement:
     """One annotated frame of the rig's live camera, written to ``out``."""
-    from softgrip_lab.engine.clock import RealTimeClock
-    from softgrip_lab.engine.rig import RigEnv, _make, scene_of  # the same assembly as a run
+    from softgrip_lab.core.clock import RealTimeClock
+    from softgrip_lab.rig.assembly import RigEnv, _make, scene_of  # the same assembly as a run
     from softgrip_lab.vision.video import opencv
 
     cv2 = opencv()
@@ -93,7 +93,7 @@ def snapshot(rig: RigFile, out: Path) -> FrameMeasurement:
 
 def describe(m: FrameMeasurement) -> list[str]:
     """One line per finger: its bending or why there is none."""
-    from softgrip_lab.devices.interfaces import FINGERS
+    from softgrip_lab.core.names import FINGERS
 
     values, reasons = m.bending(), m.reasons()
     return [f"{f}: {v:.2f} deg" if (v := values.get(f)) is not None and not math.isnan(v)

@@ -15,7 +15,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from softgrip_lab.data.columns import FORCE_COLUMNS
+from softgrip_lab.core.columns import FORCE_COLUMNS
 
 BATCH_ROWS = 8192
 """Pending rows are formatted (into the file's buffer) once this many have gathered."""

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 
 RESUME_FIELDS = ("protocol_path", "protocol_sha256", "overrides", "rig", "rig_sha256", "seed",
                  "n_trials", "swept", "varied")

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from softgrip_lab.control.arx import ArxModel, fit_with_holdout
-from softgrip_lab.data.columns import FORCE_SIGNALS
+from softgrip_lab.core.columns import FORCE_SIGNALS
 from softgrip_lab.protocol.checks import window_warning
 from softgrip_lab.protocol.models import ArxMeasure, Measure, WindowBound
 

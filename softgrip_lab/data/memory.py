@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from softgrip_lab.data.columns import FORCE_COLUMNS
+from softgrip_lab.core.columns import FORCE_COLUMNS
 from softgrip_lab.data.forces_csv import force_rows
 
 

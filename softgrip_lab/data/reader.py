@@ -10,11 +10,11 @@ from typing import Any
 
 import pandas as pd
 
-from softgrip_lab.data.columns import NUMERIC_COLUMNS
+from softgrip_lab.core.columns import NUMERIC_COLUMNS
 from softgrip_lab.data.manifest_check import check_manifest
 from softgrip_lab.data.writer import trial_dir
-from softgrip_lab.errors import ConfigError
-from softgrip_lab.userfile import read_user_text
+from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.userfile import read_user_text
 
 # pandas < 3 parses floats up to one ulp off the repr we wrote unless asked to round-trip;
 # pandas 3 round-trips by default and deprecates the option.

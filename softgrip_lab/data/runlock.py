@@ -16,7 +16,7 @@ import errno
 import os
 from pathlib import Path
 
-from softgrip_lab.errors import ConfigError, DiskFull
+from softgrip_lab.core.errors import ConfigError, DiskFull
 
 try:
     import fcntl

@@ -17,10 +17,10 @@ from typing import Any, Literal, Self
 import numpy as np
 
 from softgrip_lab.data.atomic import write_json_atomic, write_text_atomic
-from softgrip_lab.data.columns import FORCE_COLUMNS
+from softgrip_lab.core.columns import FORCE_COLUMNS
 from softgrip_lab.data.forces_csv import ForceFile
 from softgrip_lab.data.runlock import RunLock, disk_full
-from softgrip_lab.errors import ConfigError, DiskFull
+from softgrip_lab.core.errors import ConfigError, DiskFull
 
 #: Samples and forces reach the OS at least this often (wall time): ``kill -9`` loses at most
 #: this much of them.

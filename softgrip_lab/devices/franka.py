@@ -55,8 +55,8 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
-from softgrip_lab.devices.registry import register_driver
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.core.errors import ConfigError, DeviceError
 
 AXES = {"+X": (0, 1.0), "-X": (0, -1.0), "+Y": (1, 1.0), "-Y": (1, -1.0), "+Z": (2, 1.0), "-Z": (2, -1.0)}
 
@@ -89,7 +89,7 @@ class _Move:
 
 
 class FrankyArm:
-    """The :class:`~softgrip_lab.devices.interfaces.Arm` on a Franka through franky."""
+    """The :class:`~softgrip_lab.core.interfaces.Arm` on a Franka through franky."""
 
     def __init__(self, host: str, dynamics_factor: float = 0.1, stop_force_N: float | None = None,
                  stop_timeout_s: float = 2.0, reaction_grace_s: float = 0.5) -> None:

@@ -10,9 +10,9 @@ import math
 from collections.abc import Iterator, Mapping
 from typing import Any
 
-from softgrip_lab.data.columns import NUMERIC_COLUMNS
-from softgrip_lab.errors import Problem
-from softgrip_lab.protocol.messages import did_you_mean
+from softgrip_lab.core.columns import NUMERIC_COLUMNS
+from softgrip_lab.core.errors import Problem
+from softgrip_lab.core.names import did_you_mean
 from softgrip_lab.protocol.source import SourceDoc
 
 

@@ -16,17 +16,18 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from softgrip_lab.errors import ConfigError, Problem, ValidationFailed
+from softgrip_lab.core.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.protocol.checks import semantic_problems
-from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
+from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.protocol.messages import problems_from_validation_error
 from softgrip_lab.protocol.models import ProtocolBase, protocol_model
 from softgrip_lab.protocol.points import UNSUBSTITUTED, part_type, point_problems, variants
 from softgrip_lab.protocol.points import substitute as _substitute
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
-from softgrip_lab.protocol.strict import bool_message, bools_in
+from softgrip_lab.core.strict import bool_message, bools_in
 from softgrip_lab.protocol.sweeps import count_problems, grid_problems, name_problems, sweep_grid
 from softgrip_lab.protocol.vary import vary_problems
-from softgrip_lab.userfile import read_user_text
+from softgrip_lab.core.userfile import read_user_text
 
 MAX_TRIALS = 100_000
 MAX_SET_CHARS = 200
@@ -36,7 +37,7 @@ MAX_SET_CHARS = 200
 class TrialPoint:
     """One trial of a sweep: its index, grid point, repeat, the swept values and, with a
     ``vary:`` section, its sample and the values drawn for it (in the protocol's terms: with
-    ``apply: add`` or ``scale`` an offset or a factor; :mod:`softgrip_lab.engine.vary` applies
+    ``apply: add`` or ``scale`` an offset or a factor; :mod:`softgrip_lab.trial.draws` applies
     them)."""
 
     index: int

@@ -14,16 +14,11 @@ from pydantic import BaseModel, ValidationError
 from pydantic.fields import FieldInfo
 from pydantic_core import ErrorDetails
 
-from softgrip_lab.errors import Problem
+from softgrip_lab.core.errors import Problem
+from softgrip_lab.core.names import did_you_mean
 from softgrip_lab.protocol.source import SourceDoc
 
 Loc = tuple[str | int, ...]
-
-
-def did_you_mean(name: str, choices: Iterable[str], cutoff: float = 0.6) -> str:
-    """``"; did you mean 'x'?"`` for the closest of ``choices`` to ``name``, else ``""``."""
-    found = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1, cutoff=cutoff)
-    return f"; did you mean '{found[0]}'?" if found else ""
 
 
 # --- following a pydantic loc through the model classes ---------------------------------------

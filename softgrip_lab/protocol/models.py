@@ -13,13 +13,13 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_model
 
+from softgrip_lab.core.names import FingerName
 from softgrip_lab.control.settings import FingerSettings
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.vary import Vary
-from softgrip_lab.steps.registry import step_kinds
+from softgrip_lab.steps.step_registry import step_kinds
 
 Scalar = float | int | bool | str
-FingerName = Literal["F1", "F2"]
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$"
 
 

@@ -19,8 +19,8 @@ from typing import Any, get_args
 
 from pydantic import TypeAdapter, ValidationError
 
-from softgrip_lab.errors import Problem
-from softgrip_lab.protocol.strict import bool_message, bools_in
+from softgrip_lab.core.errors import Problem
+from softgrip_lab.core.strict import bool_message, bools_in
 
 REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
 WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")

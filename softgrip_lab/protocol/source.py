@@ -13,8 +13,8 @@ from yaml.error import Mark
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 from yaml.reader import ReaderError
 
-from softgrip_lab.errors import Problem, ValidationFailed
-from softgrip_lab.userfile import MAX_BYTES
+from softgrip_lab.core.errors import Problem, ValidationFailed
+from softgrip_lab.core.userfile import MAX_BYTES
 
 MAX_DEPTH = 50
 MAX_NODES = 200_000

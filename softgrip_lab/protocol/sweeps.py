@@ -11,7 +11,7 @@ import math
 from collections.abc import Collection, Iterator, Mapping
 from typing import Any
 
-from softgrip_lab.errors import Problem
+from softgrip_lab.core.errors import Problem
 from softgrip_lab.protocol.models import ProtocolBase, SweepRange
 from softgrip_lab.protocol.source import SourceDoc
 

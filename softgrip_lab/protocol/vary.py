@@ -22,8 +22,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from pydantic.fields import FieldInfo
 
-from softgrip_lab.errors import Problem
-from softgrip_lab.protocol.messages import did_you_mean
+from softgrip_lab.core.errors import Problem
+from softgrip_lab.core.names import did_you_mean
 from softgrip_lab.protocol.source import SourceDoc
 from softgrip_lab.sim.params import SimFingerParams, SimParams
 

@@ -1,5 +1,5 @@
 """Figures of a controller design: the root locus in the style of the paper's Fig. 6 and the loops'
-step and ramp responses. Everything plotted comes from :mod:`softgrip_lab.control.design`.
+step and ramp responses. Everything plotted comes from :mod:`softgrip_lab.control.gain_design`.
 
 Each function selects the Agg backend before touching pyplot (no display needed) and returns a
 :class:`matplotlib.figure.Figure` the caller saves and closes.
@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from softgrip_lab.control.design import Response, RootLocusData
+from softgrip_lab.control.gain_design import Response, RootLocusData
 
 INSET_BOX = (-0.2, 1.05, -0.3, 0.3)  # x0, x1, y0, y1 of the zoom around the slow poles
 _BRANCH_COLORS = ("#1f5fd6", "#1a9e1a", "#d62728", "#9467bd", "#ff7f0e", "#17becf")

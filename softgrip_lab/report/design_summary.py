@@ -9,13 +9,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from softgrip_lab.control.design import DesignCheck, LoopCheck
-from softgrip_lab.devices.interfaces import FINGERS
-from softgrip_lab.engine.design_gate import finger_model
-from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.control.gain_design import DesignCheck, LoopCheck
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.preflight.design_gate import finger_model
+from softgrip_lab.rig.rigfile import RigFile
 
 if TYPE_CHECKING:
-    from softgrip_lab.report.identify import Identification
+    from softgrip_lab.report.identification import Identification
 
 
 def _poly(coeffs: tuple[float, ...] | list[float], var: str = "z") -> str:
@@ -90,7 +90,7 @@ def design_figures(rig: RigFile, out: Path, rig_label: str | None = None) -> lis
     each titled with the finger and the rig (``rig_label``, default its name)."""
     import matplotlib.pyplot as plt
 
-    from softgrip_lab.control.design import (
+    from softgrip_lab.control.gain_design import (
         loop_transfer_functions,
         open_loops,
         ramp_response,

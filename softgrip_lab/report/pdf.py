@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from softgrip_lab.data.atomic import write_bytes_atomic
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.report import figures as F
 from softgrip_lab.report import pages as P
 from softgrip_lab.report import robustness as R

@@ -23,7 +23,7 @@ from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
 from softgrip_lab.data.summary import summary_columns, summary_row
 from softgrip_lab.data.writer import summary_text
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.protocol.loader import LoadedProtocol, load_protocol_text
 
 _ENDED = ("completed", "failed", "aborted")

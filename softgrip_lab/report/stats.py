@@ -16,9 +16,9 @@ import numpy as np
 import pandas as pd
 
 # re-exported: report code reads a run through this module
+from softgrip_lab.core.names import FINGERS
 from softgrip_lab.report.view import COMPLETED, RunView, is_missing, load_view  # noqa: F401
 
-FINGERS: tuple[str, ...] = ("F1", "F2")
 DEFAULT_E_TR_DEG: dict[str, float] = {"F1": 3.88, "F2": 4.71}
 """The rig defaults of the contact thresholds (the paper's 80th percentiles of |e_t|)."""
 STAT_COLUMNS: tuple[str, ...] = ("measure", "n", "mean", "std", "min", "max", "n_failed")

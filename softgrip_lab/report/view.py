@@ -19,8 +19,8 @@ import yaml
 
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant, read_samples
 from softgrip_lab.data.writer import trial_dir
-from softgrip_lab.errors import ConfigError
-from softgrip_lab.userfile import read_user_text
+from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.userfile import read_user_text
 
 COMPLETED = "completed"
 _FIXED = ("trial", "repeat", "status", "reason")

@@ -1,12 +1,7 @@
-"""The simulated rig (digital twin): finger plant, contact, object, sensors, behind device views."""
+"""The simulated rig (digital twin): finger plant, contact, object, sensors, behind device views.
 
-from softgrip_lab.sim.devices import SimArm, SimBending, SimLoadCell, SimValves, StubArm
-from softgrip_lab.sim.geometry import FingerGeometry, Touch, touch, touch_bending
-from softgrip_lab.sim.params import SimFingerParams, SimParams
-from softgrip_lab.sim.world import FingerTruth, Scene, SimTruth, SimWorld, build_sim_world
-
-__all__ = [
-    "FingerGeometry", "FingerTruth", "Scene", "SimArm", "SimBending", "SimFingerParams",
-    "SimLoadCell", "SimParams", "SimTruth", "SimValves", "SimWorld", "StubArm", "Touch",
-    "build_sim_world", "touch", "touch_bending",
-]
+Modules: :mod:`.params` (the twin's parameters), :mod:`.world` (the world the devices share),
+:mod:`.drivers` (the ``sim`` drivers), :mod:`.rendered_camera` (the ``sim_camera`` driver),
+:mod:`.render` (synthetic frames). Nothing is imported with the package, so a protocol that
+names twin parameters loads :mod:`.params` alone.
+"""

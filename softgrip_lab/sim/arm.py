@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 
 Vec3 = tuple[float, float, float]
 

@@ -37,7 +37,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from softgrip_lab.sim.params import FingerName, SimFingerParams
+from softgrip_lab.core.names import FingerName
+from softgrip_lab.sim.params import SimFingerParams
 
 MAX_MARKER_DEG = 180.0
 """The scan for touch covers marker angles 0..180 deg."""

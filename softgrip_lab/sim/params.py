@@ -11,8 +11,8 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+from softgrip_lab.core.names import FingerName
 
-FingerName = Literal["F1", "F2"]
 
 
 def _f(default: float, unit: str, description: str, **bounds: Any) -> Any:

@@ -24,7 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.sim.contact import ContactLaw
 from softgrip_lab.sim.geometry import Touch
 

@@ -40,15 +40,17 @@ from typing import Literal, cast
 
 import numpy as np
 
-from softgrip_lab.devices.interfaces import FINGERS, Wrench
-from softgrip_lab.engine.clock import RealTimeClock, SimClock
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.core.interfaces import Wrench
+from softgrip_lab.core.clock import RealTimeClock, SimClock
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.sim.arm import ArmMotion, Vec3, yaw_rotation
 from softgrip_lab.sim.contact import plate_friction_N, slide_step
-from softgrip_lab.sim.finger import SimFinger, grip_for
+from softgrip_lab.sim.soft_finger import SimFinger, grip_for
 from softgrip_lab.sim.force_stream import SampleFrame, TwinSamples
 from softgrip_lab.sim.geometry import Touch, touch
-from softgrip_lab.sim.params import FingerName, SimParams
+from softgrip_lab.core.names import FingerName
+from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.substeps import (
     Between,
     lerp_between,

@@ -4,7 +4,7 @@ A step is a pydantic model (its fields are the protocol language) with its behav
 it: :meth:`Step.run` is a generator the engine advances once per tick, in the style of bluesky's
 plans. A step that yields nothing completes within the tick it started in (non-blocking steps
 such as ``ramp`` or ``hold``); a step ends when its generator returns and fails by raising
-:class:`~softgrip_lab.errors.TrialFailed`.
+:class:`~softgrip_lab.core.errors.TrialFailed`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ from typing import Any, ClassVar, Literal, Protocol
 from pydantic import BaseModel, ConfigDict, Field
 
 from softgrip_lab.control.finger import FingerController
-from softgrip_lab.devices.interfaces import FINGERS, Arm
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.core.interfaces import Arm
 
 FingerSel = Literal["F1", "F2", "both"]
 StepRun = Generator[None, None, None]  # a generator: the engine closes an unfinished one

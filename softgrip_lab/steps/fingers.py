@@ -8,9 +8,9 @@ from typing import ClassVar, Literal
 from pydantic import Field
 
 from softgrip_lab.control.references import Ramp, Triangle
-from softgrip_lab.errors import ContactTimeout, TrialFailed
+from softgrip_lab.core.errors import ContactTimeout, TrialFailed
 from softgrip_lab.steps.base import FingerSel, Step, StepContext, StepRun, fingers_of, wait_ticks
-from softgrip_lab.steps.registry import register_step
+from softgrip_lab.steps.step_registry import register_step
 
 MU_MAX = 10.0
 

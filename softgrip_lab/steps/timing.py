@@ -7,9 +7,9 @@ from typing import ClassVar, Literal
 
 from pydantic import Field
 
-from softgrip_lab.errors import TrialFailed
+from softgrip_lab.core.errors import TrialFailed
 from softgrip_lab.steps.base import Step, StepContext, StepRun, wait_ticks
-from softgrip_lab.steps.registry import register_step
+from softgrip_lab.steps.step_registry import register_step
 
 Axis = Literal["+X", "-X", "+Y", "-Y", "+Z", "-Z"]
 

@@ -18,11 +18,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from softgrip_lab.devices.loadcell.base import GAMMA_RANGE
-from softgrip_lab.engine.fault_injection import FAULT_RESOLVERS, FaultTarget
-from softgrip_lab.engine.rig import WORLD_HOOKS
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.sim import faults as sim_faults
+from softgrip_lab.devices.loadcell.streaming import GAMMA_RANGE
+from softgrip_lab.rig.fault_injection import FAULT_RESOLVERS, FaultTarget
+from softgrip_lab.rig.assembly import WORLD_HOOKS
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.sim import fault_symptoms as sim_faults
 from softgrip_lab.sim.world import SimWorld
 from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
 from softgrip_lab.testing.valveboard.emulator import BoardEmulator

@@ -5,7 +5,7 @@ and sends SIGNAL (``SIGINT``, ``SIGTERM``, ...) to the process (``--group``: to 
 group, as a terminal's Ctrl-C does) the N-th time the run reaches PHASE:
 
 * ``startup``, ``checks``, ``run_dir``, ``trial``, ``report``, ``shutdown``: the runtime's
-  checkpoints (:func:`softgrip_lab.engine.interrupts.checkpoint`);
+  checkpoints (:func:`softgrip_lab.core.interrupts.checkpoint`);
 * ``tick``: the N-th valve command, inside a tick, and ``vent``: the N-th vent, just before the
   valves vent (both need the ``signal_valves`` driver below in the rig);
 * ``figure``: inside the drawing of a report page, under the report's ``except Exception``.
@@ -25,9 +25,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from softgrip_lab.devices.registry import register_driver
-from softgrip_lab.engine import interrupts
-from softgrip_lab.sim.devices import SimValves
+from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.core import interrupts
+from softgrip_lab.sim.drivers import SimValves
 
 _ARMED: dict[str, Any] = {}
 _COUNTS: Counter[str] = Counter()

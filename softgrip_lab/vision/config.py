@@ -26,9 +26,9 @@ from typing import Any, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.names import FingerName
+from softgrip_lab.core.errors import ConfigError
 
-FingerName = Literal["F1", "F2"]
 Hsv = tuple[int, int, int]
 _HSV_MAX = (179, 255, 255)
 M = TypeVar("M", bound=BaseModel)

@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from softgrip_lab.devices.interfaces import FINGERS
-from softgrip_lab.errors import ConfigError
-from softgrip_lab.extras import optional_module
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.extras import optional_module
 from softgrip_lab.vision.config import VisionSettings
 
 if TYPE_CHECKING:

@@ -17,7 +17,7 @@ from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
 from softgrip_lab.cli.main import EXIT_CODES
-from softgrip_lab.errors import (
+from softgrip_lab.core.errors import (
     ConfigError,
     DeviceError,
     DiskFull,
@@ -33,22 +33,22 @@ from softgrip_lab.errors import (
 ROOT = Path(__file__).resolve().parents[2]
 PROTOCOL = ROOT / "protocols" / "light_touch.yaml"
 SIM_RIG = ROOT / "protocols" / "rigs" / "sim.yaml"
-LOAD_RIG = "softgrip_lab.engine.rigfile.load_rig"
+LOAD_RIG = "softgrip_lab.rig.rigfile.load_rig"
 
 # command line (RUN_DIR stands for an existing folder) -> where it first calls the library
 COMMANDS: dict[str, tuple[list[str], str]] = {
     "run": (["run", str(PROTOCOL), "--out", "RUN_DIR/run", "-q", "--no-report"], LOAD_RIG),
     "run --resume": (["run", "--resume", "RUN_DIR", "-q"],
-                     "softgrip_lab.engine.resume.plan_resume"),
+                     "softgrip_lab.run.resume.plan_resume"),
     "plan": (["plan", str(PROTOCOL)], LOAD_RIG),
     "report": (["report", "RUN_DIR"], "softgrip_lab.report.rebuild.rebuild_reports"),
-    "identify": (["identify", "RUN_DIR"], "softgrip_lab.report.identify.identify_run"),
+    "identify": (["identify", "RUN_DIR"], "softgrip_lab.report.identification.identify_run"),
     "design": (["design", "--out", "RUN_DIR/design"], LOAD_RIG),
     "devices check": (["devices", "check", "--rig", str(SIM_RIG)], LOAD_RIG),
     "vision measure": (["vision", "measure", "RUN_DIR/v.avi"], LOAD_RIG),
     "vision snapshot": (["vision", "snapshot", "--rig", str(SIM_RIG)], LOAD_RIG),
     "steps": (["steps"], "softgrip_lab.cli.steps.print_steps"),
-    "schema": (["schema"], "softgrip_lab.protocol.schema.protocol_json_schema"),
+    "schema": (["schema"], "softgrip_lab.protocol.json_schema.protocol_json_schema"),
 }
 
 ERRORS: dict[str, tuple[BaseException, int]] = {

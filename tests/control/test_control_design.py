@@ -11,7 +11,7 @@ from scipy import signal
 
 from softgrip_lab.control import PAPER_A, PAPER_B, ControllerGains
 from softgrip_lab.control.arx import ArxModel
-from softgrip_lab.control.design import (
+from softgrip_lab.control.gain_design import (
     classify,
     closed_loop_poles,
     design_check,

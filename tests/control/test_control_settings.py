@@ -66,7 +66,7 @@ def test_a_zero_at_one_is_refused_it_cancels_an_integrator(zero: str) -> None:
 
 
 def test_a_protocol_zero_at_one_is_a_located_error() -> None:
-    from softgrip_lab.errors import ValidationFailed
+    from softgrip_lab.core.errors import ValidationFailed
     from softgrip_lab.protocol.loader import load_protocol_text
 
     text = "name: z\ncontroller: {z_f: 1}\nsteps:\n  - {kind: wait, duration_s: 1}\n"

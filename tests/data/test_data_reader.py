@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from softgrip_lab.data import RunWriter, load_run
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 
 COLUMNS = ["t_s", "step", "F1_y_deg", "F1_mode", "F1_contact", "n", "note"]
 

@@ -12,7 +12,7 @@ import pytest
 
 from softgrip_lab.data import writer
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 
 FORK = mp.get_context("fork")
 TIMEOUT_S = 60  # only a deadlock would wait this long

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from softgrip_lab.engine.rig import SupervisedArm
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.rig.assembly import SupervisedArm
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.steps.timing import PullStep
 from softgrip_lab.testing.franky_standin import Fault, make_franky
 

@@ -12,7 +12,7 @@ import pytest
 
 from softgrip_lab.devices.loadcell.netcanoem import NetCanOem
 from softgrip_lab.devices.loadcell.netft_can import NetFTCan
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]

@@ -14,8 +14,8 @@ import pytest
 
 import softgrip_lab.devices.loadcell  # noqa: F401  (registers the drivers)
 from softgrip_lab.devices.loadcell import factories
-from softgrip_lab.devices.registry import drivers
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.devices.driver_registry import drivers
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
 from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
 

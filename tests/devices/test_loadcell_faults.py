@@ -10,10 +10,10 @@ from typing import Any
 
 import pytest
 
-from softgrip_lab.devices.loadcell.base import GAMMA_RANGE
+from softgrip_lab.devices.loadcell.streaming import GAMMA_RANGE
 from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
-from softgrip_lab.errors import DeviceError
-from softgrip_lab.sim.devices import SimLoadCell
+from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.sim.drivers import SimLoadCell
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.world import Scene, SimWorld
 from softgrip_lab.testing.hil import NetFTFaults

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
-from softgrip_lab.errors import DeviceError
+from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
@@ -118,8 +118,8 @@ def test_every_received_sample_is_handed_on_with_its_trial_time() -> None:
 def test_a_stream_that_died_during_setup_is_stale_at_trial_start() -> None:
     """The engine's clock restarts at 0 when the trial starts; staleness is judged on the
     monotonic clock, so samples from the device setup do not look fresh afterwards."""
-    from softgrip_lab.engine.rig import build_rig
-    from softgrip_lab.engine.rigfile import RigFile
+    from softgrip_lab.rig.assembly import build_rig
+    from softgrip_lab.rig.rigfile import RigFile
 
     emu = NetFTUdpEmulator(counts_per_force=1e6, counts_per_torque=1e6,
                            wrench_source=lambda: LOAD)

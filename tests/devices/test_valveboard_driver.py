@@ -22,7 +22,7 @@ serial = pytest.importorskip("serial", reason="the valve board driver needs pyse
 
 from softgrip_lab.devices.valveboard.driver import ValveBoard
 from softgrip_lab.devices.valveboard.protocol import frame
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.testing.valveboard.emulator import BoardEmulator
 
 REPO = Path(__file__).resolve().parents[2]

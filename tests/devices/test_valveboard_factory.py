@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 import softgrip_lab.devices.valveboard  # noqa: F401  (registers the driver, as builtin.py will)
-from softgrip_lab.devices.registry import drivers
+from softgrip_lab.devices.driver_registry import drivers
 from softgrip_lab.devices.valveboard.factory import check_settings, options_from_spec
-from softgrip_lab.errors import ConfigError, VentFailed
+from softgrip_lab.core.errors import ConfigError, VentFailed
 
 
 def test_the_board_driver_is_registered_for_the_valves_role():
@@ -65,8 +65,8 @@ def test_settings_are_checked_before_any_port_is_opened():
 def test_a_rig_built_with_the_board_vents_it_and_reports_a_dead_link_as_vent_failed():
     pytest.importorskip("serial", reason="the valve board driver needs pyserial")
     from softgrip_lab.devices.valveboard.driver import ValveBoard
-    from softgrip_lab.engine.rig import build_rig
-    from softgrip_lab.engine.rigfile import load_rig_text
+    from softgrip_lab.rig.assembly import build_rig
+    from softgrip_lab.rig.rigfile import load_rig_text
     from softgrip_lab.testing.valveboard.emulator import BoardEmulator
 
     with BoardEmulator.tcp() as emulator:

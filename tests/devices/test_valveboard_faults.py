@@ -12,8 +12,8 @@ import pytest
 pytest.importorskip("serial", reason="the valve board driver needs pyserial")
 
 from softgrip_lab.devices.valveboard.driver import ValveBoard
-from softgrip_lab.errors import DeviceError
-from softgrip_lab.sim.devices import SimValves
+from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.sim.drivers import SimValves
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.world import Scene, SimWorld
 from softgrip_lab.testing.hil import BoardFaults

@@ -24,7 +24,7 @@ from softgrip_lab.devices.valveboard.protocol import (
     parse_status,
     unframe,
 )
-from softgrip_lab.errors import DeviceError
+from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.testing.valveboard.board import BoardLogic
 
 # --- CRC-8/SMBus -----------------------------------------------------------------------------

@@ -11,10 +11,10 @@ import yaml
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.engine.plan import plan_protocol
-from softgrip_lab.engine.rigfile import load_rig
-from softgrip_lab.engine.runner import run_protocol
-from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.run.rehearsal import plan_protocol
+from softgrip_lab.rig.rigfile import load_rig
+from softgrip_lab.run.runner import run_protocol
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from softgrip_lab.engine.execute import trial_seed
-from softgrip_lab.engine.runner import run_protocol
+from softgrip_lab.run.execute import trial_seed
+from softgrip_lab.run.runner import run_protocol
 
 PROTOCOL = Path(__file__).resolve().parents[2] / "protocols" / "light_touch.yaml"
 

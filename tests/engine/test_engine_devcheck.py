@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from softgrip_lab.engine.devcheck import check_devices
-from softgrip_lab.engine.rigfile import DriverSpec, load_rig_text
+from softgrip_lab.rig.devcheck import check_devices
+from softgrip_lab.rig.rigfile import DriverSpec, load_rig_text
 from softgrip_lab.testing.franky_standin import make_franky
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from softgrip_lab.engine.devcheck import check_devices
-from softgrip_lab.engine.rigfile import load_rig_text
+from softgrip_lab.rig.devcheck import check_devices
+from softgrip_lab.rig.rigfile import load_rig_text
 
 cv2 = pytest.importorskip("cv2", reason="the camera driver needs OpenCV (the [lab] extra)")
 
@@ -39,7 +39,7 @@ def test_a_camera_that_opens_but_sends_no_frame_fails(tmp_path) -> None:
 
 def test_a_camera_whose_reads_stall_fails_after_max_age_plus_the_open_time(monkeypatch) -> None:
     import softgrip_lab.devices.camera as camera
-    from softgrip_lab.testing.camera import StalledCapture
+    from softgrip_lab.testing.capture_standins import StalledCapture
 
     stalled = StalledCapture(stall_s=1.0)
     source = camera.Source("device", 7, "camera 7")
@@ -55,7 +55,7 @@ def test_a_camera_whose_reads_stall_fails_after_max_age_plus_the_open_time(monke
 def test_a_working_camera_reports_the_bending_of_its_first_frame(tmp_path) -> None:
     import numpy as np
 
-    from softgrip_lab.vision.render import RenderScene, render_frame
+    from softgrip_lab.sim.render import RenderScene, render_frame
 
     truth = {"F1": 30.0, "F2": 45.0}
     frame = render_frame(truth, RenderScene(), np.random.default_rng(0))

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import RunOptions, run_loaded
-from softgrip_lab.errors import ConfigError, DiskFull
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import RunOptions, run_loaded
+from softgrip_lab.core.errors import ConfigError, DiskFull
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.testing.disk import DiskFillsUp
 from softgrip_lab.testing.protocols import f1_grasp_sweep
@@ -133,7 +133,7 @@ def test_a_robustness_study_draws_per_trial_and_parallel_runs_match(run_files,
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_a_fault_naming_a_trial_hits_that_trial_only(tmp_path, workers) -> None:
-    from softgrip_lab.engine.faults import with_faults
+    from softgrip_lab.rig.fault_schedule import with_faults
 
     rig = with_faults(RigFile(), ["loadcell:status_fault@1,trials=3"])
     run = run_loaded(load_protocol_text(SWEEP), rig, "<built-in sim>", tmp_path / "run",
@@ -262,7 +262,7 @@ class BlockTrialOne:
 
 
 def test_a_worker_s_os_error_is_an_infrastructure_failure_a_bug_is_not(tmp_path) -> None:
-    from softgrip_lab.engine.execute import infrastructure_error, is_infrastructure
+    from softgrip_lab.run.execute import infrastructure_error, is_infrastructure
 
     observer = BlockTrialOne()
     observer.run_dir = tmp_path / "run"

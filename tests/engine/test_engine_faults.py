@@ -19,12 +19,12 @@ from typing import Any
 import pandas as pd
 import pytest
 
-from softgrip_lab.devices.registry import register_driver
-from softgrip_lab.engine.faults import FAULT_KINDS, parse_fault_spec, with_faults
-from softgrip_lab.engine.rig import WORLD_HOOKS, build_rig
-from softgrip_lab.engine.rigfile import RigFile, load_rig_text
-from softgrip_lab.engine.runner import Run, run_loaded
-from softgrip_lab.errors import ConfigError, ValidationFailed, VentFailed
+from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.rig.fault_schedule import FAULT_KINDS, parse_fault_spec, with_faults
+from softgrip_lab.rig.assembly import WORLD_HOOKS, build_rig
+from softgrip_lab.rig.rigfile import RigFile, load_rig_text
+from softgrip_lab.run.runner import Run, run_loaded
+from softgrip_lab.core.errors import ConfigError, ValidationFailed, VentFailed
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.sim.world import SimWorld
 

@@ -11,10 +11,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from softgrip_lab.engine.rig import WORLD_HOOKS
-from softgrip_lab.engine.rigfile import load_rig
-from softgrip_lab.engine.runner import run_loaded
-from softgrip_lab.errors import VentFailed
+from softgrip_lab.rig.assembly import WORLD_HOOKS
+from softgrip_lab.rig.rigfile import load_rig
+from softgrip_lab.run.runner import run_loaded
+from softgrip_lab.core.errors import VentFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 from softgrip_lab.testing.hil import HilBench
 

@@ -18,11 +18,11 @@ from typing import Any
 
 import pytest
 
-from softgrip_lab.engine import interrupts
-from softgrip_lab.engine.interrupts import deferred_signals
-from softgrip_lab.engine.rig import ACTIVE_RIGS, build_rig, close_open_rigs, emergency_vent
-from softgrip_lab.engine.rigfile import load_rig_text
-from softgrip_lab.errors import RunInterrupted, SglabError, VentFailed
+from softgrip_lab.core import interrupts
+from softgrip_lab.core.interrupts import deferred_signals
+from softgrip_lab.rig.assembly import ACTIVE_RIGS, build_rig, close_open_rigs, emergency_vent
+from softgrip_lab.rig.rigfile import load_rig_text
+from softgrip_lab.core.errors import RunInterrupted, SglabError, VentFailed
 
 PROTOCOL = """
 name: two_trials
@@ -231,7 +231,7 @@ def test_a_rig_stays_on_the_emergency_list_until_its_vent_succeeds() -> None:
 def test_the_handler_comes_before_the_heavy_imports() -> None:
     # main() installs it first thing; what `sglab` imports before main() runs must stay light
     code = ("import sys; from softgrip_lab import cli; "
-            "print(sorted(m for m in ('pandas', 'numpy', 'matplotlib', 'softgrip_lab.engine.runner') "
+            "print(sorted(m for m in ('pandas', 'numpy', 'matplotlib', 'softgrip_lab.run.runner') "
             "if m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120, check=True)

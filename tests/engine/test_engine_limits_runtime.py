@@ -2,7 +2,7 @@
 
 For each one, a twin trial that validates (nothing in the protocol asks for more than the limit)
 goes beyond it only at run time, through a stand-in device or controller that misbehaves
-(``softgrip_lab.testing.limits``). The trial must end ``aborted`` on the tick the limit goes,
+(``softgrip_lab.testing.limit_cases``). The trial must end ``aborted`` on the tick the limit goes,
 with a reason naming the limit, the value and the unit; the valves vented after the last duty
 command (every duty 0); and the duty beyond the duty limit never reach the valves.
 """
@@ -18,11 +18,11 @@ import pandas as pd
 import pytest
 
 from softgrip_lab.control.finger import FingerController
-from softgrip_lab.engine.limit_gate import limit_problems
-from softgrip_lab.engine.rigfile import load_rig_text
-from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.preflight.limit_gate import limit_problems
+from softgrip_lab.rig.rigfile import load_rig_text
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
-from softgrip_lab.testing import limits as standins
+from softgrip_lab.testing import limit_cases as standins
 
 FREE = """\
 name: free
@@ -137,11 +137,11 @@ def test_within_the_limits_the_same_stand_ins_complete(tmp_path) -> None:
 def test_an_arm_without_a_position_at_first_still_has_its_travel_checked() -> None:
     # the start of the travel is the first position the arm gives, not a NaN that would make
     # every later distance NaN (and never beyond the limit)
-    from softgrip_lab.devices.interfaces import Wrench
-    from softgrip_lab.engine.limits import LimitChecker
-    from softgrip_lab.engine.rig import Reading
-    from softgrip_lab.engine.rigfile import RigLimits
-    from softgrip_lab.errors import LimitExceeded
+    from softgrip_lab.core.interfaces import Wrench
+    from softgrip_lab.rig.hard_limits import LimitChecker
+    from softgrip_lab.rig.assembly import Reading
+    from softgrip_lab.rig.rigfile import RigLimits
+    from softgrip_lab.core.errors import LimitExceeded
 
     checker = LimitChecker(RigLimits(max_arm_travel_mm=30, max_arm_speed_mm_s=1000))
     nan = float("nan")

@@ -10,10 +10,10 @@ import pytest
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.engine.plan import plan_protocol, rehearsed_samples, twin_of
-from softgrip_lab.engine.rigfile import RigDevices, load_rig, load_rig_text
-from softgrip_lab.engine.runner import run_protocol
-from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.run.rehearsal import plan_protocol, rehearsed_samples, twin_of
+from softgrip_lab.rig.rigfile import RigDevices, load_rig, load_rig_text
+from softgrip_lab.run.runner import run_protocol
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -19,13 +19,13 @@ from typing import Any
 import pandas as pd
 import pytest
 
-from softgrip_lab.devices.registry import register_driver
-from softgrip_lab.engine.operator import TerminalOperator
-from softgrip_lab.engine.rigfile import load_rig_text
-from softgrip_lab.engine.runner import run_loaded, run_protocol
-from softgrip_lab.errors import ConfigError, RunInterrupted, TrialFailed
+from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.trial.operator import TerminalOperator
+from softgrip_lab.rig.rigfile import load_rig_text
+from softgrip_lab.run.runner import run_loaded, run_protocol
+from softgrip_lab.core.errors import ConfigError, RunInterrupted, TrialFailed
 from softgrip_lab.protocol.loader import load_protocol_text
-from softgrip_lab.sim.devices import SimValves
+from softgrip_lab.sim.drivers import SimValves
 
 VALVES: list[_Valves] = []
 

@@ -17,9 +17,9 @@ import pytest
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.engine.resume import plan_resume
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.run.resume import plan_resume
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol
 from softgrip_lab.testing.protocols import f1_grasp_sweep
 

@@ -18,10 +18,10 @@ import pytest
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.engine.resume import plan_resume, resume_run
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import RunOptions, run_loaded
-from softgrip_lab.errors import ConfigError, DiskFull, RunInterrupted
+from softgrip_lab.run.resume import plan_resume, resume_run
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import RunOptions, run_loaded
+from softgrip_lab.core.errors import ConfigError, DiskFull, RunInterrupted
 from softgrip_lab.protocol.loader import TrialPoint, load_protocol
 from softgrip_lab.testing.disk import DiskFillsUp
 from softgrip_lab.testing.protocols import f1_grasp_sweep
@@ -339,7 +339,7 @@ def _disk_fills_in_trial(monkeypatch, index: int) -> list[str]:
     import builtins
 
     from softgrip_lab.data import writer as writer_module
-    from softgrip_lab.engine.rig import Rig
+    from softgrip_lab.rig.assembly import Rig
 
     def fake_open(path, mode="r", *args, **kwargs):  # noqa: ANN001, ANN002, ANN003
         fh = builtins.open(path, mode, *args, **kwargs)
@@ -385,7 +385,7 @@ def test_a_full_disk_in_a_worker_stops_the_run_and_it_resumes_once_there_is_room
     """The fault travels with the trial jobs: trial 2's worker process finds the disk full."""
     from functools import partial
 
-    from softgrip_lab.engine import runner
+    from softgrip_lab.run import runner
 
     out, vents = tmp_path / "run", tmp_path / "vents.log"
     fault = DiskFillsUp(2, vent_log=str(vents))
@@ -438,7 +438,7 @@ def test_retry_failed_redoes_the_trials_a_full_disk_failed_before_it_stopped_run
 def test_a_write_error_other_than_a_full_disk_is_still_one_trials_failure(
         protocol, tmp_path) -> None:
     """Only ENOSPC/EDQUOT stop the run: any other OSError in a worker is that trial's."""
-    from softgrip_lab.engine.execute import TrialJob, full_disk
+    from softgrip_lab.run.execute import TrialJob, full_disk
 
     job = TrialJob(None, RigFile(), str(tmp_path), 0, next(iter(load_protocol(protocol).trials(0))))  # type: ignore[arg-type]
     assert full_disk(OSError(errno.EIO, "I/O error"), job) is None

@@ -11,10 +11,10 @@ from typing import Any
 
 import pytest
 
-from softgrip_lab.devices.registry import register_driver
-from softgrip_lab.engine.rigfile import load_rig_text
-from softgrip_lab.errors import DeviceError, RunInterrupted, VentFailed
-from softgrip_lab.sim.devices import SimBending, SimValves
+from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.rig.rigfile import load_rig_text
+from softgrip_lab.core.errors import DeviceError, RunInterrupted, VentFailed
+from softgrip_lab.sim.drivers import SimBending, SimValves
 
 BOARDS: list[RecordingValves] = []
 
@@ -214,7 +214,7 @@ def test_too_many_consecutive_dropouts_abort_the_trial_vented(run_text) -> None:
 
 
 def test_emergency_vent_vents_every_open_rig() -> None:
-    from softgrip_lab.engine.rig import ACTIVE_RIGS, build_rig, emergency_vent
+    from softgrip_lab.rig.assembly import ACTIVE_RIGS, build_rig, emergency_vent
 
     opened = build_rig(rig(), None, seed=0)
     try:
@@ -229,10 +229,10 @@ def test_emergency_vent_vents_every_open_rig() -> None:
 
 SECOND_CTRL_C = """
 import os, signal, sys
-from softgrip_lab.engine import interrupts
-from softgrip_lab.engine.rig import build_rig
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.errors import RunInterrupted
+from softgrip_lab.core import interrupts
+from softgrip_lab.rig.assembly import build_rig
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.core.errors import RunInterrupted
 interrupts.install()
 rig = build_rig(RigFile(), None, 0)
 rig.valves.set_duty({"F1": 70.0, "F2": 70.0})

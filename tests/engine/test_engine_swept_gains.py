@@ -8,12 +8,12 @@ import pytest
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.control import design as control_design
-from softgrip_lab.engine import design_gate
-from softgrip_lab.engine.design_gate import design_problems
-from softgrip_lab.engine.rigfile import load_rig
-from softgrip_lab.engine.runner import run_protocol
-from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.control import gain_design as control_design
+from softgrip_lab.preflight import design_gate
+from softgrip_lab.preflight.design_gate import design_problems
+from softgrip_lab.rig.rigfile import load_rig
+from softgrip_lab.run.runner import run_protocol
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol_text
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -6,19 +6,19 @@ from pathlib import Path
 
 import pytest
 
-from softgrip_lab.data.columns import SAMPLE_COLUMNS
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.data.measures import evaluate_measures
 from softgrip_lab.data.memory import MemoryTrialWriter
-from softgrip_lab.engine.rig import build_rig
-from softgrip_lab.engine.rigfile import RigFile, load_rig
-from softgrip_lab.engine.trial import run_trial
-from softgrip_lab.engine.vary import (
+from softgrip_lab.rig.assembly import build_rig
+from softgrip_lab.rig.rigfile import RigFile, load_rig
+from softgrip_lab.trial.loop import run_trial
+from softgrip_lab.trial.draws import (
     apply_variation,
     check_variation,
     variation_problems,
     varied_values,
 )
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 
 ROOT = Path(__file__).resolve().parents[2]

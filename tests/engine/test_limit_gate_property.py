@@ -20,8 +20,8 @@ from fractions import Fraction
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from softgrip_lab.engine.limit_gate import limit_problems
-from softgrip_lab.engine.rigfile import RigFile
+from softgrip_lab.preflight.limit_gate import limit_problems
+from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.protocol.loader import load_protocol_text
 
 RIG = RigFile()

@@ -8,8 +8,8 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from softgrip_lab.engine.rigfile import load_rig_text
-from softgrip_lab.errors import ConfigError, ValidationFailed
+from softgrip_lab.rig.rigfile import load_rig_text
+from softgrip_lab.core.errors import ConfigError, ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from softgrip_lab.errors import ConfigError, ValidationFailed
+from softgrip_lab.core.errors import ConfigError, ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text, parse_overrides
 
 HEAD = "name: p\nparameters: {mu: 0}\n"

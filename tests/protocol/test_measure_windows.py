@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import run_loaded
-from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol_text
 
 BASE = """\

@@ -8,7 +8,8 @@ from typing import Annotated, Literal, Optional, Union
 import pytest
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from softgrip_lab.protocol.messages import did_you_mean, problems_from_validation_error
+from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.protocol.messages import problems_from_validation_error
 from softgrip_lab.protocol.source import load_yaml
 
 # --- small models following the protocol conventions --------------------------------------

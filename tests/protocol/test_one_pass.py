@@ -11,9 +11,9 @@ from hypothesis import HealthCheck, given, settings
 from test_fuzz_protocols import mutated
 
 from softgrip_lab.cli import cli
-from softgrip_lab.engine.limit_gate import checked_protocol
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.preflight.limit_gate import checked_protocol
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.core.errors import ConfigError
 
 STAGED = """\
 name: staged
@@ -75,8 +75,8 @@ def test_mutated_protocols_go_through_every_gate_without_a_traceback(text: str) 
 
 def test_run_and_plan_refuse_with_the_same_problems_in_one_pass(tmp_path) -> None:
     """``sglab run``, ``sglab plan`` and ``run_protocol`` list what validate lists, and nothing is created."""
-    from softgrip_lab.engine.runner import run_protocol
-    from softgrip_lab.errors import ValidationFailed
+    from softgrip_lab.run.runner import run_protocol
+    from softgrip_lab.core.errors import ValidationFailed
 
     _, validated = _validate(tmp_path, STAGED)
     expected = [line for line in validated if line.startswith("p.yaml:")]

@@ -11,12 +11,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from softgrip_lab.devices.interfaces import Wrench
-from softgrip_lab.engine.limits import LimitChecker
-from softgrip_lab.engine.rig import Reading
-from softgrip_lab.engine.rigfile import RigFile, RigLimits
-from softgrip_lab.engine.runner import run_loaded
-from softgrip_lab.errors import LimitExceeded, ValidationFailed
+from softgrip_lab.core.interfaces import Wrench
+from softgrip_lab.rig.hard_limits import LimitChecker
+from softgrip_lab.rig.assembly import Reading
+from softgrip_lab.rig.rigfile import RigFile, RigLimits
+from softgrip_lab.run.runner import run_loaded
+from softgrip_lab.core.errors import LimitExceeded, ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol_text
 
 GRASP = """\
@@ -91,7 +91,7 @@ def test_without_the_duty_limit_the_free_finger_goes_above_it(tmp_path) -> None:
 def test_the_arm_travel_limit_stops_a_pull(tmp_path, monkeypatch) -> None:
     # three pulls of 100 mm under a 200 mm limit are refused before the run now
     # (tests/engine/test_engine_limits_runtime.py): here the arm goes 3 times as far as told
-    from softgrip_lab.sim.devices import SimArm
+    from softgrip_lab.sim.drivers import SimArm
 
     real = SimArm.start_move
     monkeypatch.setattr(SimArm, "start_move",
@@ -164,7 +164,7 @@ def test_the_arm_speed_is_measured_from_its_positions() -> None:
 def test_an_arm_faster_than_commanded_is_stopped_by_the_speed_limit(tmp_path, monkeypatch) -> None:
     # a driver that moves the arm at twice the commanded speed (wrong units, a runaway arm):
     # validation saw 20 mm/s, below the limit; only the run can see 40
-    from softgrip_lab.sim.devices import SimArm
+    from softgrip_lab.sim.drivers import SimArm
 
     real = SimArm.start_move
     monkeypatch.setattr(SimArm, "start_move",

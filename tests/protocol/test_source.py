@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol import source
 from softgrip_lab.protocol.source import MAX_BYTES, MAX_DEPTH, MAX_NODES, SourceDoc, load_yaml
 

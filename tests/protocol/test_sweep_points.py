@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from softgrip_lab.engine.limit_gate import limit_problems
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.preflight.limit_gate import limit_problems
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol_text
 
 PULL = """\
@@ -205,7 +205,7 @@ def test_an_empty_list_beside_an_uncountable_range_is_one_problem() -> None:
 
 
 def test_a_5000_digit_override_is_refused_in_one_line() -> None:
-    from softgrip_lab.errors import ConfigError
+    from softgrip_lab.core.errors import ConfigError
     from softgrip_lab.protocol.loader import parse_overrides
 
     with pytest.raises(ConfigError, match=r"^--set mu: the value is 5000 characters long; the "

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from softgrip_lab.errors import ValidationFailed
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 from softgrip_lab.protocol.vary import Vary, find_target
 

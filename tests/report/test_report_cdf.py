@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from softgrip_lab.data.columns import SAMPLE_COLUMNS
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.data.writer import RunWriter
 from softgrip_lab.report import stats as S
 from softgrip_lab.report import write_reports

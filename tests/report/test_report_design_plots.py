@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from softgrip_lab.control import PAPER_A, PAPER_B, ControllerGains
-from softgrip_lab.control.design import (
+from softgrip_lab.control.gain_design import (
     loop_transfer_functions,
     open_loops,
     ramp_response,

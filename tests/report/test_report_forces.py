@@ -8,8 +8,8 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from softgrip_lab.data.reader import load_run
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.report import figures as F
 from softgrip_lab.report.rebuild import rebuild_reports

@@ -19,8 +19,8 @@ from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.testing.protocols import f1_grasp_sweep
 

@@ -18,10 +18,10 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from softgrip_lab.data.columns import SAMPLE_COLUMNS
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.writer import RunWriter
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.report import stats as S
 from softgrip_lab.report import stats_table, write_reports
 

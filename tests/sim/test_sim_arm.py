@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from softgrip_lab.devices.interfaces import Arm, BendingSensor, LoadCell, Valves
-from softgrip_lab.engine.clock import SimClock
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.interfaces import Arm, BendingSensor, LoadCell, Valves
+from softgrip_lab.core.clock import SimClock
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.sim import (
     FingerGeometry,
     Scene,

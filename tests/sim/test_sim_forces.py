@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from softgrip_lab.data.reader import load_run
-from softgrip_lab.engine.clock import SimClock
-from softgrip_lab.engine.rigfile import RigFile, load_rig_text
-from softgrip_lab.engine.runner import run_loaded
-from softgrip_lab.errors import ConfigError, ValidationFailed
+from softgrip_lab.core.clock import SimClock
+from softgrip_lab.rig.rigfile import RigFile, load_rig_text
+from softgrip_lab.run.runner import run_loaded
+from softgrip_lab.core.errors import ConfigError, ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.sim import (
     Scene,

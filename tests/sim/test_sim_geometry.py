@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from softgrip_lab.sim import FingerGeometry, SimParams, touch, touch_bending
+from softgrip_lab.sim.geometry import FingerGeometry, touch, touch_bending
+from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.geometry import arc_points, marker_from_theta, theta_from_marker
 
 P = SimParams()

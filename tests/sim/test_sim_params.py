@@ -9,7 +9,7 @@ import pytest
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from softgrip_lab.sim import SimFingerParams, SimParams
+from softgrip_lab.sim.params import SimFingerParams, SimParams
 
 RIG = Path(__file__).resolve().parents[2] / "protocols" / "rigs" / "sim.yaml"
 

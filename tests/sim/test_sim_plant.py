@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from softgrip_lab.engine.clock import SimClock
-from softgrip_lab.sim import Scene, SimBending, SimParams, SimValves, build_sim_world
+from softgrip_lab.core.clock import SimClock
+from softgrip_lab.sim.drivers import SimBending, SimValves
+from softgrip_lab.sim.params import SimParams
+from softgrip_lab.sim.world import Scene, build_sim_world
 from softgrip_lab.sim.params import F2_PLANT
 
 A = [1.0, -0.7655, 0.03624]

@@ -8,8 +8,8 @@ pytest.importorskip("cv2")
 
 import cv2
 
-from softgrip_lab.engine.rigfile import RigFile
-from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 
 PROTOCOL = """

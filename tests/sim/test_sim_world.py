@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from softgrip_lab.engine.clock import SimClock
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.core.clock import SimClock
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.sim import (
     FingerGeometry,
     Scene,

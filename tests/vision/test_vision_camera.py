@@ -13,13 +13,13 @@ cv2 = pytest.importorskip("cv2", reason="marker tracking needs OpenCV (the [lab]
 
 import softgrip_lab.devices.camera as camera_module
 from softgrip_lab.devices.camera import CameraBending, camera_bending, classify_source
-from softgrip_lab.devices.interfaces import BendingSensor
-from softgrip_lab.devices.registry import drivers
-from softgrip_lab.engine.rig import build_rig
-from softgrip_lab.engine.rigfile import load_rig_text
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.core.interfaces import BendingSensor
+from softgrip_lab.devices.driver_registry import drivers
+from softgrip_lab.rig.assembly import build_rig
+from softgrip_lab.rig.rigfile import load_rig_text
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.vision.config import CameraSettings
-from softgrip_lab.vision.render import RenderScene, render_frame
+from softgrip_lab.sim.render import RenderScene, render_frame
 
 SCENE = RenderScene()
 F1_TRUTH = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0]

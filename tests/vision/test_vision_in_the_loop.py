@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("cv2")
 
-from softgrip_lab.engine.rigfile import load_rig, load_rig_text
-from softgrip_lab.engine.runner import run_loaded
+from softgrip_lab.rig.rigfile import load_rig, load_rig_text
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol
 
 ROOT = Path(__file__).resolve().parents[2]

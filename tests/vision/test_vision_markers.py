@@ -13,7 +13,7 @@ cv2 = pytest.importorskip("cv2", reason="marker tracking needs OpenCV (the [lab]
 from softgrip_lab.vision.bending import measure_frame
 from softgrip_lab.vision.config import FingerMarkers, HsvRange, MarkerColor, VisionSettings
 from softgrip_lab.vision.markers import detect_all, detect_all_full, detect_markers
-from softgrip_lab.vision.render import RenderScene, marker_pixels, render_frame
+from softgrip_lab.sim.render import RenderScene, marker_pixels, render_frame
 
 SCENE = RenderScene()
 SETTINGS = VisionSettings()

@@ -14,7 +14,7 @@ from softgrip_lab.sim.params import SimParams
 from softgrip_lab.vision.bending import measure_frame
 from softgrip_lab.vision.config import VisionSettings
 from softgrip_lab.vision.overlay import draw_overlay
-from softgrip_lab.vision.render import (
+from softgrip_lab.sim.render import (
     RenderScene,
     marker_pixels,
     render_frame,

@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from softgrip_lab.errors import TrialFailed
+from softgrip_lab.core.errors import TrialFailed
 from softgrip_lab.steps.base import FingerSel, Step, StepContext, StepRun, fingers_of
 
 

@@ -12,8 +12,8 @@ from typing import Any
 
 import can
 
-from softgrip_lab.devices.loadcell.base import StreamingLoadCell
-from softgrip_lab.errors import DeviceError
+from softgrip_lab.devices.loadcell.streaming import StreamingLoadCell
+from softgrip_lab.core.errors import DeviceError
 
 
 def open_bus(channel: str, interface: str, bitrate: int, **options: Any) -> can.BusABC:

@@ -13,8 +13,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from softgrip_lab.devices.registry import register_driver
-from softgrip_lab.errors import ConfigError
+from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.core.errors import ConfigError
 
 _COMMON = {"driver": None, "max_age_s": 0.05, "range_N": None, "range_Nm": None,
            "bias_on_start": False, "startup_timeout_s": 1.0}

@@ -31,7 +31,7 @@ from softgrip_lab.devices.loadcell.codec import (
     oem_id,
     oem_wrench,
 )
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.core.errors import ConfigError, DeviceError
 
 _QUERY_TIMEOUT_S = 0.1
 

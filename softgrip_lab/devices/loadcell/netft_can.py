@@ -26,7 +26,7 @@ from softgrip_lab.devices.loadcell.codec import (
     netft_short_counts,
     scale_counts,
 )
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.core.errors import ConfigError, DeviceError
 
 
 class NetFTCan(PolledCanLoadCell):

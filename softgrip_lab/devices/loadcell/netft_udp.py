@@ -11,7 +11,7 @@ from __future__ import annotations
 import socket
 from typing import Any
 
-from softgrip_lab.devices.loadcell.base import StreamingLoadCell
+from softgrip_lab.devices.loadcell.streaming import StreamingLoadCell
 from softgrip_lab.devices.loadcell.codec import (
     RDT_BIAS,
     RDT_INFINITE,
@@ -23,7 +23,7 @@ from softgrip_lab.devices.loadcell.codec import (
     encode_rdt_request,
     scale_counts,
 )
-from softgrip_lab.errors import DeviceError
+from softgrip_lab.core.errors import DeviceError
 
 _RECV_BYTES = 512  # larger than a record, so an over-long packet shows its true length
 _RESEND_S = 0.1  # UDP may lose the start command: repeat it until data arrive

@@ -19,7 +19,7 @@ from softgrip_lab.devices.valveboard.factory import check_settings
 from softgrip_lab.devices.valveboard.protocol import Ready, Reply, Status, format_duty, parse_status
 from softgrip_lab.devices.valveboard.serial_line import LinkLost, SerialLine
 from softgrip_lab.devices.valveboard.session import BoardReset, LinkStats, Session
-from softgrip_lab.errors import ConfigError, DeviceError
+from softgrip_lab.core.errors import ConfigError, DeviceError
 
 log = logging.getLogger(__name__)
 

@@ -14,10 +14,10 @@ import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-from softgrip_lab.devices.registry import register_driver
+from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.devices.valveboard.protocol import WATCHDOG_MS_MAX, WATCHDOG_MS_MIN
-from softgrip_lab.errors import ConfigError
-from softgrip_lab.protocol.messages import did_you_mean
+from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.names import did_you_mean
 
 if TYPE_CHECKING:
     from softgrip_lab.devices.valveboard.driver import ValveBoard

@@ -12,7 +12,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
-from softgrip_lab.errors import DeviceError
+from softgrip_lab.core.errors import DeviceError
 
 BOARD_NAME = "softgrip-valve-board"
 SEQ_MODULO = 65536

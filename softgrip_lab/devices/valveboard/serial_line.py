@@ -11,8 +11,8 @@ from types import ModuleType
 from typing import Any
 
 from softgrip_lab.devices.valveboard.protocol import MAX_REPLY_LINE
-from softgrip_lab.errors import ConfigError, DeviceError
-from softgrip_lab.extras import optional_module
+from softgrip_lab.core.errors import ConfigError, DeviceError
+from softgrip_lab.core.extras import optional_module
 
 
 class LinkLost(DeviceError):

@@ -24,7 +24,7 @@ from softgrip_lab.devices.valveboard.protocol import (
     unframe,
 )
 from softgrip_lab.devices.valveboard.serial_line import SerialLine
-from softgrip_lab.errors import DeviceError
+from softgrip_lab.core.errors import DeviceError
 
 _RESENDABLE = frozenset({"crc", "syntax", "overflow"})  # our lines are well-formed: the wire broke
 

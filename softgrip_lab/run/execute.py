@@ -1,0 +1,185 @@
+"""One trial as a self-contained job: what a worker process (or Dask worker) needs to run it.
+
+A job carries the protocol's text and overrides rather than the loaded protocol (whose model
+class is built at run time and cannot be pickled); each process loads it once and caches it.
+The trial's data go straight into ``<run dir>/trials/NNN/``; only the summary row, the outcome
+and the timing figures travel back.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from softgrip_lab.core.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
+from softgrip_lab.data.measures import evaluate_measures, event_appender
+from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
+from softgrip_lab.data.runlock import disk_full
+from softgrip_lab.data.summary import summary_row
+from softgrip_lab.data.writer import TrialWriter, trial_dir
+from softgrip_lab.rig.assembly import build_rig
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.trial.loop import Operator, TrialOutcome, gains_for, run_trial
+from softgrip_lab.trial.draws import apply_variation, varied_values
+from softgrip_lab.core.errors import DiskFull, RunInterrupted
+from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
+
+
+def trial_seed(run_seed: int, index: int) -> int:
+    """The seed of trial ``index``: from the run seed and the index only, never execution order."""
+    return int(np.random.SeedSequence([run_seed, index]).generate_state(1)[0])
+
+
+@dataclass(frozen=True)
+class ProtocolRecipe:
+    """How to load a protocol again in another process: its text, path and ``--set`` values."""
+
+    text: str
+    path: str
+    overrides: tuple[tuple[str, Any], ...] = ()
+
+    @classmethod
+    def of(cls, loaded: LoadedProtocol) -> ProtocolRecipe:
+        """The recipe of a loaded protocol (overrides: the pinned and changed parameters)."""
+        declared = loaded.doc.data.get("parameters") or {}
+        changed = {k: v for k, v in loaded.parameters.items()
+                   if k in loaded.pinned or (k not in loaded.grid and declared.get(k) != v)}
+        recipe = cls(loaded.text, loaded.path, tuple(sorted(changed.items())))
+        _LOADED[recipe] = loaded  # this process needs no second validation
+        return recipe
+
+    def load(self) -> LoadedProtocol:
+        """The loaded protocol (validated once per process)."""
+        loaded = _LOADED.get(self)
+        if loaded is None:
+            if len(_LOADED) >= 8:
+                _LOADED.clear()
+            loaded = _LOADED[self] = load_protocol_text(self.text, self.path, dict(self.overrides))
+        return loaded
+
+
+_LOADED: dict[ProtocolRecipe, LoadedProtocol] = {}
+
+
+@dataclass(frozen=True)
+class TrialJob:
+    """Everything one trial needs, picklable."""
+
+    recipe: ProtocolRecipe
+    rig: RigFile
+    run_dir: str
+    run_seed: int
+    point: TrialPoint
+    record_video: bool = False
+    #: A test's fault injection (``softgrip_lab.testing``): called with the trial's writer and
+    #: index in the process that runs the trial, before the trial starts.
+    fault: Callable[[TrialWriter, int], None] | None = None
+
+
+@dataclass
+class TrialResult:
+    """What comes back from a trial: its summary row, outcome and tick timing."""
+
+    index: int
+    row: dict[str, Any]
+    outcome: TrialOutcome
+
+
+def execute_trial(job: TrialJob, operator: Operator | None = None,
+                  observe: Any = None) -> TrialResult:
+    """Run one trial into its folder and compute its measures from what was written.
+
+    ``observe(writer)`` may wrap the trial writer (the progress display's step reports).
+    """
+    loaded = job.recipe.load()
+    tp = job.point
+    rig_file, protocol = apply_variation(job.rig, loaded.resolve(tp.values), tp.varied)
+    varied = varied_values(rig_file, protocol)
+    seed = trial_seed(job.run_seed, tp.index)
+    folder = trial_dir(job.run_dir, tp.index)
+    drawn = {"sample": tp.sample, "varied": varied} if varied else {}
+    force_measures = any(getattr(m, "signal", None) in FORCE_SIGNALS
+                         for m in protocol.measures.values())
+    with TrialWriter(folder, SAMPLE_COLUMNS, keep_forces=force_measures) as raw:
+        if job.fault is not None:
+            job.fault(raw, tp.index)
+        tw = observe(raw) if observe else raw
+        tw.event("trial_start", 0.0, trial=tp.index, repeat=tp.repeat, seed=seed, values=tp.values,
+                 **drawn)
+        try:
+            rig = build_rig(rig_file, protocol.object, seed,
+                            record_dir=folder if job.record_video else None, trial=tp.index)
+        except RunInterrupted as exc:  # before the tick loop: no valve was commanded yet
+            tw.event("trial_end", 0.0, status="aborted", reason=str(exc), dropouts={})
+            raise
+        outcome = run_trial(rig, protocol, tw, operator)
+    measures = evaluate_measures(
+        protocol.measures, read_csv_tolerant(folder / "samples.csv"),
+        read_jsonl_tolerant(folder / "events.jsonl"), protocol.steps,  # type: ignore[attr-defined]
+        gains_for(rig_file, protocol).d_bias_pct,
+        raw.forces() if force_measures else None,  # as forces.csv reads back, kept in memory
+        # a trial that did not complete explains its empty windows itself
+        warn=(event_appender(folder / "events.jsonl", outcome.duration_s)
+              if outcome.status == "completed" else None),
+    )
+    return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
+
+
+#: How the reason of a trial lost to the infrastructure (a worker that died, a full disk)
+#: begins: ``--resume --retry-failed`` redoes those trials, and only those.
+INFRA_PREFIX = "infrastructure failure: "
+
+
+#: The reason a worker gave a trial that found the disk full, before a full disk stopped the
+#: run (it was not marked as the infrastructure's): such a run's lost trials are redone too.
+_LEGACY_DISK_FULL = "worker error: DiskFull: no space left on device"
+
+
+def is_infrastructure(reason: object) -> bool:
+    """True for the reason of a trial that failed through no fault of its own."""
+    return isinstance(reason, str) and reason.startswith((INFRA_PREFIX, _LEGACY_DISK_FULL))
+
+
+#: Errors of the machine or the cluster, not of the trial (by name: Dask's are optional).
+_INFRA_ERRORS = frozenset({"KilledWorker", "CommClosedError", "CancelledError",
+                           "FutureCancelledError"})
+
+
+def infrastructure_error(exc: BaseException) -> bool:
+    """True for an error that says nothing about the trial: a full disk, no memory, a lost
+    Dask worker or connection."""
+    return (isinstance(exc, (OSError, MemoryError, DiskFull))
+            or type(exc).__name__ in _INFRA_ERRORS)
+
+
+def full_disk(exc: BaseException, job: TrialJob) -> DiskFull | None:
+    """``exc`` as a :class:`DiskFull` if it is one (the trial writer's, or any write's ENOSPC),
+    else None: a worker sends it back instead of a result, and the run stops."""
+    if isinstance(exc, DiskFull):
+        return exc
+    if isinstance(exc, OSError):
+        full = disk_full(exc, exc.filename or trial_dir(job.run_dir, job.point.index), job.run_dir)
+        return full if isinstance(full, DiskFull) else None
+    return None
+
+
+def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:
+    """The result of a trial whose worker died or raised: failed, no measures. ``infra``: the
+    infrastructure lost it (the reason says so, and ``--retry-failed`` may redo it)."""
+    reason = INFRA_PREFIX + reason if infra else reason
+    tp, loaded = job.point, job.recipe.load()
+    measures = {name: math.nan for name in loaded.model.measures}
+    varied = dict.fromkeys(loaded.varied_names, math.nan)  # the worker's draws came not back
+    outcome = TrialOutcome("failed", reason, 0.0, {})
+    return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
+
+
+def _row(tp: TrialPoint, outcome: TrialOutcome, measures: dict[str, float],
+         varied: dict[str, float]) -> dict[str, Any]:
+    """The trial's summary.csv row (with its sample and draws when the protocol varies any)."""
+    return summary_row(tp.index, tp.repeat, tp.values, outcome.status, outcome.reason, measures,
+                       varied=varied or None, sample=tp.sample if varied else None)
