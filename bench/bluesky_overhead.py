@@ -43,16 +43,16 @@ from types import ModuleType
 from typing import Any, TextIO
 
 from softgrip_lab.control.finger import FingerController
-from softgrip_lab.core.columns import SAMPLE_COLUMNS
-from softgrip_lab.data.writer import TrialWriter
-from softgrip_lab.core.names import FINGERS
 from softgrip_lab.core.clock import SimClock
-from softgrip_lab.rig.assembly import build_rig, scene_of
-from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.trial.loop import run_trial
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.data.writer import TrialWriter
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.protocol.models import ProtocolBase
+from softgrip_lab.rig.assembly import build_rig, scene_of
+from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.sim.world import build_sim_world
+from softgrip_lab.trial.loop import run_trial
 
 SLOPE_DEG_S, TO_DEG, TIMEOUT_S = 4.0, 60.0, 60.0
 PROTOCOL = f"""
@@ -140,7 +140,7 @@ def bluesky_trials(twin: ModuleType, protocol: ProtocolBase) -> Trials:
             dev.bind(world)
             ctrl = {f: FingerController(gains, RIG.fingers[f]) for f in FINGERS}
             ticks = RE(twin.trial_plan(dev, ctrl, clock, RIG.Ts_s, ramp)).plan_result
-            world.set_duty({f: 0.0 for f in FINGERS})  # vent, as our rig's close does
+            world.set_duty(dict.fromkeys(FINGERS, 0.0))  # vent, as our rig's close does
             result.append((ticks, ctrl["F1"].y_con))
         if token is not None:
             RE.unsubscribe(token)
@@ -193,32 +193,49 @@ def main() -> None:
     args = parser.parse_args()
     seeds = list(range(args.trials))
     protocol = load_protocol_text(PROTOCOL).resolve({})
-    print(f"machine: {len(os.sched_getaffinity(0))} CPUs, {cpu_model()}, "
-          f"Python {platform.python_version()}")
-    print(f"step: F1 ramp {SLOPE_DEG_S:g} deg/s until contact, {args.trials} trials, "
-          f"median of {args.repeat} repeats")
+    print(
+        f"machine: {len(os.sched_getaffinity(0))} CPUs, {cpu_model()}, "
+        f"Python {platform.python_version()}"
+    )
+    print(
+        f"step: F1 ramp {SLOPE_DEG_S:g} deg/s until contact, {args.trials} trials, "
+        f"median of {args.repeat} repeats"
+    )
     x, ours_res = us_per_tick(ours_trials(protocol), seeds, True, args.repeat)
     x0, ours_ref = us_per_tick(ours_trials(protocol), seeds, False, args.repeat)
     line("ours", x, ours_res)
     line("ours (no writing)", x0, ours_ref)
     twin = load_twin()
     if twin is None:
-        print("bluesky/ophyd are not importable: run bench/bluesky/setup.sh first, then "
-              "bench/bluesky/.venv/bin/python bench/bluesky_overhead.py", file=sys.stderr)
+        print(
+            "bluesky/ophyd are not importable: run bench/bluesky/setup.sh first, then "
+            "bench/bluesky/.venv/bin/python bench/bluesky_overhead.py",
+            file=sys.stderr,
+        )
         raise SystemExit(2)
     compare(twin, protocol, seeds, args.repeat, x, x0, ours_ref)
 
 
-def compare(twin: ModuleType, protocol: ProtocolBase, seeds: list[int], repeat: int,
-            x: float, x0: float, ours_ref: list[tuple[int, float]]) -> None:
+def compare(
+    twin: ModuleType,
+    protocol: ProtocolBase,
+    seeds: list[int],
+    repeat: int,
+    x: float,
+    x0: float,
+    ours_ref: list[tuple[int, float]],
+) -> None:
     """Measure Bluesky, check it did our work, print its figures and the ratios."""
     import bluesky
     import ophyd
 
     y, bs_res = us_per_tick(bluesky_trials(twin, protocol), seeds, False, repeat)
     y_csv, _ = us_per_tick(bluesky_trials(twin, protocol), seeds, True, repeat)
-    line(f"bluesky (bluesky {bluesky.__version__}, ophyd {ophyd.__version__}, no subscriber)",
-         y, bs_res)
+    line(
+        f"bluesky (bluesky {bluesky.__version__}, ophyd {ophyd.__version__}, no subscriber)",
+        y,
+        bs_res,
+    )
     line("bluesky (CSV subscriber)", y_csv, bs_res)
     if bs_res != ours_ref:
         diff = [(s, o, b) for s, o, b in zip(seeds, ours_ref, bs_res) if o != b]

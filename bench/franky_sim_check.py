@@ -49,9 +49,13 @@ def commanded_against_measured(host: str) -> None:
     steps: list[np.ndarray] = []
     motion = franky.CartesianVelocityMotion(
         franky.Twist([0.0, -SPEED_M_S, 0.0]),
-        duration=franky.Duration(round(1000 * DISTANCE_M / SPEED_M_S)))
-    motion.register_callback(lambda state, dt, rel, abs_, signal: steps.append(
-        np.array(signal.O_dP_EE[:3]) * dt.to_sec()))
+        duration=franky.Duration(round(1000 * DISTANCE_M / SPEED_M_S)),
+    )
+    motion.register_callback(
+        lambda state, dt, rel, abs_, signal: steps.append(
+            np.array(signal.O_dP_EE[:3]) * dt.to_sec()
+        )
+    )
     p0 = _pos(robot)
     robot.move(motion)
     time.sleep(0.5)  # motion callbacks run on franky's callback thread
@@ -97,8 +101,10 @@ def driver_round_trip(host: str) -> None:
     speed, drift = _cruise(samples)
     tolerance = max(0.5, 0.01 * distance_mm)  # SupervisedArm's (engine/rig.py)
     verdict = "ok" if abs(done - distance_mm) <= tolerance else "unexpected stop"
-    print(f"driver pull: {done:+.3f} mm ({verdict} within {tolerance:g} mm), cruise "
-          f"{speed:.2f} mm/s, off-axis drift {drift:.2f} mm, {time.monotonic() - t0:.2f} s wall")
+    print(
+        f"driver pull: {done:+.3f} mm ({verdict} within {tolerance:g} mm), cruise "
+        f"{speed:.2f} mm/s, off-axis drift {drift:.2f} mm, {time.monotonic() - t0:.2f} s wall"
+    )
     arm.start_move("-Y", SPEED_M_S * 1e3, distance_mm)
     time.sleep(1.0)
     arm.stop()

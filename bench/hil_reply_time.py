@@ -36,9 +36,11 @@ def main() -> None:
         board.close()
         bench.close()
     ms = np.array(times) * 1e3
-    print(f"D round trip over {n} commands: median {np.median(ms):.2f} ms, "
-          f"p99 {np.percentile(ms, 99):.2f} ms, max {ms.max():.1f} ms; "
-          f"{int((ms > 50).sum())} above the driver's 50 ms default")
+    print(
+        f"D round trip over {n} commands: median {np.median(ms):.2f} ms, "
+        f"p99 {np.percentile(ms, 99):.2f} ms, max {ms.max():.1f} ms; "
+        f"{int((ms > 50).sum())} above the driver's 50 ms default"
+    )
     print(f"bench reply timeout {REPLY_TIMEOUT_MS} ms = {REPLY_TIMEOUT_MS / ms.max():.1f}x the max")
 
 

@@ -26,17 +26,35 @@ PROTOCOL = long_trials([3600, 3600, 3600, 3600])  # 8 h each (simulated): runnin
 
 def _sglab() -> list[str]:
     script = Path(sys.executable).parent / "sglab"
-    return [str(script)] if script.is_file() else [
-        sys.executable, "-c", "from softgrip_lab.cli import main; main()"]
+    return (
+        [str(script)]
+        if script.is_file()
+        else [sys.executable, "-c", "from softgrip_lab.cli import main; main()"]
+    )
 
 
 def _start(folder: Path, workers: int, tag: str) -> tuple[subprocess.Popen, Path]:
     out = folder / tag
     proc = subprocess.Popen(
-        [*_sglab(), "run", str(folder / "p.yaml"), "--rig", str(folder / "rig.yaml"), "--out",
-         str(out), "--workers", str(workers), "-q", "--no-report"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        stdin=subprocess.DEVNULL, start_new_session=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        [
+            *_sglab(),
+            "run",
+            str(folder / "p.yaml"),
+            "--rig",
+            str(folder / "rig.yaml"),
+            "--out",
+            str(out),
+            "--workers",
+            str(workers),
+            "-q",
+            "--no-report",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     last = out / "trials" / f"{workers - 1:03d}" / "samples.csv"  # every worker has a trial
     while not last.is_file():
         time.sleep(0.02)
@@ -83,8 +101,10 @@ def main() -> None:
     one, two = statistics.median(inline), statistics.median(pooled)
     print(f"Ctrl-C to exit, 1 worker (baseline): {one:.2f} s (median of {args.repeats})")
     print(f"Ctrl-C to exit, --workers 2:         {two:.2f} s ({two / one:.2f}x the baseline)")
-    print(f"kill -9 to no worker left:           {orphans:.2f} s"
-          + ("  (workers still running after 60 s)" if orphans >= 60 else ""))
+    print(
+        f"kill -9 to no worker left:           {orphans:.2f} s"
+        + ("  (workers still running after 60 s)" if orphans >= 60 else "")
+    )
     print(f"load average: {os.getloadavg()[0]:.1f}")
 
 

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from softgrip_lab.core.clock import RealTimeClock
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.run.runner import run_loaded
-from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.testing.hil import HilBench
 
 PROTOCOL = """
@@ -56,8 +56,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--ticks", type=int, default=10_000)
     parser.add_argument("--Ts", type=float, default=0.01)
-    parser.add_argument("--baseline", action="store_true",
-                        help="also time a bare loop on the same clock (the machine's floor)")
+    parser.add_argument(
+        "--baseline",
+        action="store_true",
+        help="also time a bare loop on the same clock (the machine's floor)",
+    )
     args = parser.parse_args()
     steal0 = _steal_s()
     bench = HilBench()
@@ -70,14 +73,22 @@ def main() -> None:
         bench.close()
     steal = None if steal0 is None else (_steal_s() or 0.0) - steal0
     t = run.manifest["timing"]
-    print(f"HIL rig (valve board over pty, Net F/T over UDP, twin physics), Ts = {args.Ts * 1e3:g} ms,"
-          f" {t['ticks']} ticks, status {run.status}")
-    print(f"lateness: median {t['median_lateness_ms']:.3f} ms, p99 {t['p99_lateness_ms']:.3f} ms, "
-          f"max {t['max_lateness_ms']:.3f} ms")
-    print(f"missed deadlines: {t['missed_deadlines']} (ticks a whole period late); "
-          f"overruns (> 10 % of Ts late): {t['overruns']}")
-    print(f"target p99 < 1 ms: {t['p99_lateness_ms'] / 1.0:.2f} of the budget; "
-          f"Bluesky count(delay=0.01) p99 period: 33-46 ms")
+    print(
+        f"HIL rig (valve board over pty, Net F/T over UDP, twin physics), Ts = {args.Ts * 1e3:g} ms,"
+        f" {t['ticks']} ticks, status {run.status}"
+    )
+    print(
+        f"lateness: median {t['median_lateness_ms']:.3f} ms, p99 {t['p99_lateness_ms']:.3f} ms, "
+        f"max {t['max_lateness_ms']:.3f} ms"
+    )
+    print(
+        f"missed deadlines: {t['missed_deadlines']} (ticks a whole period late); "
+        f"overruns (> 10 % of Ts late): {t['overruns']}"
+    )
+    print(
+        f"target p99 < 1 ms: {t['p99_lateness_ms'] / 1.0:.2f} of the budget; "
+        f"Bluesky count(delay=0.01) p99 period: 33-46 ms"
+    )
     if steal is not None:
         print(f"CPU time stolen by the hypervisor during the run: {steal * 1e3:.0f} ms")
     if args.baseline:

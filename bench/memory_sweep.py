@@ -21,10 +21,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.trial.loop import TrialOutcome
-from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
 
 POINTS = 10
 PROTOCOL = """
@@ -90,8 +90,11 @@ class MemoryProbe:
         sample = (done, rss_mb(), now - self._last)
         self._last = now
         self.samples.append(sample)
-        print(f"  after {done:6d} trials: RSS {sample[1]:7.1f} MB, last {self.every} trials "
-              f"took {sample[2]:6.1f} s ({now - self._t0:7.1f} s in all)", flush=True)
+        print(
+            f"  after {done:6d} trials: RSS {sample[1]:7.1f} MB, last {self.every} trials "
+            f"took {sample[2]:6.1f} s ({now - self._t0:7.1f} s in all)",
+            flush=True,
+        )
 
 
 def sweep(trials: int) -> LoadedProtocol:
@@ -107,8 +110,10 @@ def run(loaded: LoadedProtocol, out: Path, probe: MemoryProbe) -> None:
     result = run_loaded(loaded, RigFile(), "<built-in sim>", out=out, observer=probe)
     wall = time.perf_counter() - t0
     rows = len(pd.read_csv(out / "summary.csv"))
-    print(f"status {result.status}; {rows} rows in summary.csv; {probe.failed} trials failed; "
-          f"{wall:.1f} s wall ({wall / loaded.n_trials * 1e3:.2f} ms per trial)")
+    print(
+        f"status {result.status}; {rows} rows in summary.csv; {probe.failed} trials failed; "
+        f"{wall:.1f} s wall ({wall / loaded.n_trials * 1e3:.2f} ms per trial)"
+    )
     if rows != loaded.n_trials or result.status != "completed":
         raise SystemExit("the sweep did not write every trial")
 
@@ -118,9 +123,11 @@ def growth(probe: MemoryProbe) -> None:
     if len(probe.samples) < 2:
         return
     (n0, rss0, dt0), (n1, rss1, dt1) = probe.samples[0], probe.samples[-1]
-    print(f"RSS growth from trial {n0} to {n1}: {rss1 - rss0:+.1f} MB "
-          f"({(rss1 - rss0) / (n1 - n0) * 1e3:+.2f} kB per trial); "
-          f"time per {probe.every} trials: {dt0:.1f} s -> {dt1:.1f} s")
+    print(
+        f"RSS growth from trial {n0} to {n1}: {rss1 - rss0:+.1f} MB "
+        f"({(rss1 - rss0) / (n1 - n0) * 1e3:+.2f} kB per trial); "
+        f"time per {probe.every} trials: {dt0:.1f} s -> {dt1:.1f} s"
+    )
 
 
 def main() -> None:

@@ -17,9 +17,9 @@ import time
 from pathlib import Path
 
 from softgrip_lab.preflight.design_gate import design_problems
+from softgrip_lab.protocol.loader import load_protocol
 from softgrip_lab.rig.rigfile import load_rig
 from softgrip_lab.run.runner import RunOptions, run_loaded
-from softgrip_lab.protocol.loader import load_protocol
 
 PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"
 
@@ -50,8 +50,10 @@ def main() -> None:
     args = parser.parse_args()
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(f"{cores} cores available; {args.workers} workers")
-    sweeps = [(PROTOCOLS / "pullout_sweep.yaml", {}),
-              (PROTOCOLS / "pullout_robustness.yaml", {"samples": args.samples})]
+    sweeps = [
+        (PROTOCOLS / "pullout_sweep.yaml", {}),
+        (PROTOCOLS / "pullout_robustness.yaml", {"samples": args.samples}),
+    ]
     with tempfile.TemporaryDirectory() as tmp:
         for path, overrides in sweeps:
             # untimed: a protocol's first run in a process pays lazy imports and first calls
@@ -60,9 +62,11 @@ def main() -> None:
             many = _time(path, overrides, args.workers, Path(tmp) / f"{path.stem}-n")
             same = _same_trials(Path(tmp) / f"{path.stem}-1", Path(tmp) / f"{path.stem}-n")
             n = load_protocol(path, overrides).n_trials
-            print(f"{path.stem} ({n} trials): 1 worker {one:.2f} s, {args.workers} workers "
-                  f"{many:.2f} s, speed-up {one / many:.2f}x (target >= 1.8x); "
-                  f"trial data identical: {same}")
+            print(
+                f"{path.stem} ({n} trials): 1 worker {one:.2f} s, {args.workers} workers "
+                f"{many:.2f} s, speed-up {one / many:.2f}x (target >= 1.8x); "
+                f"trial data identical: {same}"
+            )
 
 
 if __name__ == "__main__":

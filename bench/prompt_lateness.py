@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.run.runner import Run, run_loaded
-from softgrip_lab.protocol.loader import load_protocol_text
 
 PROTOCOL = """
 name: prompt_lateness
@@ -38,8 +38,9 @@ PROMPT = "  - kind: prompt\n    message: Ready?"
 
 def _run(middle: str, rig: RigFile, out: Path, wait: float) -> Run:
     text = PROTOCOL.format(middle=middle)
-    return run_loaded(load_protocol_text(text), rig, "bench", out,
-                      operator=lambda message: time.sleep(wait))
+    return run_loaded(
+        load_protocol_text(text), rig, "bench", out, operator=lambda message: time.sleep(wait)
+    )
 
 
 def main() -> None:
@@ -56,13 +57,18 @@ def main() -> None:
         during = int((rows["step"] == 2).sum())
     for name, run in (("wait  ", plain), ("prompt", asked)):
         t = run.manifest["timing"]
-        print(f"{name}: {t['ticks']} ticks, lateness median {t['median_lateness_ms']:.3f} ms, "
-              f"p99 {t['p99_lateness_ms']:.3f} ms, max {t['max_lateness_ms']:.1f} ms, "
-              f"{t['missed_deadlines']} missed deadlines")
-    print(f"samples written while the prompt waited: {during} "
-          f"(one per tick: {args.wait / args.Ts:.0f} expected)")
-    p99 = (asked.manifest["timing"]["p99_lateness_ms"]
-           / max(plain.manifest["timing"]["p99_lateness_ms"], 1e-3))
+        print(
+            f"{name}: {t['ticks']} ticks, lateness median {t['median_lateness_ms']:.3f} ms, "
+            f"p99 {t['p99_lateness_ms']:.3f} ms, max {t['max_lateness_ms']:.1f} ms, "
+            f"{t['missed_deadlines']} missed deadlines"
+        )
+    print(
+        f"samples written while the prompt waited: {during} "
+        f"(one per tick: {args.wait / args.Ts:.0f} expected)"
+    )
+    p99 = asked.manifest["timing"]["p99_lateness_ms"] / max(
+        plain.manifest["timing"]["p99_lateness_ms"], 1e-3
+    )
     print(f"p99 lateness, prompt / wait: {p99:.2f}")
 
 

@@ -72,12 +72,18 @@ def main() -> None:
     wall, cpu = min(r[0] for r in full), min(r[1] for r in full)
     b_wall, b_cpu = min(r[0] for r in base), min(r[1] for r in base)
     print(f"pull-out sweep: 30 trials, {sim:.0f} s simulated, forces.csv at 1 kHz")
-    print(f"best of {args.repeat}: wall {wall:.3f} s, CPU {cpu:.3f} s on one core "
-          f"(load average {os.getloadavg()[0]:.1f})")
-    print(f"speed: {sim / wall:.0f}x real time by wall time, {sim / cpu:.0f}x by CPU time "
-          f"(target >= 1000x)")
-    print(f"baseline, the load cell at 10 Hz, same run: wall {b_wall:.3f} s, CPU {b_cpu:.3f} s, "
-          f"{base[0][2] / b_cpu:.0f}x by CPU time")
+    print(
+        f"best of {args.repeat}: wall {wall:.3f} s, CPU {cpu:.3f} s on one core "
+        f"(load average {os.getloadavg()[0]:.1f})"
+    )
+    print(
+        f"speed: {sim / wall:.0f}x real time by wall time, {sim / cpu:.0f}x by CPU time "
+        f"(target >= 1000x)"
+    )
+    print(
+        f"baseline, the load cell at 10 Hz, same run: wall {b_wall:.3f} s, CPU {b_cpu:.3f} s, "
+        f"{base[0][2] / b_cpu:.0f}x by CPU time"
+    )
     print(f"the 1 kHz stream costs {cpu / b_cpu:.2f}x the baseline's CPU time")
 
 

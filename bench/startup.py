@@ -22,12 +22,18 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGET_S = 0.5
 HEAVY = ("control", "scipy", "matplotlib", "pandas")
 CLI = "import sys; from softgrip_lab.cli import main; sys.argv[0] = 'sglab'; main()"
-REPORT = ("import atexit, sys; atexit.register(lambda: print('HEAVY', *sorted({m.split('.')[0] "
-          f"for m in sys.modules}} & set({HEAVY!r})), file=sys.stderr)); ")
+REPORT = (
+    "import atexit, sys; atexit.register(lambda: print('HEAVY', *sorted({m.split('.')[0] "
+    f"for m in sys.modules}} & set({HEAVY!r})), file=sys.stderr)); "
+)
 COMMANDS = {
     "baseline: import pydantic, yaml, numpy": ["-c", "import pydantic, yaml, numpy"],
-    "sglab validate protocols/pullout_sweep.yaml": ["-c", CLI, "validate",
-                                                    "protocols/pullout_sweep.yaml"],
+    "sglab validate protocols/pullout_sweep.yaml": [
+        "-c",
+        CLI,
+        "validate",
+        "protocols/pullout_sweep.yaml",
+    ],
     "sglab steps": ["-c", CLI, "steps"],
 }
 
@@ -51,8 +57,13 @@ def heavy_imports(args: list[str]) -> str:
     """The heavy packages the command left in sys.modules ('' when none)."""
     if args[0] != "-c" or args[1] != CLI:
         return ""
-    out = subprocess.run([sys.executable, "-c", REPORT + CLI, *args[2:]], cwd=ROOT, check=True,
-                         capture_output=True, text=True)
+    out = subprocess.run(
+        [sys.executable, "-c", REPORT + CLI, *args[2:]],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     line = next(ln for ln in out.stderr.splitlines() if ln.startswith("HEAVY"))
     return line.removeprefix("HEAVY").strip()
 
@@ -67,10 +78,15 @@ def main() -> None:
     print(f"python {sys.version.split()[0]}, best of {opts.repeat} runs each (wall, cpu)")
     for name, (wall, cpu) in times.items():
         heavy = heavy_imports(COMMANDS[name])
-        verdict = "" if name.startswith("baseline") else (
-            f"  {'meets' if wall <= TARGET_S else 'MISSES'} the {TARGET_S} s target")
-        print(f"{name:45s} wall {wall:6.3f} s {wall / base_wall:5.2f}x, cpu {cpu:6.3f} s "
-              f"{cpu / base_cpu:5.2f}x baseline{verdict}" + (f"  imported: {heavy}" if heavy else ""))
+        verdict = (
+            ""
+            if name.startswith("baseline")
+            else (f"  {'meets' if wall <= TARGET_S else 'MISSES'} the {TARGET_S} s target")
+        )
+        print(
+            f"{name:45s} wall {wall:6.3f} s {wall / base_wall:5.2f}x, cpu {cpu:6.3f} s "
+            f"{cpu / base_cpu:5.2f}x baseline{verdict}" + (f"  imported: {heavy}" if heavy else "")
+        )
 
 
 if __name__ == "__main__":

@@ -15,8 +15,8 @@ import time
 from collections.abc import Callable
 
 from softgrip_lab.preflight.limit_gate import limit_problems
-from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.rig.rigfile import RigFile
 
 SWEEP = """\
 name: bench
@@ -64,13 +64,18 @@ def main() -> None:
     for label, speed in cases.items():
         text = SWEEP.replace("SPEED", speed)
         if speed != "20":  # k / 1000 mm/s: 0 .. 50 mm/s, inside the limit
-            text = text.replace("stop: 49999, step: 1", "stop: 49.999, step: 0.001").replace(
-                "start: 0,", "start: 0.001,").replace("stop: 49.999", "stop: 50").replace(
-                "distance_mm: 10", "distance_mm: 0.01")  # 10 mm at 0.001 mm/s: 10,000 s
+            text = (
+                text.replace("stop: 49999, step: 1", "stop: 49.999, step: 0.001")
+                .replace("start: 0,", "start: 0.001,")
+                .replace("stop: 49.999", "stop: 50")
+                .replace("distance_mm: 10", "distance_mm: 0.01")
+            )  # 10 mm at 0.001 mm/s: 10,000 s
         n = _check(text)
         wall = _best(lambda t=text: _check(t), args.repeat)
-        print(f"{label}: {n} points in {wall:.2f} s = {wall / base:.0f}x the one-point "
-              f"baseline (every point validated whole: ~{n * base:.0f} s)")
+        print(
+            f"{label}: {n} points in {wall:.2f} s = {wall / base:.0f}x the one-point "
+            f"baseline (every point validated whole: ~{n * base:.0f} s)"
+        )
 
 
 if __name__ == "__main__":

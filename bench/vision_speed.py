@@ -16,9 +16,9 @@ import time
 import cv2
 import numpy as np
 
+from softgrip_lab.sim.render import RenderScene, render_frame
 from softgrip_lab.vision.bending import measure_frame
 from softgrip_lab.vision.config import VisionSettings
-from softgrip_lab.sim.render import RenderScene, render_frame
 
 TARGET_MS = 2.0
 
@@ -63,12 +63,18 @@ def main() -> None:
     best_ms = min(statistics.fmean(t) for t, _ in passes) * 1e3
     median_ms = statistics.median(x for t, _ in passes for x in t) * 1e3
     missing = passes[0][1]
-    print(f"vision: detect + bending, both fingers, 640x480, {args.frames} frames x "
-          f"{args.repeat} passes, one core")
-    print(f"best pass: {best_ms:.3f} ms/frame ({1e3 / best_ms:.0f} fps); "
-          f"median frame: {median_ms:.3f} ms")
-    print(f"target <= {TARGET_MS:g} ms/frame: {best_ms / TARGET_MS:.2f} of the budget "
-          f"({TARGET_MS / best_ms:.1f}x faster than needed); camera delivers 30 fps")
+    print(
+        f"vision: detect + bending, both fingers, 640x480, {args.frames} frames x "
+        f"{args.repeat} passes, one core"
+    )
+    print(
+        f"best pass: {best_ms:.3f} ms/frame ({1e3 / best_ms:.0f} fps); "
+        f"median frame: {median_ms:.3f} ms"
+    )
+    print(
+        f"target <= {TARGET_MS:g} ms/frame: {best_ms / TARGET_MS:.2f} of the budget "
+        f"({TARGET_MS / best_ms:.1f}x faster than needed); camera delivers 30 fps"
+    )
     if missing:
         print(f"warning: {missing} finger measurements missing in a pass")
 

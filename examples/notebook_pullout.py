@@ -18,7 +18,9 @@ here = Path(__file__).resolve().parent
 out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path("reports/notebook_pullout")
 protocol = here.parent / "protocols" / "pullout_sweep.yaml"
 
-runs = [sg.run_protocol(protocol, out=out / f"mu{mu}", overrides={"mu": mu}, seed=1) for mu in (0, 5)]
+runs = [
+    sg.run_protocol(protocol, out=out / f"mu{mu}", overrides={"mu": mu}, seed=1) for mu in (0, 5)
+]
 
 # %% Combine the summaries and look at the peak pull-out force per mu.
 import pandas as pd

@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from softgrip_lab.core.version import __version__
+
 __all__ = ["__version__", "load_protocol", "load_run", "run_protocol"]
 
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile, load_rig_text
 from softgrip_lab.run.runner import Run, run_loaded
-from softgrip_lab.protocol.loader import load_protocol_text
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -49,14 +49,24 @@ def sglab_env(env: Mapping[str, str | None] | None = None) -> dict[str, str]:
 RunSglab = Callable[..., subprocess.CompletedProcess]
 
 
-def _run_sglab(*args: str | os.PathLike, cwd: str | os.PathLike,
-               env: Mapping[str, str | None] | None = None, input: str | None = None,
-               timeout: float = 120) -> subprocess.CompletedProcess:
+def _run_sglab(
+    *args: str | os.PathLike,
+    cwd: str | os.PathLike,
+    env: Mapping[str, str | None] | None = None,
+    input: str | None = None,
+    timeout: float = 120,
+) -> subprocess.CompletedProcess:
     """Run ``sglab ARGS...`` in ``cwd``; stdin is closed unless ``input`` is given."""
     return subprocess.run(
-        [*sglab_command(), *map(str, args)], check=False, cwd=cwd, env=sglab_env(env), text=True,
-        input=input, stdin=subprocess.DEVNULL if input is None else None,
-        capture_output=True, timeout=timeout,
+        [*sglab_command(), *map(str, args)],
+        check=False,
+        cwd=cwd,
+        env=sglab_env(env),
+        text=True,
+        input=input,
+        stdin=subprocess.DEVNULL if input is None else None,
+        capture_output=True,
+        timeout=timeout,
     )
 
 
@@ -117,6 +127,8 @@ def _no_rig_left_listed():
     rig = sys.modules.get("softgrip_lab.rig.assembly")
     if rig is not None:
         rig.ACTIVE_RIGS.clear()
+
+
 @pytest.fixture
 def restore_signal_handlers() -> Iterator[None]:
     """Put the SIGINT/SIGTERM handlers back after a test (``sglab run`` in-process sets them)."""

@@ -33,10 +33,17 @@ SIM_RIG = PROTOCOLS / "rigs" / "sim.yaml"
 
 STEP_KINDS = ("ramp", "wait_for_contact", "hold", "wait", "pull", "triangle", "release", "prompt")
 SAMPLE_COLUMNS = [
-    "t_s", "step",
-    *(f"{f}_{c}" for f in ("F1", "F2")
-      for c in ("ref_deg", "y_deg", "error_deg", "duty_pct", "mode", "contact")),
-    "Fx_N", "Fy_N", "Fz_N", "arm_y_mm",
+    "t_s",
+    "step",
+    *(
+        f"{f}_{c}"
+        for f in ("F1", "F2")
+        for c in ("ref_deg", "y_deg", "error_deg", "duty_pct", "mode", "contact")
+    ),
+    "Fx_N",
+    "Fy_N",
+    "Fz_N",
+    "arm_y_mm",
 ]
 MODES = {"idle", "tracking", "force"}
 PROBLEM_LINE = re.compile(r"^.+:\d+:\d+: .+$")
@@ -216,7 +223,9 @@ def test_different_seed_gives_different_samples(tmp_path, run_sglab):
     runs = {}
     for seed in ("0", "1"):
         out = tmp_path / f"seed{seed}"
-        proc = run_sglab("run", PULLOUT, "--set", "mu=0", "--seed", seed, "--out", out, cwd=tmp_path)
+        proc = run_sglab(
+            "run", PULLOUT, "--set", "mu=0", "--seed", seed, "--out", out, cwd=tmp_path
+        )
         assert proc.returncode == 0, proc.stderr
         runs[seed] = out
     for d0, d1 in zip(trial_dirs(runs["0"]), trial_dirs(runs["1"]), strict=True):
@@ -287,7 +296,7 @@ def misspell_first_ramp(tmp_path: Path) -> tuple[Path, int, int]:
     """A copy of light_touch.yaml whose first ``kind: ramp`` says ``rmap``; (path, line, col)."""
     text = LIGHT_TOUCH.read_text(encoding="utf-8")
     at = text.index("kind: ramp") + len("kind: ")
-    bad = text[:at] + "rmap" + text[at + len("ramp"):]
+    bad = text[:at] + "rmap" + text[at + len("ramp") :]
     line = bad.count("\n", 0, at) + 1
     col = at - (bad.rfind("\n", 0, at) + 1) + 1
     return write_protocol(tmp_path / "light_touch_typo.yaml", bad), line, col
@@ -307,12 +316,15 @@ def test_validate_misspelt_step_kind_is_located(tmp_path, run_sglab):
 
 def test_validate_refuses_python_tags_without_running_them(tmp_path, run_sglab):
     marker = tmp_path / "MARKER"
-    path = write_protocol(tmp_path / "evil.yaml", (
-        "name: evil\n"
-        'steps: !!python/object/apply:os.system ["echo hi"]\n'
-        "measures:\n"
-        f'  x: !!python/object/apply:os.system ["touch {marker}"]\n'
-    ))
+    path = write_protocol(
+        tmp_path / "evil.yaml",
+        (
+            "name: evil\n"
+            'steps: !!python/object/apply:os.system ["echo hi"]\n'
+            "measures:\n"
+            f'  x: !!python/object/apply:os.system ["touch {marker}"]\n'
+        ),
+    )
     proc = run_sglab("validate", path, cwd=tmp_path)
     assert proc.returncode == 2
     located = re.compile(rf"^{re.escape(str(path))}:2:\d+: .*!!python/object/apply:os\.system")
@@ -331,7 +343,9 @@ def test_validate_refuses_python_tags_without_running_them(tmp_path, run_sglab):
 
 def test_validate_several_files_reports_each(tmp_path, run_sglab):
     typo, line, col = misspell_first_ramp(tmp_path)
-    evil = write_protocol(tmp_path / "evil.yaml", 'name: e\nsteps: !!python/object/apply:os.system ["x"]\n')
+    evil = write_protocol(
+        tmp_path / "evil.yaml", 'name: e\nsteps: !!python/object/apply:os.system ["x"]\n'
+    )
     proc = run_sglab("validate", typo, LIGHT_TOUCH, evil, cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stdout.splitlines()
@@ -406,8 +420,17 @@ def test_schema_accepts_the_shipped_protocols(schema):
 def assert_steps_lists_everything(text: str, schema: dict) -> None:
     for kind in STEP_KINDS:
         assert re.search(rf"(?<![\w]){kind}(?![\w])", text), f"kind {kind!r} not listed"
-    expected_fields = {"slope_deg_s", "timeout_s", "then_mu", "speed_mm_s", "distance_mm",
-                       "amplitude_deg", "period_s", "duration_s", "message"}
+    expected_fields = {
+        "slope_deg_s",
+        "timeout_s",
+        "then_mu",
+        "speed_mm_s",
+        "distance_mm",
+        "amplitude_deg",
+        "period_s",
+        "duration_s",
+        "message",
+    }
     for definition in schema_step_kinds(schema).values():
         expected_fields |= set(definition["properties"]) - {"kind"}
     missing = sorted(f for f in expected_fields if not re.search(rf"(?<![\w]){f}(?![\w])", text))
@@ -470,7 +493,9 @@ def test_report_marks_a_killed_trial_aborted(sweep, tmp_path, run_sglab):
 
 
 def test_report_recomputes_measures_at_each_trials_values(tmp_path, run_sglab):
-    path = write_protocol(tmp_path / "lag_sweep.yaml", """\
+    path = write_protocol(
+        tmp_path / "lag_sweep.yaml",
+        """\
 name: lag_sweep
 parameters:
   lag_s: 1
@@ -495,7 +520,8 @@ measures:
     reduce: min
     from: {step: hold, offset_s: "${lag_s}"}
     to: {step: hold, edge: end}
-""")
+""",
+    )
     out = tmp_path / "run"
     proc = run_sglab("run", path, "--rig", SIM_RIG, "--out", out, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -513,7 +539,9 @@ measures:
 def test_failed_trial_exit_1_and_recorded(tmp_path, run_sglab):
     text = LIGHT_TOUCH.read_text(encoding="utf-8")
     assert "timeout_s: 60" in text
-    path = write_protocol(tmp_path / "impatient.yaml", text.replace("timeout_s: 60", "timeout_s: 1"))
+    path = write_protocol(
+        tmp_path / "impatient.yaml", text.replace("timeout_s: 60", "timeout_s: 1")
+    )
     out = tmp_path / "run"
     proc = run_sglab("run", path, "--rig", SIM_RIG, "--out", out, cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
@@ -529,7 +557,7 @@ def test_failed_trial_exit_1_and_recorded(tmp_path, run_sglab):
     ends = [i for i, e in enumerate(events) if e["event"] == "trial_end"]
     assert len(ends) == 1 and events[ends[0]]["status"] == "failed"
     # the measures of steps never reached are evaluated after the end, and say so
-    assert {e["event"] for e in events[ends[0] + 1:]} <= {"measure_warning"}
+    assert {e["event"] for e in events[ends[0] + 1 :]} <= {"measure_warning"}
 
 
 def test_sweep_goes_on_after_a_failed_trial(tmp_path, run_sglab):
@@ -543,7 +571,10 @@ def test_sweep_goes_on_after_a_failed_trial(tmp_path, run_sglab):
     assert proc.returncode == 1, proc.stderr
     assert Path(last_line(proc.stdout)).resolve() == out.resolve()
     rows = read_csv(out / "summary.csv")
-    assert [(float(r["patience_s"]), r["status"]) for r in rows] == [(1, "failed"), (60, "completed")]
+    assert [(float(r["patience_s"]), r["status"]) for r in rows] == [
+        (1, "failed"),
+        (60, "completed"),
+    ]
     assert math.isfinite(float(rows[1]["grasp_force_N"]))
     for d in trial_dirs(out):  # every trial, failed or not, closed with trial_end (valves vented)
         events = [e for e in read_events(d / "events.jsonl") if e["event"] != "measure_warning"]
@@ -580,8 +611,12 @@ def interrupted(request, tmp_path_factory, sglab_argv, realtime_rig):
     out = base / "run"
     argv = [*sglab_argv, "run", str(PULLOUT), "--rig", str(realtime_rig), "--out", str(out)]
     proc = subprocess.Popen(
-        [sys.executable, "-c", _SIGINT_DEFAULT_EXEC, *argv], cwd=base,
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [sys.executable, "-c", _SIGINT_DEFAULT_EXEC, *argv],
+        cwd=base,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     try:
         assert proc.stdin is not None
@@ -613,8 +648,10 @@ def test_sigint_aborts_the_run_cleanly(interrupted):
     assert "Traceback" not in stderr
     manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
     assert manifest["status"] == "aborted"
-    assert manifest["reason"] in ("interrupted by the operator (Ctrl-C)",
-                                  "interrupted by the operator (SIGTERM)")
+    assert manifest["reason"] in (
+        "interrupted by the operator (Ctrl-C)",
+        "interrupted by the operator (SIGTERM)",
+    )
     events = read_events(out / "trials" / "000" / "events.jsonl")
     assert events[-1]["event"] == "trial_end"  # the trial's finally ran: the valves were vented
 
@@ -638,9 +675,13 @@ def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, run_sg
 
 
 def test_realtime_prompt_keeps_run_dir_last_on_stdout(tmp_path, run_sglab, realtime_rig):
-    path = write_protocol(tmp_path / "ask.yaml", (
-        "name: ask\nsteps:\n  - kind: prompt\n    message: Ready?\n"
-        "  - kind: wait\n    duration_s: 0.3\n"))
+    path = write_protocol(
+        tmp_path / "ask.yaml",
+        (
+            "name: ask\nsteps:\n  - kind: prompt\n    message: Ready?\n"
+            "  - kind: wait\n    duration_s: 0.3\n"
+        ),
+    )
     out = tmp_path / "run"
     proc = run_sglab("run", path, "--rig", realtime_rig, "--out", out, cwd=tmp_path, input="\n")
     assert proc.returncode == 0, proc.stderr
@@ -659,4 +700,6 @@ def test_run_writes_the_reports_unless_told_not_to(tmp_path, run_sglab, repo):
     assert manifest["fingers"] == {"F1": {"e_tr_deg": 3.88}, "F2": {"e_tr_deg": 4.71}}
     bare = run_sglab("run", light, "--out", str(tmp_path / "b"), "--no-report", cwd=tmp_path)
     assert bare.returncode == 0
-    assert not {"stats.csv", "fits.csv", "report.pdf"} & {p.name for p in (tmp_path / "b").iterdir()}
+    assert not {"stats.csv", "fits.csv", "report.pdf"} & {
+        p.name for p in (tmp_path / "b").iterdir()
+    }

@@ -37,8 +37,14 @@ def test_notebook_example_writes_the_figure(tmp_path):
     out = tmp_path / "nb"
     env = {**os.environ, "MPLBACKEND": "Agg"}
     proc = subprocess.run(
-        [sys.executable, str(EXAMPLES / "notebook_pullout.py"), str(out)], cwd=tmp_path, env=env,
-        check=False, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=120,
+        [sys.executable, str(EXAMPLES / "notebook_pullout.py"), str(out)],
+        cwd=tmp_path,
+        env=env,
+        check=False,
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 0, proc.stderr
     png = out / "pullout_trial.png"
@@ -56,9 +62,24 @@ def test_notebook_example_writes_the_figure(tmp_path):
 
 def _pip_install(source: Path, target: Path, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--no-deps", "--disable-pip-version-check",
-         "--no-input", *extra, "--target", str(target), str(source)],
-        check=False, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--no-deps",
+            "--disable-pip-version-check",
+            "--no-input",
+            *extra,
+            "--target",
+            str(target),
+            str(source),
+        ],
+        check=False,
+        stdin=subprocess.DEVNULL,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
 
 
@@ -75,11 +96,15 @@ def plugin_path(tmp_path_factory) -> Path:
         # (an environment lacking the [dev] extra) let pip fetch the build backend instead.
         warnings.warn(
             "pip install --no-build-isolation of examples/step_plugin failed; retried with build "
-            "isolation: " + (proc.stderr.strip().splitlines() or ["?"])[-1], stacklevel=1)
+            "isolation: " + (proc.stderr.strip().splitlines() or ["?"])[-1],
+            stacklevel=1,
+        )
         retry = _pip_install(source, target)
         if retry.returncode != 0:
-            pytest.fail("cannot pip install examples/step_plugin:\n"
-                        f"--no-build-isolation: {proc.stderr}\nisolated: {retry.stderr}")
+            pytest.fail(
+                "cannot pip install examples/step_plugin:\n"
+                f"--no-build-isolation: {proc.stderr}\nisolated: {retry.stderr}"
+            )
     assert (target / "sglab_settle" / "__init__.py").is_file()
     assert list(target.glob("sglab_settle-*.dist-info/entry_points.txt"))
     return target
@@ -110,8 +135,10 @@ def test_plugin_step_runs(plugin_path, tmp_path, run_sglab):
     assert len(rows) == 1 and rows[0]["status"] == "completed", rows
     force = float(rows[0]["settled_force_N"])
     assert math.isfinite(force) and force > 0
-    events = [json.loads(ln) for ln in
-              (out / "trials" / "000" / "events.jsonl").read_text(encoding="utf-8").splitlines()]
+    events = [
+        json.loads(ln)
+        for ln in (out / "trials" / "000" / "events.jsonl").read_text(encoding="utf-8").splitlines()
+    ]
     names = [e["event"] for e in events]
     assert "settled" in names
     assert names.index("contact") < names.index("settled") < names.index("trial_end")
@@ -126,8 +153,9 @@ def test_plugin_step_unknown_without_the_plugin(tmp_path, run_sglab):
     at = text.index("kind: settle") + len("kind: ")
     line = text.count("\n", 0, at) + 1
     col = at - (text.rfind("\n", 0, at) + 1) + 1
-    located = [ln for ln in proc.stdout.splitlines()
-               if ln.startswith(f"{SETTLE_DEMO}:{line}:{col}: ")]
+    located = [
+        ln for ln in proc.stdout.splitlines() if ln.startswith(f"{SETTLE_DEMO}:{line}:{col}: ")
+    ]
     assert located and "unknown step kind 'settle'" in located[0], proc.stdout
     assert "Traceback" not in proc.stderr
 
@@ -135,7 +163,9 @@ def test_plugin_step_unknown_without_the_plugin(tmp_path, run_sglab):
 def test_readme_quotes_the_real_validate_output(run_sglab, repo):
     """The README's validation example is the command's actual output, line for line."""
     readme = (repo / "README.md").read_text(encoding="utf-8")
-    block = readme.split("$ sglab validate examples/broken_protocol.yaml\n", 1)[1].split("```", 1)[0]
+    block = readme.split("$ sglab validate examples/broken_protocol.yaml\n", 1)[1].split("```", 1)[
+        0
+    ]
     result = run_sglab("validate", "examples/broken_protocol.yaml", cwd=repo)
     assert result.returncode == 2
     assert result.stdout == block

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 import softgrip_lab
-from softgrip_lab.rig.rigfile import load_rig
 from softgrip_lab.protocol.loader import load_protocol
+from softgrip_lab.rig.rigfile import load_rig
 
 PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"
 RIGS = PROTOCOLS / "rigs"

@@ -17,8 +17,14 @@ import softgrip_lab
 from softgrip_lab.rig.rigfile import load_rig
 
 PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"
-NAMES = ("tracking_validation", "light_touch", "force_modulation", "single_finger_sweep",
-         "asymmetric_grasp", "pullout_sweep")
+NAMES = (
+    "tracking_validation",
+    "light_touch",
+    "force_modulation",
+    "single_finger_sweep",
+    "asymmetric_grasp",
+    "pullout_sweep",
+)
 SEEDS = (0, 1)
 
 
@@ -54,7 +60,8 @@ def by_mu(runs: dict, name: str, measure: str) -> pd.core.groupby.SeriesGroupBy:
     """A swept protocol's measure grouped by mu."""
     s = runs[name].summary
     return s.assign(**{measure: s[measure].astype(float), "mu": s["mu"].astype(float)}).groupby(
-        "mu")[measure]
+        "mu"
+    )[measure]
 
 
 def r_squared(x: np.ndarray, y: np.ndarray) -> float:
@@ -96,8 +103,10 @@ def test_single_finger_force_is_linear_in_mu(runs: dict) -> None:
     assert 0.18 <= means[5.0] <= 0.32  # paper: ~0.25 N
     assert np.all(np.diff(means.to_numpy()) > 0.0)
     s = runs["single_finger_sweep"].summary
-    assert r_squared(s["mu"].astype(float).to_numpy(),
-                     s["contact_force_N"].astype(float).to_numpy()) >= 0.9
+    assert (
+        r_squared(s["mu"].astype(float).to_numpy(), s["contact_force_N"].astype(float).to_numpy())
+        >= 0.9
+    )
     assert stds[5.0] > stds[0.0]  # the spread grows with mu
 
 
@@ -114,8 +123,10 @@ def test_pull_out_peak_is_linear_in_mu_and_above_twice_the_single_finger(runs: d
     assert 0.9 <= means[5.0] <= 1.5  # paper ~1.2 N
     assert np.all(np.diff(means.to_numpy()) > 0.0)
     s = runs["pullout_sweep"].summary
-    assert r_squared(s["mu"].astype(float).to_numpy(),
-                     s["peak_pullout_N"].astype(float).to_numpy()) >= 0.9
+    assert (
+        r_squared(s["mu"].astype(float).to_numpy(), s["peak_pullout_N"].astype(float).to_numpy())
+        >= 0.9
+    )
     single = by_mu(runs, "single_finger_sweep", "contact_force_N").mean()
     for mu, peak in means.items():
         assert peak > 2.0 * single[mu], mu

@@ -24,8 +24,8 @@ from ophyd.status import Status
 
 from softgrip_lab.control.finger import FingerController, FingerOutput
 from softgrip_lab.control.references import Ramp
-from softgrip_lab.core.names import FINGERS
 from softgrip_lab.core.clock import SimClock
+from softgrip_lab.core.names import FINGERS
 from softgrip_lab.sim.world import SimWorld
 
 Plan = Generator[Any, Any, Any]
@@ -160,8 +160,9 @@ def tick(dev: OphydTwin, ctrl: dict[str, FingerController], t: float) -> Plan:
     return reading
 
 
-def trial_plan(dev: OphydTwin, ctrl: dict[str, FingerController], clock: SimClock,
-               Ts_s: float, ramp: RampSpec) -> Plan:
+def trial_plan(
+    dev: OphydTwin, ctrl: dict[str, FingerController], clock: SimClock, Ts_s: float, ramp: RampSpec
+) -> Plan:
     """One run: tick 0 idle, then F1's ramp from the measured bending, tracked until contact.
 
     Simulated time advances in the plan (``clock.sleep_until``): no real sleeps. Returns the

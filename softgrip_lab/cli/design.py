@@ -13,8 +13,12 @@ from softgrip_lab.core.errors import ConfigError, TrialFailed
 
 @click.command("design")
 @click.option("--rig", type=FILE, default=None, help="Rig file (default: the built-in twin).")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
-              help="Folder for the figures (default: reports/design/<rig file>-<path hash>/).")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=None,
+    help="Folder for the figures (default: reports/design/<rig file>-<path hash>/).",
+)
 def command(rig: Path | None, out: Path | None) -> None:
     """Check each finger's loops with its own model: poles, zeros, stable gain ranges, figures.
 
@@ -34,8 +38,9 @@ def command(rig: Path | None, out: Path | None) -> None:
     try:
         written = design_figures(rig_, folder, label)
     except OSError as exc:  # a full disk or a read-only folder: not the input's fault
-        click.echo(f"sglab: --out {folder}: cannot write the figures: {exc.strerror or exc}",
-                   err=True)
+        click.echo(
+            f"sglab: --out {folder}: cannot write the figures: {exc.strerror or exc}", err=True
+        )
         sys.exit(TrialFailed.exit_code)
     for path in written:
         click.echo(f"wrote {path}", err=True)

@@ -17,7 +17,6 @@ from typing import Any, NoReturn
 
 import click
 
-from softgrip_lab.core.version import __version__
 from softgrip_lab.cli import (
     design,
     devices,
@@ -32,6 +31,7 @@ from softgrip_lab.cli import (
 )
 from softgrip_lab.core import interrupts
 from softgrip_lab.core.errors import RunInterrupted, SglabError, ValidationFailed, VentFailed
+from softgrip_lab.core.version import __version__
 
 EXIT_CRASHED = 1
 EXIT_CODES = """\b
@@ -61,8 +61,9 @@ def error_exit(exc: SglabError) -> NoReturn:
     if isinstance(exc, ValidationFailed):
         message = str(exc)
     elif isinstance(exc, VentFailed):
-        message = (f"sglab: DANGER: {exc}. The fingers may still be pressurised: "
-                   "close the air supply.")
+        message = (
+            f"sglab: DANGER: {exc}. The fingers may still be pressurised: close the air supply."
+        )
     else:
         message = f"sglab: {exc}"
     click.echo(message, err=True)
@@ -99,13 +100,17 @@ class GuardedGroup(click.Group):
             interrupted_exit(exc)
         except Exception as exc:  # noqa: BLE001 - the last resort, for bugs, by design
             first = (str(exc).splitlines() or [""])[0][:200]
-            click.echo(f"sglab: internal error: {type(exc).__name__}: {first} (a bug in sglab, "
-                       f"not in your input; traceback: {crash_log(exc)})", err=True)
+            click.echo(
+                f"sglab: internal error: {type(exc).__name__}: {first} (a bug in sglab, "
+                f"not in your input; traceback: {crash_log(exc)})",
+                err=True,
+            )
             sys.exit(EXIT_CRASHED)
 
 
-@click.group(cls=GuardedGroup, context_settings={"help_option_names": ["-h", "--help"]},
-             epilog=EXIT_CODES)
+@click.group(
+    cls=GuardedGroup, context_settings={"help_option_names": ["-h", "--help"]}, epilog=EXIT_CODES
+)
 @click.version_option(__version__, prog_name="sglab")
 def cli() -> None:
     """Run declarative experiment protocols on a two-finger soft gripper (or its twin)."""

@@ -21,14 +21,22 @@ if TYPE_CHECKING:
 
 @click.command("plan")
 @click.argument("protocol", type=FILE)
-@click.option("--rig", type=FILE, default=None,
-              help="Rig file whose timing, gains and thresholds the rehearsal uses.")
+@click.option(
+    "--rig",
+    type=FILE,
+    default=None,
+    help="Rig file whose timing, gains and thresholds the rehearsal uses.",
+)
 @click.option("--seed", type=SEED, default=0, show_default=True, help="Seed of the rehearsal.")
 @click.option("--set", "sets", multiple=True, metavar="NAME=VALUE", help="Override a parameter.")
-@click.option("--draws", type=click.IntRange(1, 1000), default=1, show_default=True,
-              help="vary: draws rehearsed per sweep point, spread over the samples.")
-def command(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...],
-            draws: int) -> None:
+@click.option(
+    "--draws",
+    type=click.IntRange(1, 1000),
+    default=1,
+    show_default=True,
+    help="vary: draws rehearsed per sweep point, spread over the samples.",
+)
+def command(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...], draws: int) -> None:
     """Rehearse PROTOCOL on the rig's twin: timelines, durations, predicted failures.
 
     Applies the checks of `sglab run` first (exit 2). Touches no hardware. Exit 1 when the twin
@@ -37,9 +45,9 @@ def command(protocol: Path, rig: Path | None, seed: int, sets: tuple[str, ...],
     from rich.console import Console
 
     from softgrip_lab.preflight.limit_gate import load_checked
-    from softgrip_lab.run.rehearsal import plan_protocol
-    from softgrip_lab.rig.rigfile import load_rig
     from softgrip_lab.protocol.loader import parse_overrides
+    from softgrip_lab.rig.rigfile import load_rig
+    from softgrip_lab.run.rehearsal import plan_protocol
 
     rig_file, rig_path = load_rig(rig, protocol)
     loaded = load_checked(protocol, rig_file, rig_path, parse_overrides(sets))  # one pass
@@ -63,14 +71,23 @@ def point_table(p: PointPlan, plan: Plan) -> Table:
     from rich.table import Table
 
     table = Table(title=_point_title(p, plan), title_justify="left")
-    for col, justify in (("#", "right"), ("step", "left"), ("start s", "right"),
-                         ("end s", "right"), ("takes s", "right"), ("", "left")):
+    for col, justify in (
+        ("#", "right"),
+        ("step", "left"),
+        ("start s", "right"),
+        ("end s", "right"),
+        ("takes s", "right"),
+        ("", "left"),
+    ):
         table.add_column(col, justify=justify)  # type: ignore[arg-type]
     for s in p.steps:
         end = "" if s.end_s is None else f"{s.end_s:.1f}"
         took = "" if s.end_s is None else f"{s.end_s - s.start_s:.1f}"
-        notes = [f"{f} contact at {t:.1f} s" for f, t in p.contacts
-                 if s.start_s < t <= (s.end_s if s.end_s is not None else math.inf)]
+        notes = [
+            f"{f} contact at {t:.1f} s"
+            for f, t in p.contacts
+            if s.start_s < t <= (s.end_s if s.end_s is not None else math.inf)
+        ]
         table.add_row(str(s.index), s.label, f"{s.start_s:.1f}", end, took, "; ".join(notes))
     return table
 
@@ -82,13 +99,17 @@ def _drawn(p: PointPlan) -> str:
 def _rehearsed(plan: Plan) -> str:
     """Which of the sweep's trials the rehearsal ran, and how the rest are timed."""
     if plan.samples == 1:
-        return (f"rehearsed the first repeat of each of the {plan.n_points} point(s); "
-                "the other repeats are timed like it")
+        return (
+            f"rehearsed the first repeat of each of the {plan.n_points} point(s); "
+            "the other repeats are timed like it"
+        )
     draws = plan.draws
     shown = ", ".join(str(s) for s in draws)
-    return (f"rehearsed vary: draw(s) {shown} of {plan.samples} at each of the {plan.n_points} "
-            f"point(s) ({len(plan.points)} trials); the other draws and repeats are timed as the "
-            "mean of their point's rehearsals")
+    return (
+        f"rehearsed vary: draw(s) {shown} of {plan.samples} at each of the {plan.n_points} "
+        f"point(s) ({len(plan.points)} trials); the other draws and repeats are timed as the "
+        "mean of their point's rehearsals"
+    )
 
 
 def print_plan(plan: Plan, console: Console) -> None:
@@ -114,10 +135,14 @@ def print_plan(plan: Plan, console: Console) -> None:
     )
     console.print(_rehearsed(plan))
     if plan.prompts_per_trial:
-        console.print(f"plus {plan.prompts_per_trial} operator prompt(s) per trial "
-                      f"({plan.prompts_per_trial * plan.n_trials} in all), not counted")
+        console.print(
+            f"plus {plan.prompts_per_trial} operator prompt(s) per trial "
+            f"({plan.prompts_per_trial * plan.n_trials} in all), not counted"
+        )
     if plan.failures:
-        console.print(f"[red]the twin predicts {len(plan.failures)} of {len(plan.points)} "
-                      f"rehearsed trials fail[/red]")
+        console.print(
+            f"[red]the twin predicts {len(plan.failures)} of {len(plan.points)} "
+            f"rehearsed trials fail[/red]"
+        )
     else:
         console.print("the twin predicts every rehearsed trial completes")

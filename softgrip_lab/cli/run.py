@@ -21,44 +21,89 @@ if TYPE_CHECKING:
     from rich.console import Console
     from rich.progress import Progress, TaskID
 
+    from softgrip_lab.protocol.loader import TrialPoint
     from softgrip_lab.run.runner import Run, RunOptions
     from softgrip_lab.trial.loop import TrialOutcome
-    from softgrip_lab.protocol.loader import TrialPoint
 
 RUN_DIR = click.Path(file_okay=False, path_type=Path)
 
 
 @click.command("run")
 @click.argument("protocol", type=FILE, required=False)
-@click.option("--rig", type=FILE, default=None,
-              help="Rig file (default: rigs/sim.yaml beside the protocol, else the built-in twin).")
-@click.option("--out", type=RUN_DIR, default=None,
-              help="Run directory (default: reports/<protocol name>/<UTC timestamp>/).")
-@click.option("--seed", type=SEED, default=None,
-              help="Run seed; trial seeds derive from it [default: 0].")
-@click.option("--set", "sets", multiple=True, metavar="NAME=VALUE",
-              help="Override a parameter's default; a swept parameter is pinned to the value.")
-@click.option("--workers", type=click.IntRange(1, 1024), default=1, show_default=True,
-              help="Trials in parallel processes (simulated rigs only).")
-@click.option("--executor", type=click.Choice(["local", "dask"]), default="local",
-              show_default=True,
-              help="local processes, or a Dask distributed cluster ([dask] extra).")
-@click.option("--scheduler", metavar="ADDRESS", default=None,
-              help="Dask scheduler address (default: a LocalCluster of --workers processes).")
-@click.option("--resume", "resume", type=RUN_DIR, default=None,
-              metavar="RUN_DIR", help="Continue an unfinished run from its first unfinished trial.")
-@click.option("--retry-failed", is_flag=True,
-              help="With --resume: also redo the trials lost to the infrastructure (a worker "
-                   "that died, a full disk); --resume lists them.")
-@click.option("--fault", "faults", multiple=True, metavar="SPEC",
-              help="Inject a fault (simulated or emulated devices), e.g. loadcell:status_fault@2.5 "
-                   "or valves:disconnect@1.0,trials=3; docs/reliability.md.")
+@click.option(
+    "--rig",
+    type=FILE,
+    default=None,
+    help="Rig file (default: rigs/sim.yaml beside the protocol, else the built-in twin).",
+)
+@click.option(
+    "--out",
+    type=RUN_DIR,
+    default=None,
+    help="Run directory (default: reports/<protocol name>/<UTC timestamp>/).",
+)
+@click.option(
+    "--seed", type=SEED, default=None, help="Run seed; trial seeds derive from it [default: 0]."
+)
+@click.option(
+    "--set",
+    "sets",
+    multiple=True,
+    metavar="NAME=VALUE",
+    help="Override a parameter's default; a swept parameter is pinned to the value.",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(1, 1024),
+    default=1,
+    show_default=True,
+    help="Trials in parallel processes (simulated rigs only).",
+)
+@click.option(
+    "--executor",
+    type=click.Choice(["local", "dask"]),
+    default="local",
+    show_default=True,
+    help="local processes, or a Dask distributed cluster ([dask] extra).",
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    default=None,
+    help="Dask scheduler address (default: a LocalCluster of --workers processes).",
+)
+@click.option(
+    "--resume",
+    "resume",
+    type=RUN_DIR,
+    default=None,
+    metavar="RUN_DIR",
+    help="Continue an unfinished run from its first unfinished trial.",
+)
+@click.option(
+    "--retry-failed",
+    is_flag=True,
+    help="With --resume: also redo the trials lost to the infrastructure (a worker "
+    "that died, a full disk); --resume lists them.",
+)
+@click.option(
+    "--fault",
+    "faults",
+    multiple=True,
+    metavar="SPEC",
+    help="Inject a fault (simulated or emulated devices), e.g. loadcell:status_fault@2.5 "
+    "or valves:disconnect@1.0,trials=3; docs/reliability.md.",
+)
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar and no stats table.")
-@click.option("--no-report", is_flag=True,
-              help="Skip stats.csv, fits.csv, figures/ and report.pdf.")
-@click.option("--record-video", is_flag=True,
-              help="Simulated rig: render the fingers and record trials/NNN/camera.avi "
-                   "(an observer: the data are the same as without it).")
+@click.option(
+    "--no-report", is_flag=True, help="Skip stats.csv, fits.csv, figures/ and report.pdf."
+)
+@click.option(
+    "--record-video",
+    is_flag=True,
+    help="Simulated rig: render the fingers and record trials/NNN/camera.avi "
+    "(an observer: the data are the same as without it).",
+)
 def command(quiet: bool, no_report: bool, **options: Any) -> None:
     """Run PROTOCOL (or --resume RUN_DIR); prints the run directory as the last line.
 
@@ -111,9 +156,15 @@ def make_progress(console: Console, enabled: bool) -> Progress:
     )
 
     return Progress(
-        TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-        TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-        TextColumn("{task.fields[step]}"), console=console, disable=not enabled,
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        TextColumn("{task.fields[step]}"),
+        console=console,
+        disable=not enabled,
     )
 
 
@@ -126,8 +177,11 @@ def report_command(run_dir: Path, console: Console, show_table: bool) -> None:
     if show_table:
         table = stats_table(run_dir)
         if not table.empty:
-            console.print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"),
-                          markup=False, highlight=False)
+            console.print(
+                table.to_string(index=False, float_format=lambda v: f"{v:.4g}"),
+                markup=False,
+                highlight=False,
+            )
 
 
 @dataclass
@@ -154,29 +208,46 @@ class RunRequest:
 
         seed = 0 if self.seed is None else self.seed  # None: not given (0 is a seed)
         # prompts go to stderr, so that stdout stays the run directory alone
-        return runner.RunOptions(seed, self.workers, self.executor, self.scheduler,
-                          TerminalOperator.for_stdin(), observer, self.record_video)
+        return runner.RunOptions(
+            seed,
+            self.workers,
+            self.executor,
+            self.scheduler,
+            TerminalOperator.for_stdin(),
+            observer,
+            self.record_video,
+        )
 
 
 def _check_resume(req: RunRequest) -> None:
     """--resume takes protocol, rig, seed and --set values from the run; refuse others."""
-    given = [name for name, value in (("PROTOCOL", req.protocol), ("--rig", req.rig),
-                                      ("--out", req.out), ("--seed", req.seed),
-                                      ("--set", req.sets), ("--fault", req.faults))
-             if value is not None and value != ()]  # --seed 0 is given, too
+    given = [
+        name
+        for name, value in (
+            ("PROTOCOL", req.protocol),
+            ("--rig", req.rig),
+            ("--out", req.out),
+            ("--seed", req.seed),
+            ("--set", req.sets),
+            ("--fault", req.faults),
+        )
+        if value is not None and value != ()
+    ]  # --seed 0 is given, too
     if given:
-        raise ConfigError("--resume continues the run as it was started, with the protocol, rig, "
-                          f"seed and --set values of its manifest: drop {', '.join(given)}")
+        raise ConfigError(
+            "--resume continues the run as it was started, with the protocol, rig, "
+            f"seed and --set values of its manifest: drop {', '.join(given)}"
+        )
 
 
 def _start(req: RunRequest, progress: Progress) -> tuple[Run, ProgressObserver]:
     """Start a new run or resume one, with the progress observer."""
-    from softgrip_lab.rig.fault_schedule import with_faults
     from softgrip_lab.preflight.limit_gate import load_checked
-    from softgrip_lab.run.resume import plan_resume, resume_run
-    from softgrip_lab.rig.rigfile import load_rig
-    from softgrip_lab.run.runner import run_loaded
     from softgrip_lab.protocol.loader import parse_overrides
+    from softgrip_lab.rig.fault_schedule import with_faults
+    from softgrip_lab.rig.rigfile import load_rig
+    from softgrip_lab.run.resume import plan_resume, resume_run
+    from softgrip_lab.run.runner import run_loaded
 
     if req.resume is not None:
         _check_resume(req)
@@ -228,8 +299,12 @@ def abort_after_trials(run_dir: Path, exc: RunInterrupted, during: str) -> RunIn
     with interrupts.deferred_signals():
         manifest = json.loads(path.read_text(encoding="utf-8"))
         ended, why = manifest.get("status"), manifest.get("reason")
-        manifest.update(status="aborted", signal=exc.signal or "SIGINT", trials_status=ended,
-                        reason=f"{exc} {during}, after the trials had ended ({ended}"
-                               f"{': ' + why if why else ''}); sglab report rebuilds the reports")
+        manifest.update(
+            status="aborted",
+            signal=exc.signal or "SIGINT",
+            trials_status=ended,
+            reason=f"{exc} {during}, after the trials had ended ({ended}"
+            f"{': ' + why if why else ''}); sglab report rebuilds the reports",
+        )
         write_json_atomic(path, manifest)
     return RunInterrupted(str(exc), run_dir, exc.signal)

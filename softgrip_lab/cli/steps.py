@@ -21,6 +21,7 @@ def command() -> None:
 
 def _type_name(info: FieldInfo) -> str:
     """A readable type: ``F1 | F2 | both`` for literals, ``float | None`` for optionals."""
+
     def name(t: Any) -> str:
         if get_origin(t) is Literal:
             return " | ".join(str(a) for a in get_args(t))
@@ -41,7 +42,9 @@ def _limits(info: FieldInfo) -> str:
         for attr, sym in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")):
             value: Any = getattr(meta, attr, None)
             if value is not None:
-                parts.append(f"{sym} {value:g}" if isinstance(value, (int, float)) else f"{sym} {value}")
+                parts.append(
+                    f"{sym} {value:g}" if isinstance(value, (int, float)) else f"{sym} {value}"
+                )
     extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
     unit = extra.get("unit", "")
     return " ".join(parts) + (f" {unit}" if unit else "")
@@ -57,7 +60,9 @@ def step_table(kind: str, cls: type[BaseModel]) -> Table:
         table.add_column(col, overflow="fold")
     for name, info in cls.model_fields.items():
         if name != "kind":
-            table.add_row(name, _type_name(info), _default(info), _limits(info), info.description or "")
+            table.add_row(
+                name, _type_name(info), _default(info), _limits(info), info.description or ""
+            )
     return table
 
 
@@ -74,6 +79,8 @@ def print_steps() -> None:
         console = Console(width=140)
     for kind, cls in sorted(step_kinds().items()):
         console.print(step_table(kind, cls))
-    console.print("\n[bold]Sample columns[/bold] (signals for measures): " + ", ".join(SAMPLE_COLUMNS))
+    console.print(
+        "\n[bold]Sample columns[/bold] (signals for measures): " + ", ".join(SAMPLE_COLUMNS)
+    )
     for role in ROLES:
         console.print(f"[bold]{role} drivers[/bold]: " + ", ".join(driver_names(role)))

@@ -19,8 +19,8 @@ from softgrip_lab.core.errors import SglabError, ValidationFailed
 def command(protocols: tuple[Path, ...], rig: Path | None) -> None:
     """Check protocols (and a rig) without running anything. Exit 2 on any problem."""
     from softgrip_lab.preflight.limit_gate import checked_protocol
-    from softgrip_lab.rig.rigfile import load_rig
     from softgrip_lab.protocol.loader import load_protocol
+    from softgrip_lab.rig.rigfile import load_rig
 
     bad_rig = rig is not None and _report_problems(str(rig), lambda: load_rig(rig))
     bad = int(bad_rig)
@@ -43,8 +43,9 @@ def command(protocols: tuple[Path, ...], rig: Path | None) -> None:
 
     for path in protocols:
         bad += _report_problems(str(path), partial(check, path))
-    click.echo(f"{len(protocols) - (bad - int(bad_rig))} of {len(protocols)} protocols valid",
-               err=True)
+    click.echo(
+        f"{len(protocols) - (bad - int(bad_rig))} of {len(protocols)} protocols valid", err=True
+    )
     sys.exit(ValidationFailed.exit_code if bad else 0)
 
 

@@ -28,16 +28,34 @@ def command() -> None:
 
 @command.command("measure")
 @click.argument("video", type=FILE)
-@click.option("--rig", type=FILE, default=None,
-              help="Rig file whose marker settings to use (default: the twin's colors).")
-@click.option("--out", type=FILE, default=None,
-              help="CSV of bending per frame per finger (default: VIDEO with .csv).")
-@click.option("--overlay", type=click.Path(path_type=Path), default=None,
-              help="Annotated frames: a video (.mp4/.avi) or a folder of PNGs.")
-@click.option("--fps", type=float, default=10.0, show_default=True,
-              help="Frame rate of the video (for t_s and the overlay video).")
-def measure(video: Path, rig: Path | None, out: Path | None, overlay: Path | None,
-            fps: float) -> None:
+@click.option(
+    "--rig",
+    type=FILE,
+    default=None,
+    help="Rig file whose marker settings to use (default: the twin's colors).",
+)
+@click.option(
+    "--out",
+    type=FILE,
+    default=None,
+    help="CSV of bending per frame per finger (default: VIDEO with .csv).",
+)
+@click.option(
+    "--overlay",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Annotated frames: a video (.mp4/.avi) or a folder of PNGs.",
+)
+@click.option(
+    "--fps",
+    type=float,
+    default=10.0,
+    show_default=True,
+    help="Frame rate of the video (for t_s and the overlay video).",
+)
+def measure(
+    video: Path, rig: Path | None, out: Path | None, overlay: Path | None, fps: float
+) -> None:
     """Bending per frame per finger from a recorded video or image sequence (frame_%04d.png)."""
     from softgrip_lab.vision.video import measure_video
 
@@ -50,10 +68,19 @@ def measure(video: Path, rig: Path | None, out: Path | None, overlay: Path | Non
 
 
 @command.command("snapshot")
-@click.option("--rig", type=FILE, required=True,
-              help="Rig file with a camera (devices.bending.driver: camera).")
-@click.option("--out", type=FILE, default=Path("snapshot.png"), show_default=True,
-              help="Annotated PNG to write.")
+@click.option(
+    "--rig",
+    type=FILE,
+    required=True,
+    help="Rig file with a camera (devices.bending.driver: camera).",
+)
+@click.option(
+    "--out",
+    type=FILE,
+    default=Path("snapshot.png"),
+    show_default=True,
+    help="Annotated PNG to write.",
+)
 def snapshot_command(rig: Path, out: Path) -> None:
     """Save one annotated frame of the live camera, for setting the HSV ranges."""
     m = snapshot(rig_file(rig), out)
@@ -80,8 +107,10 @@ def snapshot(rig: RigFile, out: Path) -> FrameMeasurement:
     from softgrip_lab.vision.overlay import draw_overlay
 
     if rig.devices.bending.driver != "camera":
-        raise ConfigError("vision snapshot: the rig's bending sensor is not a camera "
-                          f"(devices.bending.driver = {rig.devices.bending.driver})")
+        raise ConfigError(
+            "vision snapshot: the rig's bending sensor is not a camera "
+            f"(devices.bending.driver = {rig.devices.bending.driver})"
+        )
     cam = _make("bending", rig.devices.bending, RigEnv(rig, RealTimeClock(), 0, scene_of(None)))
     try:
         frame, m = cam.snapshot()
@@ -96,5 +125,9 @@ def describe(m: FrameMeasurement) -> list[str]:
     from softgrip_lab.core.names import FINGERS
 
     values, reasons = m.bending(), m.reasons()
-    return [f"{f}: {v:.2f} deg" if (v := values.get(f)) is not None and not math.isnan(v)
-            else f"{f}: no value ({reasons.get(f)})" for f in FINGERS]
+    return [
+        f"{f}: {v:.2f} deg"
+        if (v := values.get(f)) is not None and not math.isnan(v)
+        else f"{f}: no value ({reasons.get(f)})"
+        for f in FINGERS
+    ]

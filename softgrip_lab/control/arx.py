@@ -22,9 +22,23 @@ import numpy as np
 # Feedback taps (1-based, Fibonacci form) of primitive polynomials: x^n + x^m + 1 style tables
 # as in Xilinx XAPP052; each gives a period of 2^n - 1.
 _MLS_TAPS: dict[int, tuple[int, ...]] = {
-    2: (2, 1), 3: (3, 2), 4: (4, 3), 5: (5, 3), 6: (6, 5), 7: (7, 6), 8: (8, 6, 5, 4),
-    9: (9, 5), 10: (10, 7), 11: (11, 9), 12: (12, 6, 4, 1), 13: (13, 4, 3, 1),
-    14: (14, 5, 3, 1), 15: (15, 14), 16: (16, 15, 13, 4), 17: (17, 14), 18: (18, 11),
+    2: (2, 1),
+    3: (3, 2),
+    4: (4, 3),
+    5: (5, 3),
+    6: (6, 5),
+    7: (7, 6),
+    8: (8, 6, 5, 4),
+    9: (9, 5),
+    10: (10, 7),
+    11: (11, 9),
+    12: (12, 6, 4, 1),
+    13: (13, 4, 3, 1),
+    14: (14, 5, 3, 1),
+    15: (15, 14),
+    16: (16, 15, 13, 4),
+    17: (17, 14),
+    18: (18, 11),
 }
 
 
@@ -104,8 +118,15 @@ class ArxModel:
         n = np.trim_zeros(np.asarray(num, dtype=float), "f").tolist()
         if d[0] != 1.0 or len(n) == 0 or len(n) > len(d):
             raise ValueError("den must be monic and num non-zero of degree <= deg den")
-        return cls(tuple(d), tuple(n), nk=len(d) - len(n), na=len(d) - 1, nb=len(n),
-                   Ts_s=Ts_s, dead_zone_pct=dead_zone_pct)
+        return cls(
+            tuple(d),
+            tuple(n),
+            nk=len(d) - len(n),
+            na=len(d) - 1,
+            nb=len(n),
+            Ts_s=Ts_s,
+            dead_zone_pct=dead_zone_pct,
+        )
 
     @property
     def den(self) -> np.ndarray:
@@ -135,8 +156,9 @@ class ArxModel:
         """Steady-state gain G(1) = B(1)/A(1) (deg per % duty beyond the dead zone)."""
         return float(np.sum(self.b) / np.sum(self.a))
 
-    def simulate(self, u: np.ndarray | Sequence[float],
-                 y_init: np.ndarray | Sequence[float] = ()) -> np.ndarray:
+    def simulate(
+        self, u: np.ndarray | Sequence[float], y_init: np.ndarray | Sequence[float] = ()
+    ) -> np.ndarray:
         """Free-run output for raw duty ``u`` (dead zone removed), from rest or from ``y_init``.
 
         The first ``len(y_init)`` outputs are the given ones (measured initial conditions);
@@ -191,8 +213,15 @@ def fit_arx(
 
 def _model(theta: np.ndarray, na: int, nb: int, nk: int, Ts_s: float, dead_zone: float) -> ArxModel:
     """The ArxModel of a parameter vector ``[a1..a_na, b1..b_nb]``."""
-    return ArxModel(a=(1.0, *map(float, theta[:na])), b=tuple(map(float, theta[na:])),
-                    nk=nk, na=na, nb=nb, Ts_s=Ts_s, dead_zone_pct=dead_zone)
+    return ArxModel(
+        a=(1.0, *map(float, theta[:na])),
+        b=tuple(map(float, theta[na:])),
+        nk=nk,
+        na=na,
+        nb=nb,
+        Ts_s=Ts_s,
+        dead_zone_pct=dead_zone,
+    )
 
 
 def fit_arx_iv(
@@ -212,7 +241,10 @@ def fit_arx_iv(
     from u alone, which correlate with the true outputs but not with the measurement noise.
     """
     model = fit_arx(u, y, na, nb, nk, dead_zone, Ts_s)
-    y_arr, u_eff = np.asarray(y, dtype=float), remove_dead_zone(np.asarray(u, dtype=float), dead_zone)
+    y_arr, u_eff = (
+        np.asarray(y, dtype=float),
+        remove_dead_zone(np.asarray(u, dtype=float), dead_zone),
+    )
     phi, target = arx_regressors(u_eff, y_arr, na, nb, nk)
     for _ in range(iterations):
         x = model.simulate(u, y_init=y_arr[:na])
@@ -222,8 +254,9 @@ def fit_arx_iv(
     return model
 
 
-def fit_percent(model: ArxModel, u: np.ndarray | Sequence[float],
-                y: np.ndarray | Sequence[float]) -> float:
+def fit_percent(
+    model: ArxModel, u: np.ndarray | Sequence[float], y: np.ndarray | Sequence[float]
+) -> float:
     """NRMSE fit (%) of the free-run simulation, ``100 (1 - |y - y_sim| / |y - mean y|)``.
 
     Like MATLAB's ``compare``, the simulation starts from the data's initial state: the first
@@ -250,9 +283,16 @@ def split(
     return (u_arr[:cut], y_arr[:cut]), (u_arr[cut:], y_arr[cut:])
 
 
-def fit_with_holdout(u: np.ndarray, y: np.ndarray, dead_zone: float, Ts_s: float,
-                     holdout: float, na: int = 2, nb: int = 2,
-                     nk: int = 1) -> tuple[ArxModel, float]:
+def fit_with_holdout(
+    u: np.ndarray,
+    y: np.ndarray,
+    dead_zone: float,
+    Ts_s: float,
+    holdout: float,
+    na: int = 2,
+    nb: int = 2,
+    nk: int = 1,
+) -> tuple[ArxModel, float]:
     """ARX by instrumental variables on the first part, its fit % on the held-out rest."""
     (u_est, y_est), (u_val, y_val) = split(u, y, holdout)
     model = fit_arx_iv(u_est, y_est, na=na, nb=nb, nk=nk, dead_zone=dead_zone, Ts_s=Ts_s)

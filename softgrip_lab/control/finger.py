@@ -103,8 +103,9 @@ class FingerController:
     def open_loop(self, duty_pct: float) -> None:
         """Command a duty directly, without feedback (identification); leaves tracking/force."""
         if not (math.isfinite(duty_pct) and 0.0 <= duty_pct <= self._gains.duty_max_pct):
-            raise ValueError(f"open-loop duty must be within 0..{self._gains.duty_max_pct:g} %, "
-                             f"got {duty_pct!r}")
+            raise ValueError(
+                f"open-loop duty must be within 0..{self._gains.duty_max_pct:g} %, got {duty_pct!r}"
+            )
         if self._mode != "open":
             self.release()
             self._mode = "open"

@@ -52,8 +52,15 @@ def loop_transfer_functions(
     D_t = ct.tf(gains.K_t * polys["tracking"][0], polys["tracking"][1], Ts)
     D_f = ct.tf(gains.K_f * polys["force"][0], polys["force"][1], Ts)
     L_t, L_f = D_t * G, D_f * G
-    return {"G": G, "D_t": D_t, "D_f": D_f, "L_t": L_t, "L_f": L_f,
-            "T_t": ct.feedback(L_t, 1), "T_f": ct.feedback(L_f, 1)}
+    return {
+        "G": G,
+        "D_t": D_t,
+        "D_f": D_f,
+        "L_t": L_t,
+        "L_f": L_f,
+        "T_t": ct.feedback(L_t, 1),
+        "T_f": ct.feedback(L_f, 1),
+    }
 
 
 def open_loops(
@@ -71,14 +78,18 @@ def characteristic(num: Poly, den: Poly, k: float) -> np.ndarray:
     return np.polyadd(np.asarray(den, float), k * np.asarray(num, float))
 
 
-def closed_loop_poles(model_a: Poly, model_b: Poly, gains: ControllerGains) -> dict[str, np.ndarray]:
+def closed_loop_poles(
+    model_a: Poly, model_b: Poly, gains: ControllerGains
+) -> dict[str, np.ndarray]:
     """Poles of T_t and T_f, keyed "tracking" and "force": roots of ``c_den A + K c_num B``.
 
     The poles of a discrete loop do not depend on its sample time (only their meaning does).
     """
     ks = {"tracking": gains.K_t, "force": gains.K_f}
-    return {loop: np.roots(characteristic(num, den, ks[loop]))
-            for loop, (num, den) in open_loops(model_a, model_b, gains).items()}
+    return {
+        loop: np.roots(characteristic(num, den, ks[loop]))
+        for loop, (num, den) in open_loops(model_a, model_b, gains).items()
+    }
 
 
 def max_abs_pole(num: Poly, den: Poly, k: float) -> float:
@@ -126,8 +137,12 @@ def _stable_runs(flags: np.ndarray) -> list[tuple[int, int]]:
 
 
 def stable_gain_range(
-    num_no_gain: Poly, den: Poly, near: float | None = None,
-    k_lo: float = 1e-6, k_hi: float = 1e6, n: int = 1201,
+    num_no_gain: Poly,
+    den: Poly,
+    near: float | None = None,
+    k_lo: float = 1e-6,
+    k_hi: float = 1e6,
+    n: int = 1201,
 ) -> tuple[float, float] | None:
     """(k_min, k_max): the interval of K > 0 with every root of ``den + K num`` inside |z| < 1.
 
@@ -201,13 +216,16 @@ def _range_text(symbol: str, rng: tuple[float, float] | None) -> str:
     return f"stable for {lo} < {symbol} < {rng[1]:#.3g}"
 
 
-def loop_message(loop: Loop, gain: float, status: Status, max_abs: float,
-                 rng: tuple[float, float] | None) -> str:
+def loop_message(
+    loop: Loop, gain: float, status: Status, max_abs: float, rng: tuple[float, float] | None
+) -> str:
     """'force loop (D_f, K_f = 2.5): unstable, largest pole magnitude 1.07; stable for ...'."""
     name, ctrl, symbol = _LOOP_NAMES[loop]
     digits = 3 if abs(max_abs - 1.0) >= 0.005 else 4  # never "unstable, ... magnitude 1.00"
-    text = (f"{name} ({ctrl}, {symbol} = {gain:g}): {status}, largest pole magnitude "
-            f"{max_abs:#.{digits}g}")
+    text = (
+        f"{name} ({ctrl}, {symbol} = {gain:g}): {status}, largest pole magnitude "
+        f"{max_abs:#.{digits}g}"
+    )
     return text if status == "stable" else f"{text}; {_range_text(symbol, rng)}"
 
 
@@ -289,7 +307,9 @@ def _roots_batch(num: np.ndarray, den: np.ndarray, ks: np.ndarray) -> np.ndarray
     """Roots of den + k num for every k at once (eigenvalues of stacked companion matrices)."""
     polys = _stacked(num, den, ks)
     lead = polys[:, :1]
-    if polys.shape[1] < 2 or np.any(np.abs(lead) < 1e-12 * np.abs(polys).max(axis=1, keepdims=True)):
+    if polys.shape[1] < 2 or np.any(
+        np.abs(lead) < 1e-12 * np.abs(polys).max(axis=1, keepdims=True)
+    ):
         raise ValueError("the characteristic polynomial loses degree on this gain grid")
     return np.linalg.eigvals(_companions(polys)).astype(complex)
 
@@ -324,8 +344,11 @@ def _refine(num: np.ndarray, den: np.ndarray, ks: np.ndarray, scale: float) -> n
     return ks
 
 
-def root_locus_data(L0: ct.TransferFunction | tuple[Poly, Poly],
-                    gains_grid: np.ndarray | None = None, refine: bool = True) -> RootLocusData:
+def root_locus_data(
+    L0: ct.TransferFunction | tuple[Poly, Poly],
+    gains_grid: np.ndarray | None = None,
+    refine: bool = True,
+) -> RootLocusData:
     """Branches of the root locus of ``1 + K L0`` over ``gains_grid`` (default :func:`gain_grid`).
 
     With ``refine`` gains are added where a root jumps by more than 1 % of the loop's scale, the

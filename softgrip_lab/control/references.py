@@ -84,8 +84,9 @@ class Ramp:
             )
 
     @classmethod
-    def toward(cls, start_deg: float, speed_deg_s: float, t0_s: float,
-               to_deg: float | None) -> Ramp:
+    def toward(
+        cls, start_deg: float, speed_deg_s: float, t0_s: float, to_deg: float | None
+    ) -> Ramp:
         """A ramp at ``speed_deg_s`` from ``start_deg`` toward ``to_deg``: rising when the target
         lies above the start (or there is none), falling when it lies below."""
         falling = to_deg is not None and to_deg < start_deg

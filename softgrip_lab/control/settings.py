@@ -18,7 +18,10 @@ class ControllerGains(BaseModel):
     )
     z_t: float = Field(
         # a zero at 1 cancels an integrator: a pole at 1 for every gain, never stable
-        0.97, ge=-1, lt=1, description="Zero of the tracking controller D_t(z) (dimensionless)"
+        0.97,
+        ge=-1,
+        lt=1,
+        description="Zero of the tracking controller D_t(z) (dimensionless)",
     )
     K_f: float = Field(
         0.21,

@@ -28,9 +28,7 @@ SAMPLE_COLUMNS: tuple[str, ...] = (
 ``obj_*`` the object position where the rig knows it (simulation), else NaN; ``obj_disp_mm``
 is its distance from where the trial started."""
 
-NUMERIC_COLUMNS: frozenset[str] = frozenset(
-    c for c in SAMPLE_COLUMNS if not c.endswith("_mode")
-)
+NUMERIC_COLUMNS: frozenset[str] = frozenset(c for c in SAMPLE_COLUMNS if not c.endswith("_mode"))
 """Columns a measure can reduce (everything but the mode names)."""
 
 FORCE_COLUMNS: tuple[str, ...] = ("t_s", "Fx_N", "Fy_N", "Fz_N", "F_N")

@@ -87,8 +87,9 @@ class RunInterrupted(BaseException):
 
     exit_code = 130
 
-    def __init__(self, message: str, run_dir: object | None = None,
-                 signal: str | None = None) -> None:
+    def __init__(
+        self, message: str, run_dir: object | None = None, signal: str | None = None
+    ) -> None:
         self.run_dir = run_dir
         self.signal = signal
         super().__init__(message)

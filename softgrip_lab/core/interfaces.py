@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 
-
 @dataclass(frozen=True, slots=True)
 class Wrench:
     """Force (N) and torque (N m) on the object in the load cell's frame (the paper's measurement

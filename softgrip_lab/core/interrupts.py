@@ -74,8 +74,11 @@ def emergency_exit() -> None:
     """Vent every open rig (no cleanup, no files), say so on stderr, exit 130 now."""
     rig = sys.modules.get("softgrip_lab.rig.assembly")  # not imported: no rig was ever opened
     failures: list[str] = rig.emergency_vent() if rig is not None else []
-    text = ("sglab: second interrupt: valves vented, exiting now\n" if not failures else
-            f"sglab: DANGER: emergency vent failed: {'; '.join(failures)}\n")
+    text = (
+        "sglab: second interrupt: valves vented, exiting now\n"
+        if not failures
+        else f"sglab: DANGER: emergency vent failed: {'; '.join(failures)}\n"
+    )
     os.write(2, text.encode())  # not print(): the interrupted code may be inside a write
     os._exit(EXIT_INTERRUPTED)
 

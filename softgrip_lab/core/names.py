@@ -7,7 +7,8 @@ from collections.abc import Iterable
 from typing import Literal, get_args
 
 FingerName = Literal["F1", "F2"]
-FINGERS: tuple[FingerName, ...] = get_args(FingerName)
+# Plain strings for iteration: the per-finger maps are keyed by str throughout.
+FINGERS: tuple[str, ...] = get_args(FingerName)
 
 
 def did_you_mean(name: str, choices: Iterable[str], cutoff: float = 0.6) -> str:

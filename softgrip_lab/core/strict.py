@@ -106,7 +106,11 @@ def where(loc: Loc, data: Mapping[str, Any], root: str = "protocol") -> str:
             node = node[elem]
         except (KeyError, IndexError, TypeError):
             node = None
-        if isinstance(elem, int) and isinstance(node, Mapping) and isinstance(node.get("kind"), str):
+        if (
+            isinstance(elem, int)
+            and isinstance(node, Mapping)
+            and isinstance(node.get("kind"), str)
+        ):
             parts.append(f" ({node['kind']})")
     return "".join(parts) or root
 
@@ -115,8 +119,11 @@ def bool_message(loc: Loc, data: Mapping[str, Any], root: str = "protocol") -> s
     """The problem of a boolean at ``loc``: what, where, and what is wanted instead."""
     head, field = where(loc[:-1], data, root), loc[-1]
     value = "true" if _get(data, loc) else "false"
-    return (f"{head}: {field} = {value} is not a number (a boolean is never read as 1 or 0)"
-            if isinstance(field, str) else f"{where(loc, data, root)}: {value} is not a number")
+    return (
+        f"{head}: {field} = {value} is not a number (a boolean is never read as 1 or 0)"
+        if isinstance(field, str)
+        else f"{where(loc, data, root)}: {value} is not a number"
+    )
 
 
 def _get(data: Any, loc: Loc) -> Any:

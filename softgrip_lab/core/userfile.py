@@ -29,11 +29,17 @@ def _check_stat(path: Path, what: str, max_bytes: int) -> None:
     if stat.S_ISDIR(info.st_mode):
         raise ConfigError(f"{path}: is a folder, not a {what}")
     if not stat.S_ISREG(info.st_mode):
-        raise ConfigError(f"{path}: not a regular file (a device, FIFO or socket); "
-                          f"give a {what} on disk")
+        raise ConfigError(
+            f"{path}: not a regular file (a device, FIFO or socket); give a {what} on disk"
+        )
     if info.st_size > max_bytes:
-        raise ValidationFailed([Problem(str(path), 1, 1, f"file is {info.st_size} bytes; the "
-                                        f"limit is {max_bytes} bytes")])
+        raise ValidationFailed(
+            [
+                Problem(
+                    str(path), 1, 1, f"file is {info.st_size} bytes; the limit is {max_bytes} bytes"
+                )
+            ]
+        )
 
 
 def read_user_bytes(path: str | Path, what: str = "file", max_bytes: int = MAX_BYTES) -> bytes:
@@ -53,8 +59,16 @@ def read_user_bytes(path: str | Path, what: str = "file", max_bytes: int = MAX_B
         except OSError as exc:
             raise ConfigError(f"{p}: cannot read {what}: {exc.strerror or exc}") from exc
     if len(data) > max_bytes:  # it grew since the stat
-        raise ValidationFailed([Problem(str(p), 1, 1, f"file is more than {max_bytes} bytes; "
-                                        f"the limit is {max_bytes} bytes")])
+        raise ValidationFailed(
+            [
+                Problem(
+                    str(p),
+                    1,
+                    1,
+                    f"file is more than {max_bytes} bytes; the limit is {max_bytes} bytes",
+                )
+            ]
+        )
     return data
 
 
@@ -65,8 +79,10 @@ def decode_utf8(data: bytes, path: str | Path, what: str = "file") -> str:
     except UnicodeDecodeError as exc:
         line = data.count(b"\n", 0, exc.start) + 1
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
-        message = (f"not UTF-8 text: byte 0x{data[exc.start]:02x} cannot be decoded "
-                   f"(a {what} is a text file; is this a binary file?)")
+        message = (
+            f"not UTF-8 text: byte 0x{data[exc.start]:02x} cannot be decoded "
+            f"(a {what} is a text file; is this a binary file?)"
+        )
         raise ValidationFailed([Problem(str(path), line, col, message)]) from None
 
 

@@ -38,17 +38,21 @@ def _digits(i: int, strip: bool, keep_one: bool) -> bytes:
 _R = range(1000)
 # a value below 1000 in three uint32 words: [sign, 3 integer digits], ['.', 10^-1..10^-3],
 # [10^-4..10^-6, ',' or newline]
-_S0 = np.array([_word(sign + _digits(i, True, True)) for sign in (b"\0", b"-") for i in _R],
-               np.uint32)
+_S0 = np.array(
+    [_word(sign + _digits(i, True, True)) for sign in (b"\0", b"-") for i in _R], np.uint32
+)
 _S1 = np.array([_word(b"." + _digits(i, False, False)) for i in _R], np.uint32)
-_S2 = np.array([_word(_digits(i, False, False) + end) for end in (b",", b"\n") for i in _R],
-               np.uint32)
+_S2 = np.array(
+    [_word(_digits(i, False, False) + end) for end in (b",", b"\n") for i in _R], np.uint32
+)
 # any value below 10^6 in four: [sign, 10^5..10^3], [10^2..10^0, '.'], [10^-1..10^-3, pad],
 # [10^-4..10^-6, ',' or newline]
-_W0 = np.array([_word(sign + _digits(i, True, False)) for sign in (b"\0", b"-") for i in _R],
-               np.uint32)
-_W1 = np.array([_word(_digits(i, not full, True) + b".") for full in (False, True) for i in _R],
-               np.uint32)
+_W0 = np.array(
+    [_word(sign + _digits(i, True, False)) for sign in (b"\0", b"-") for i in _R], np.uint32
+)
+_W1 = np.array(
+    [_word(_digits(i, not full, True) + b".") for full in (False, True) for i in _R], np.uint32
+)
 _W2 = np.array([_word(_digits(i, False, False) + b"\0") for i in _R], np.uint32)
 _CHUNK_ROWS = 2048  # numpy's temporaries stay in the CPU cache: twice as fast as 32k rows
 _SMALL = 999.9999995  # the largest magnitude three integer digits hold
@@ -78,9 +82,14 @@ def format_block(values: np.ndarray, stored: np.ndarray | None = None) -> bytes:
             stored[...] = values
         return "".join(",".join(map(repr, row)) + "\n" for row in values.tolist()).encode()
     small = largest <= _SMALL  # every chunk then takes the shorter words
-    return b"".join(_format_chunk(values[i:i + _CHUNK_ROWS], small,
-                                  None if stored is None else stored[i:i + _CHUNK_ROWS])
-                    for i in range(0, len(values), _CHUNK_ROWS))
+    return b"".join(
+        _format_chunk(
+            values[i : i + _CHUNK_ROWS],
+            small,
+            None if stored is None else stored[i : i + _CHUNK_ROWS],
+        )
+        for i in range(0, len(values), _CHUNK_ROWS)
+    )
 
 
 def _format_chunk(values: np.ndarray, small: bool, stored: np.ndarray | None) -> bytes:
@@ -191,4 +200,3 @@ class ForceFile:
                 self._format()
             finally:
                 self._file.close()
-

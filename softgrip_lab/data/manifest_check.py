@@ -16,13 +16,29 @@ from typing import Any
 
 from softgrip_lab.core.errors import ConfigError
 
-RESUME_FIELDS = ("protocol_path", "protocol_sha256", "overrides", "rig", "rig_sha256", "seed",
-                 "n_trials", "swept", "varied")
+RESUME_FIELDS = (
+    "protocol_path",
+    "protocol_sha256",
+    "overrides",
+    "rig",
+    "rig_sha256",
+    "seed",
+    "n_trials",
+    "swept",
+    "varied",
+)
 """The manifest fields a resume reads."""
 
 _TYPES: dict[str, tuple[type, ...]] = {
-    "protocol_path": (str,), "protocol_sha256": (str,), "overrides": (dict,), "rig": (dict,),
-    "rig_sha256": (str,), "seed": (int,), "n_trials": (int,), "swept": (list,), "varied": (list,),
+    "protocol_path": (str,),
+    "protocol_sha256": (str,),
+    "overrides": (dict,),
+    "rig": (dict,),
+    "rig_sha256": (str,),
+    "seed": (int,),
+    "n_trials": (int,),
+    "swept": (list,),
+    "varied": (list,),
 }
 
 _KIND_WORDS = {str: "a string", int: "an integer", dict: "an object", list: "a list"}
@@ -58,8 +74,10 @@ def _type_problem(name: str, value: Any) -> str | None:
 def check_manifest(manifest: Any, where: str, checksums: bool = True) -> dict[str, Any]:
     """The manifest, checked: a mapping whose resume fields have their types (and checksums)."""
     if not isinstance(manifest, dict):
-        raise ConfigError(f"{where}: manifest.json is corrupt: it holds a "
-                          f"{type(manifest).__name__}, not an object of fields")
+        raise ConfigError(
+            f"{where}: manifest.json is corrupt: it holds a "
+            f"{type(manifest).__name__}, not an object of fields"
+        )
     for name in RESUME_FIELDS:
         if name in manifest and (problem := _type_problem(name, manifest[name])) is not None:
             raise ConfigError(f"{where}: manifest.json is corrupt: {problem}")
@@ -73,5 +91,6 @@ def check_manifest(manifest: Any, where: str, checksums: bool = True) -> dict[st
             raise ConfigError(
                 f"{where}: manifest.json field '{name}' was changed after the run started (it no "
                 "longer matches the checksum recorded then); resuming would mix data from "
-                "different settings: start a new run")
+                "different settings: start a new run"
+            )
     return manifest

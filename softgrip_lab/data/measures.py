@@ -33,7 +33,10 @@ def _step_index(steps: Sequence[Any], ref: str) -> int | None:
 
 
 def bound_time(
-    bound: WindowBound | None, default: float, events: Sequence[Mapping[str, Any]], steps: Sequence[Any]
+    bound: WindowBound | None,
+    default: float,
+    events: Sequence[Mapping[str, Any]],
+    steps: Sequence[Any],
 ) -> float:
     """The trial time (s) a window bound denotes; NaN when its step or event never happened."""
     if bound is None:
@@ -45,7 +48,11 @@ def bound_time(
         wanted = "step_start" if bound.edge == "start" else "step_end"
         hits = [e["t_s"] for e in events if e.get("event") == wanted and e.get("index") == index]
     else:
-        hits = [e["t_s"] for e in events if e.get("event") == "contact" and e.get("finger") == bound.finger]
+        hits = [
+            e["t_s"]
+            for e in events
+            if e.get("event") == "contact" and e.get("finger") == bound.finger
+        ]
     return hits[0] + bound.offset_s if hits else math.nan
 
 
@@ -140,8 +147,7 @@ def evaluate_measures(
         lo = bound_time(m.start, 0.0, events, steps)
         hi = bound_time(m.end, t_end, events, steps)
         # a force measure reduces over forces.csv: its windows are judged on that time base
-        on_forces = fast is not None and not isinstance(m, ArxMeasure) \
-            and m.signal in FORCE_SIGNALS
+        on_forces = fast is not None and not isinstance(m, ArxMeasure) and m.signal in FORCE_SIGNALS
         table, times = (fast, t_fast) if on_forces and fast is not None else (samples, t)
         why = window_warning(m, lo, hi, int(_window(times, lo, hi).sum()))
         if why is not None and warn is not None:
@@ -169,8 +175,10 @@ def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:
 def event_appender(events_path: str | Path, t_s: float) -> Callable[[str, str], None]:
     """A ``warn`` for :func:`evaluate_measures` that appends a ``measure_warning`` event at
     trial time ``t_s`` to a finished trial's ``events.jsonl``."""
+
     def warn(name: str, why: str) -> None:
         record = {"t_s": t_s, "event": "measure_warning", "measure": name, "reason": why}
         with open(events_path, "a", encoding="utf-8") as f:
             f.write(json.dumps(record, ensure_ascii=False) + "\n")
+
     return warn

@@ -40,7 +40,9 @@ class MemoryTrialWriter:
     def forces(self) -> pd.DataFrame:
         """The kept load-cell samples as a DataFrame with the forces.csv columns."""
         block = np.concatenate(self._forces) if self._forces else np.empty((0, 4))
-        return pd.DataFrame(np.round(force_rows(block), 6), columns=list(FORCE_COLUMNS))  # as written
+        return pd.DataFrame(
+            np.round(force_rows(block), 6), columns=list(FORCE_COLUMNS)
+        )  # as written
 
     def close(self) -> None:
         """Nothing to release."""

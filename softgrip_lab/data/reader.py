@@ -11,10 +11,10 @@ from typing import Any
 import pandas as pd
 
 from softgrip_lab.core.columns import NUMERIC_COLUMNS
-from softgrip_lab.data.manifest_check import check_manifest
-from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.core.userfile import read_user_text
+from softgrip_lab.data.manifest_check import check_manifest
+from softgrip_lab.data.writer import trial_dir
 
 # pandas < 3 parses floats up to one ulp off the repr we wrote unless asked to round-trip;
 # pandas 3 round-trips by default and deprecates the option.
@@ -127,8 +127,10 @@ def _numeric(samples: pd.DataFrame, path: Path) -> pd.DataFrame:
         if not bad.any():  # no rows, or all empty
             continue
         row = int(bad.argmax())
-        raise ConfigError(f"{path}:{row + 2}: samples.csv is corrupt: {column} = "
-                          f"{str(values.iloc[row])[:40]!r} is not a number")
+        raise ConfigError(
+            f"{path}:{row + 2}: samples.csv is corrupt: {column} = "
+            f"{str(values.iloc[row])[:40]!r} is not a number"
+        )
     return samples
 
 
@@ -148,7 +150,9 @@ def read_jsonl_tolerant(path: Path) -> list[dict[str, Any]]:
                 break
             raise ConfigError(f"{path}:{number}:{exc.colno}: bad JSON line: {exc.msg}") from exc
         if not isinstance(record, dict):
-            raise ConfigError(f"{path}:{number}:1: events.jsonl is corrupt: the line holds a "
-                              f"{type(record).__name__}, not an event object")
+            raise ConfigError(
+                f"{path}:{number}:1: events.jsonl is corrupt: the line holds a "
+                f"{type(record).__name__}, not an event object"
+            )
         records.append(record)
     return records

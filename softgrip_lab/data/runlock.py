@@ -34,8 +34,10 @@ def disk_full(exc: OSError, path: Path | str, run_dir: Path | str) -> OSError | 
     if exc.errno not in _FULL:
         return exc
     release_reserve(run_dir)
-    return DiskFull(f"no space left on device while writing {path}; the run stopped. Free some "
-                    f"space, then continue it with: sglab run --resume {run_dir}")
+    return DiskFull(
+        f"no space left on device while writing {path}; the run stopped. Free some "
+        f"space, then continue it with: sglab run --resume {run_dir}"
+    )
 
 
 def release_reserve(run_dir: Path | str) -> None:
@@ -48,8 +50,9 @@ def _in_use(run_dir: Path, fd: int) -> ConfigError:
     """The refusal of a second writer, naming the holder's pid when it has written it."""
     pid = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
     who = f"process {pid}" if pid.isdigit() else "another process"
-    return ConfigError(f"run directory {run_dir} is in use by {who}; wait for it to end "
-                       "(or stop it) and try again")
+    return ConfigError(
+        f"run directory {run_dir} is in use by {who}; wait for it to end (or stop it) and try again"
+    )
 
 
 class RunLock:

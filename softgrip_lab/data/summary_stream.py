@@ -20,8 +20,9 @@ from softgrip_lab.data.writer import summary_line, summary_text
 class SummaryStream:
     """Appends summary rows to ``summary.csv`` as trials end; :meth:`finalize` sorts it."""
 
-    def __init__(self, path: Path, columns: Sequence[str],
-                 rows: Sequence[Mapping[str, Any]] = ()) -> None:
+    def __init__(
+        self, path: Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]] = ()
+    ) -> None:
         self.path = Path(path)
         self.columns = list(columns)
         self.rows: dict[int, dict[str, Any]] = {int(r["trial"]): dict(r) for r in rows}

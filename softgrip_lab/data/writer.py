@@ -16,11 +16,11 @@ from typing import Any, Literal, Self
 
 import numpy as np
 
-from softgrip_lab.data.atomic import write_json_atomic, write_text_atomic
 from softgrip_lab.core.columns import FORCE_COLUMNS
+from softgrip_lab.core.errors import ConfigError, DiskFull
+from softgrip_lab.data.atomic import write_json_atomic, write_text_atomic
 from softgrip_lab.data.forces_csv import ForceFile
 from softgrip_lab.data.runlock import RunLock, disk_full
-from softgrip_lab.core.errors import ConfigError, DiskFull
 
 #: Samples and forces reach the OS at least this often (wall time): ``kill -9`` loses at most
 #: this much of them.
@@ -225,8 +225,9 @@ class TrialWriter:
                 self.dir / "events.jsonl", "x", encoding="utf-8", newline=""
             )
             try:
-                self._forces = ForceFile(self.dir / "forces.csv", 4 * _BUFFER_BYTES,
-                                         keep=keep_forces)
+                self._forces = ForceFile(
+                    self.dir / "forces.csv", 4 * _BUFFER_BYTES, keep=keep_forces
+                )
             except BaseException:
                 self._events.close()
                 raise
@@ -346,8 +347,12 @@ class TrialWriter:
 class RunWriter:
     """Writes one run directory: manifest.json, protocol.yaml, trials/<NNN>/, summary.csv."""
 
-    def __init__(self, run_dir: Path, utcnow: Callable[[], datetime] | None = None,
-                 lock: RunLock | None = None) -> None:
+    def __init__(
+        self,
+        run_dir: Path,
+        utcnow: Callable[[], datetime] | None = None,
+        lock: RunLock | None = None,
+    ) -> None:
         self.dir = Path(run_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self._utcnow = utcnow
@@ -364,8 +369,9 @@ class RunWriter:
         return dict(self._require_manifest())
 
     @classmethod
-    def reopen(cls, run_dir: Path, manifest: Mapping[str, Any],
-               lock: RunLock | None = None) -> RunWriter:
+    def reopen(
+        cls, run_dir: Path, manifest: Mapping[str, Any], lock: RunLock | None = None
+    ) -> RunWriter:
         """A writer for an unfinished run (``--resume``) from its checked manifest: ``running``."""
         writer = cls(run_dir, lock=lock)
         writer._manifest = dict(manifest)

@@ -17,17 +17,17 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from softgrip_lab.core.names import FINGERS
-from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.core.extras import optional_module
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.vision.config import (
     CameraBendingSpec,
     CameraSettings,
@@ -46,8 +46,9 @@ _JOIN_TIMEOUT_S = 2.0  # how long close() waits for a grab blocked in the camera
 
 def opencv() -> ModuleType:
     """The cv2 module; ConfigError with the install hint when OpenCV is not installed."""
-    return optional_module("cv2", "devices.bending: the camera drivers need OpenCV: "
-                           "pip install 'softgrip-lab[lab]'")
+    return optional_module(
+        "cv2", "devices.bending: the camera drivers need OpenCV: pip install 'softgrip-lab[lab]'"
+    )
 
 
 def measure_frame(frame: np.ndarray, vision: VisionSettings) -> FrameMeasurement:
@@ -115,8 +116,9 @@ def open_capture(settings: CameraSettings) -> tuple[cv2.VideoCapture, Source]:
 class FrameGrabber:
     """Reads frames on a daemon thread and keeps the newest (frame, timestamp, index)."""
 
-    def __init__(self, cap: cv2.VideoCapture, source: Source, period_s: float,
-                 clock: Clock = time.monotonic) -> None:
+    def __init__(
+        self, cap: cv2.VideoCapture, source: Source, period_s: float, clock: Clock = time.monotonic
+    ) -> None:
         self._cap, self.source, self._period, self._clock = cap, source, period_s, clock
         self._cond = threading.Condition()
         self._stop = threading.Event()
@@ -125,8 +127,7 @@ class FrameGrabber:
         self.ended = False  # the thread will read no more frames (end, failure or stop)
         self.eof = False
         self.last_error: str | None = None
-        self._thread = threading.Thread(target=self._run, name=f"grab {source.label}",
-                                        daemon=True)
+        self._thread = threading.Thread(target=self._run, name=f"grab {source.label}", daemon=True)
         self._thread.start()
 
     def _run(self) -> None:
@@ -164,11 +165,13 @@ class FrameGrabber:
             if self.source.kind == "device":
                 self.last_error = self.last_error or (
                     f"{self.source.label}: read failed after {self.frames_read} frames "
-                    "(unplugged or busy?)")
+                    "(unplugged or busy?)"
+                )
             else:
                 self.eof = True
                 self.last_error = self.last_error or (
-                    f"{self.source.label}: end of input after {self.frames_read} frames")
+                    f"{self.source.label}: end of input after {self.frames_read} frames"
+                )
             self._cond.notify_all()
 
     @property
@@ -184,8 +187,10 @@ class FrameGrabber:
     def wait_for(self, predicate: Callable[[], bool], timeout_s: float) -> bool:
         """Wait until ``predicate()`` holds (checked on every frame and at the end)."""
         with self._cond:
-            return self._cond.wait_for(lambda: predicate() or not self.running,
-                                       timeout_s) and predicate()
+            return (
+                self._cond.wait_for(lambda: predicate() or not self.running, timeout_s)
+                and predicate()
+            )
 
     def stop(self) -> None:
         """Stop the thread; it releases the capture on its way out."""
@@ -200,8 +205,12 @@ class FrameGrabber:
 class CameraBending:
     """BendingSensor on a camera: the newest fresh frame's marker bending per finger."""
 
-    def __init__(self, camera: CameraSettings, vision: VisionSettings | None = None,
-                 clock: Clock = time.monotonic) -> None:
+    def __init__(
+        self,
+        camera: CameraSettings,
+        vision: VisionSettings | None = None,
+        clock: Clock = time.monotonic,
+    ) -> None:
         self.camera, self.vision = camera, vision or VisionSettings()
         self._clock = clock
         t0 = time.monotonic()
@@ -250,7 +259,9 @@ class CameraBending:
         """The newest frame's measurement if it is fresh; else None and ``missing_reason``."""
         newest = self._grabber.newest()
         if not self._grabber.running:  # ended or closed: the newest frame will only age
-            self.missing_reason = self._grabber.last_error or f"{self._grabber.source.label}: closed"
+            self.missing_reason = (
+                self._grabber.last_error or f"{self._grabber.source.label}: closed"
+            )
             return None
         if newest is None:
             self.missing_reason = "no frame yet"
@@ -258,8 +269,9 @@ class CameraBending:
         frame, t_s, index = newest
         age = self._clock() - t_s
         if age > self.camera.max_age_s:
-            self.missing_reason = (f"stale: newest frame is {age:.3f} s old "
-                                   f"(max_age_s {self.camera.max_age_s:g})")
+            self.missing_reason = (
+                f"stale: newest frame is {age:.3f} s old (max_age_s {self.camera.max_age_s:g})"
+            )
             return None
         m = self._measure(frame, index)
         self.missing_reason = "; ".join(m.reasons().values()) or None
@@ -268,7 +280,7 @@ class CameraBending:
     def read_bending(self) -> Mapping[str, float | None]:
         """y per finger (deg); None for a finger without markers, or all on a stale frame."""
         m = self.measurement()
-        out: dict[str, float | None] = {f: None for f in FINGERS}
+        out: dict[str, float | None] = dict.fromkeys(FINGERS)
         if m is not None:
             out.update(m.bending())
         return out
@@ -278,8 +290,10 @@ class CameraBending:
         self._grabber.wait_for(lambda: self._grabber.newest() is not None, timeout_s)
         newest = self._grabber.newest()
         if newest is None:
-            why = self._grabber.last_error or f"{self._grabber.source.label}: no frame within " \
-                f"{timeout_s:.3g} s"
+            why = (
+                self._grabber.last_error
+                or f"{self._grabber.source.label}: no frame within {timeout_s:.3g} s"
+            )
             raise DeviceError(why)
         frame, _, index = newest
         return frame.copy(), self._measure(frame, index)

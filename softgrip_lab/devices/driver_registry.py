@@ -52,11 +52,15 @@ def _load_plugins() -> None:
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         role, _, name = ep.name.partition(".")
         if role not in ROLES or not name:
-            raise SglabError(f"device plug-in '{ep.name}': name it ROLE.DRIVER, ROLE one of {ROLES}")
+            raise SglabError(
+                f"device plug-in '{ep.name}': name it ROLE.DRIVER, ROLE one of {ROLES}"
+            )
         try:
             _DRIVERS[(role, name)] = ep.load()
         except Exception as exc:  # say which plug-in broke instead of a bare traceback
-            raise SglabError(f"device plug-in '{ep.name}' ({ep.value}) failed to load: {exc}") from exc
+            raise SglabError(
+                f"device plug-in '{ep.name}' ({ep.value}) failed to load: {exc}"
+            ) from exc
 
 
 def drivers() -> dict[tuple[str, str], Factory]:

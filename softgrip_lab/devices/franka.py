@@ -55,10 +55,17 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
-from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.core.errors import ConfigError, DeviceError
+from softgrip_lab.devices.driver_registry import register_driver
 
-AXES = {"+X": (0, 1.0), "-X": (0, -1.0), "+Y": (1, 1.0), "-Y": (1, -1.0), "+Z": (2, 1.0), "-Z": (2, -1.0)}
+AXES = {
+    "+X": (0, 1.0),
+    "-X": (0, -1.0),
+    "+Y": (1, 1.0),
+    "-Y": (1, -1.0),
+    "+Z": (2, 1.0),
+    "-Z": (2, -1.0),
+}
 
 
 def import_franky() -> Any:
@@ -91,8 +98,14 @@ class _Move:
 class FrankyArm:
     """The :class:`~softgrip_lab.core.interfaces.Arm` on a Franka through franky."""
 
-    def __init__(self, host: str, dynamics_factor: float = 0.1, stop_force_N: float | None = None,
-                 stop_timeout_s: float = 2.0, reaction_grace_s: float = 0.5) -> None:
+    def __init__(
+        self,
+        host: str,
+        dynamics_factor: float = 0.1,
+        stop_force_N: float | None = None,
+        stop_timeout_s: float = 2.0,
+        reaction_grace_s: float = 0.5,
+    ) -> None:
         self._fr = import_franky()
         try:
             self._robot: Any = self._fr.Robot(host)
@@ -137,11 +150,13 @@ class FrankyArm:
             raise ConfigError(
                 f"arm: speed_mm_s = {speed_mm_s:g} mm/s exceeds the limit of {top_mm_s:g} mm/s "
                 f"(translation velocity limit {limit_m_s:g} m/s x dynamics_factor "
-                f"{robot_factor:g})")
+                f"{robot_factor:g})"
+            )
         return self._fr.RelativeDynamicsFactor(speed_mm_s / top_mm_s, 1.0, 1.0)
 
-    def _motion(self, axis: str, speed_mm_s: float,
-                distance_mm: float) -> tuple[Any, threading.Event]:
+    def _motion(
+        self, axis: str, speed_mm_s: float, distance_mm: float
+    ) -> tuple[Any, threading.Event]:
         index, sign = AXES[axis]
         factor = self._speed_factor(speed_mm_s)
         try:
@@ -151,14 +166,17 @@ class FrankyArm:
         except Exception as exc:
             raise DeviceError(f"franka: cannot read the pose: {exc}") from exc
         goal[index] += sign * distance_mm / 1000.0
-        motion = self._fr.CartesianMotion(self._fr.Affine(goal, quaternion),
-                                          self._fr.ReferenceType.Absolute,
-                                          relative_dynamics_factor=factor)
+        motion = self._fr.CartesianMotion(
+            self._fr.Affine(goal, quaternion),
+            self._fr.ReferenceType.Absolute,
+            relative_dynamics_factor=factor,
+        )
         reacted = threading.Event()
         if self._stop_force_N is not None:
-            force = self._fr.Measure.FORCE_X ** 2 + self._fr.Measure.FORCE_Y ** 2
-            reaction = self._fr.Reaction(force > self._stop_force_N ** 2,
-                                         self._fr.CartesianStopMotion())
+            force = self._fr.Measure.FORCE_X**2 + self._fr.Measure.FORCE_Y**2
+            reaction = self._fr.Reaction(
+                force > self._stop_force_N**2, self._fr.CartesianStopMotion()
+            )
             reaction.register_callback(lambda *_: reacted.set())
             motion.add_reaction(reaction)
         return motion, reacted
@@ -168,8 +186,10 @@ class FrankyArm:
         if axis not in AXES:
             raise ConfigError(f"arm: unknown axis {axis!r}; one of {', '.join(AXES)}")
         if not (speed_mm_s > 0 and distance_mm > 0):
-            raise ConfigError(f"arm: speed_mm_s = {speed_mm_s:g} mm/s and distance_mm = "
-                              f"{distance_mm:g} mm must both be > 0")
+            raise ConfigError(
+                f"arm: speed_mm_s = {speed_mm_s:g} mm/s and distance_mm = "
+                f"{distance_mm:g} mm must both be > 0"
+            )
         self.stop()
         motion, reacted = self._motion(axis, speed_mm_s, distance_mm)
         start = self.position_mm()
@@ -200,12 +220,14 @@ class FrankyArm:
             return
         done = move.done_mm(self.position_mm())
         # A short move without the mark may be a callback still queued: give it a moment
-        if move.reacted.is_set() or (done < 0.99 * move.distance_mm
-                                     and move.reacted.wait(self._reaction_grace_s)):
+        if move.reacted.is_set() or (
+            done < 0.99 * move.distance_mm and move.reacted.wait(self._reaction_grace_s)
+        ):
             raise DeviceError(
                 f"franka: force-limit reaction: the force on the arm exceeded stop_force_N = "
                 f"{self._stop_force_N:g} N; the arm stopped after {done:.1f} of "
-                f"{move.distance_mm:g} mm")
+                f"{move.distance_mm:g} mm"
+            )
 
     def stop(self) -> None:
         """Stop at once (a planned deceleration) and wait until the arm stands still."""
@@ -238,5 +260,6 @@ def franky_arm(spec: dict[str, Any], env: Any) -> FrankyArm:
     """Factory for rig files: ``arm: {driver: franky, host: ..., dynamics_factor, stop_force_N}``."""
     if "host" not in spec:
         raise ConfigError("devices.arm (franky): missing 'host' (the FCI IP address of the arm)")
-    return FrankyArm(str(spec["host"]), float(spec.get("dynamics_factor", 0.1)),
-                     spec.get("stop_force_N"))
+    return FrankyArm(
+        str(spec["host"]), float(spec.get("dynamics_factor", 0.1)), spec.get("stop_force_N")
+    )

@@ -16,15 +16,15 @@ from typing import Any
 from softgrip_lab.control.arx import ArxModel
 from softgrip_lab.control.gain_design import DesignCheck, design_check
 from softgrip_lab.control.settings import ControllerGains
+from softgrip_lab.core.errors import Problem, SglabError, ValidationFailed
 from softgrip_lab.core.names import FINGERS
 from softgrip_lab.preflight.limit_gate import limit_problems
-from softgrip_lab.rig.rigfile import RigFile, sample_time_mismatches
-from softgrip_lab.trial.loop import gains_for
-from softgrip_lab.trial.draws import check_variation
-from softgrip_lab.core.errors import Problem, SglabError, ValidationFailed
 from softgrip_lab.protocol.loader import LoadedProtocol
 from softgrip_lab.protocol.points import shown
 from softgrip_lab.protocol.source import load_yaml
+from softgrip_lab.rig.rigfile import RigFile, sample_time_mismatches
+from softgrip_lab.trial.draws import check_variation
+from softgrip_lab.trial.loop import gains_for
 
 LOOP_GAINS = {"tracking": ("K_t", "z_t"), "force": ("K_f", "z_f")}
 
@@ -46,8 +46,9 @@ def _checked(model: ArxModel, gains: ControllerGains) -> DesignCheck:
     return design_check(model, gains)
 
 
-def _where(loaded: LoadedProtocol, loop: str, rig_path: str,
-           overrides: dict | None = None) -> tuple[str, int, int]:
+def _where(
+    loaded: LoadedProtocol, loop: str, rig_path: str, overrides: dict | None = None
+) -> tuple[str, int, int]:
     """The protocol's override of the loop's gain or zero, else the rig file's (or its top)."""
     if overrides is None:
         overrides = loaded.model.controller.model_dump(exclude_none=True)
@@ -65,8 +66,9 @@ def _where(loaded: LoadedProtocol, loop: str, rig_path: str,
     return rig_path, 1, 1
 
 
-def _gain_sets(loaded: LoadedProtocol, rig: RigFile
-               ) -> dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]]:
+def _gain_sets(
+    loaded: LoadedProtocol, rig: RigFile
+) -> dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]]:
     """Each distinct gain set the sweep gives the controller -> (its swept values, the
     protocol's overrides there); a sweep of a gain is checked at each of its values, once."""
     sets: dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]] = {}
@@ -75,14 +77,15 @@ def _gain_sets(loaded: LoadedProtocol, rig: RigFile
         raw = None  # ``K_t: true`` is reported as no number, not checked as a gain of 1
     for combo, controller in loaded.variants(("controller",)) if raw is not None else ():
         protocol = loaded.model.model_copy(update={"controller": controller})
-        sets.setdefault(gains_for(rig, protocol),
-                        (combo, controller.model_dump(exclude_none=True)))
-    return sets or {gains_for(rig, loaded.model): ({}, loaded.model.controller.model_dump(
-        exclude_none=True))}
+        sets.setdefault(gains_for(rig, protocol), (combo, controller.model_dump(exclude_none=True)))
+    return sets or {
+        gains_for(rig, loaded.model): ({}, loaded.model.controller.model_dump(exclude_none=True))
+    }
 
 
-def design_problems(loaded: LoadedProtocol, rig: RigFile,
-                    rig_path: str) -> tuple[list[Problem], list[str]]:
+def design_problems(
+    loaded: LoadedProtocol, rig: RigFile, rig_path: str
+) -> tuple[list[Problem], list[str]]:
     """(errors, warnings) of both loops of both fingers with the protocol's effective gains, at
     every distinct gain set of the sweep (the point named when the sweep sets a gain)."""
     # a rig file's mismatches are refused, located, when it loads; a rig built in Python is here
@@ -96,8 +99,7 @@ def design_problems(loaded: LoadedProtocol, rig: RigFile,
             for loop in (check.tracking, check.force):
                 message = f"{finger} {loop.message}{at}"
                 if loop.status == "unstable":
-                    errors.append(Problem(*_where(loaded, loop.loop, rig_path, overrides),
-                                          message))
+                    errors.append(Problem(*_where(loaded, loop.loop, rig_path, overrides), message))
                 elif loop.status == "marginal":
                     warnings.append(f"warning: {message}")
     return errors + limit_problems(loaded, rig, rig_path), warnings

@@ -15,24 +15,36 @@ from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from softgrip_lab.rig.rigfile import RigFile, RigLimits
-from softgrip_lab.preflight.trial_gate import trial_problems
 from softgrip_lab.core.errors import Problem, ValidationFailed
+from softgrip_lab.preflight.trial_gate import trial_problems
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
 from softgrip_lab.protocol.points import WHOLE_REF, distinct, references, shown
 from softgrip_lab.protocol.vary import find_target
+from softgrip_lab.rig.rigfile import RigFile, RigLimits
 
 #: each limit's unit, as its field declares it
-UNITS = {name: f.json_schema_extra["unit"]  # type: ignore[index]
-         for name, f in ProtocolLimits.model_fields.items()}
+UNITS = {
+    name: f.json_schema_extra["unit"]  # type: ignore[index]
+    for name, f in ProtocolLimits.model_fields.items()
+}
 #: step field -> the limit it must stay within
-STEP_FIELDS = {"speed_mm_s": "max_arm_speed_mm_s", "distance_mm": "max_arm_travel_mm",
-               "to_deg": "max_bending_deg", "from_deg": "max_bending_deg"}
+STEP_FIELDS = {
+    "speed_mm_s": "max_arm_speed_mm_s",
+    "distance_mm": "max_arm_travel_mm",
+    "to_deg": "max_bending_deg",
+    "from_deg": "max_bending_deg",
+}
 
 #: step kind -> (what, its value from a resolved step, the limit): values no one field holds
-DERIVED = {"triangle": ("base_deg + amplitude_deg", "amplitude_deg",
-                        lambda step: step.base_deg + step.amplitude_deg, "max_bending_deg")}
+DERIVED = {
+    "triangle": (
+        "base_deg + amplitude_deg",
+        "amplitude_deg",
+        lambda step: step.base_deg + step.amplitude_deg,
+        "max_bending_deg",
+    )
+}
 
 Combo = dict[str, Any]
 Worst = tuple[float, Combo]
@@ -43,8 +55,12 @@ def _at(*combos: Mapping[str, Any]) -> str:
     return f" (at {shown(merged)})" if merged else ""
 
 
-def _loosened(loaded: LoadedProtocol, variants: list[tuple[Combo, ProtocolLimits]],
-              rig: RigFile, rig_path: str) -> Iterator[Problem]:
+def _loosened(
+    loaded: LoadedProtocol,
+    variants: list[tuple[Combo, ProtocolLimits]],
+    rig: RigFile,
+    rig_path: str,
+) -> Iterator[Problem]:
     seen: set[str] = set()
     for combo, limits in variants:
         for key, value in limits.model_dump(exclude_none=True).items():
@@ -52,18 +68,23 @@ def _loosened(loaded: LoadedProtocol, variants: list[tuple[Combo, ProtocolLimits
             if value > allowed and key not in seen:
                 seen.add(key)
                 line, col = loaded.doc.locate(("limits", key))
-                yield Problem(loaded.path, line, col,
-                              f"limits.{key} = {value:g} {UNITS[key]} loosens the rig's limit of "
-                              f"{allowed:g} {UNITS[key]} ({rig_path}); a protocol may only "
-                              f"tighten it{_at(combo)}")
+                yield Problem(
+                    loaded.path,
+                    line,
+                    col,
+                    f"limits.{key} = {value:g} {UNITS[key]} loosens the rig's limit of "
+                    f"{allowed:g} {UNITS[key]} ({rig_path}); a protocol may only "
+                    f"tighten it{_at(combo)}",
+                )
 
 
 def _key(combo: Mapping[str, Any], shared: tuple[str, ...]) -> tuple:
     return tuple((type(combo[n]), combo[n]) for n in shared)
 
 
-def _lowest(variants: list[tuple[Combo, ProtocolLimits]], rig: RigLimits, key: str,
-            shared: tuple[str, ...]) -> dict[tuple, Worst]:
+def _lowest(
+    variants: list[tuple[Combo, ProtocolLimits]], rig: RigLimits, key: str, shared: tuple[str, ...]
+) -> dict[tuple, Worst]:
     """Per value of the shared parameters, the smallest effective limit ``key`` and where."""
     low: dict[tuple, Worst] = {}
     for combo, limits in variants:
@@ -132,14 +153,18 @@ class _Step:
         return [(combo, value(step)) for combo, step in self._all]
 
 
-def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, ProtocolLimits]],
-                   rig: RigLimits) -> Iterator[Problem]:
+def _step_problems(
+    loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, ProtocolLimits]], rig: RigLimits
+) -> Iterator[Problem]:
     """The fields of step ``i`` beyond the effective limits at some sweep point."""
     step = _Step(loaded, i)
     if step.first is None:
         return  # the step is invalid everywhere: the loader reports it
-    checks = [(name, name, key, step.values(name)) for name, key in STEP_FIELDS.items()
-              if name in type(step.first).model_fields]
+    checks = [
+        (name, name, key, step.values(name))
+        for name, key in STEP_FIELDS.items()
+        if name in type(step.first).model_fields
+    ]
     if step.first.kind in DERIVED:
         what, name, value, key = DERIVED[step.first.kind]
         checks.append((what, name, key, step.derived(tuple(what.split(" + ")), value)))
@@ -149,9 +174,15 @@ def _step_problems(loaded: LoadedProtocol, i: int, variants: list[tuple[Combo, P
             yield problem
 
 
-def _beyond(loaded: LoadedProtocol, i: int, kind: str, field: tuple[str, str, str],
-            values: list[tuple[Combo, Any]], variants: list[tuple[Combo, ProtocolLimits]],
-            rig: RigLimits) -> Problem | None:
+def _beyond(
+    loaded: LoadedProtocol,
+    i: int,
+    kind: str,
+    field: tuple[str, str, str],
+    values: list[tuple[Combo, Any]],
+    variants: list[tuple[Combo, ProtocolLimits]],
+    rig: RigLimits,
+) -> Problem | None:
     """The first value of ``field`` (what, where, limit) beyond the effective limit, if any."""
     what, name, key = field
     limit_names = set(variants[0][0]) if variants else set()
@@ -161,9 +192,13 @@ def _beyond(loaded: LoadedProtocol, i: int, kind: str, field: tuple[str, str, st
         if k in low and value > low[k][0]:
             limit, where = low[k]
             line, col = loaded.doc.locate(("steps", i, name))
-            return Problem(loaded.path, line, col,
-                           f"steps[{i}] ({kind}): {what} = {value:g} exceeds the limit of "
-                           f"{limit:g} {UNITS[key]} (limits.{key}){_at(combo, where)}")
+            return Problem(
+                loaded.path,
+                line,
+                col,
+                f"steps[{i}] ({kind}): {what} = {value:g} exceeds the limit of "
+                f"{limit:g} {UNITS[key]} (limits.{key}){_at(combo, where)}",
+            )
     return None
 
 
@@ -171,8 +206,10 @@ def _twin_arm(rig: RigFile) -> bool:
     """True when the arm moves the twin's object: the sim arm, or the stub on a rig with a
     simulated device (see :func:`~softgrip_lab.devices.builtin.stub_arm`)."""
     arm = rig.devices.arm.driver
-    return arm == "sim" or (arm == "stub" and any(
-        spec.driver.startswith("sim") for role, spec in rig.devices if role != "arm"))
+    return arm == "sim" or (
+        arm == "stub"
+        and any(spec.driver.startswith("sim") for role, spec in rig.devices if role != "arm")
+    )
 
 
 def _planar_pulls(loaded: LoadedProtocol, i: int, rig: RigFile, rig_path: str) -> Iterator[Problem]:
@@ -184,11 +221,15 @@ def _planar_pulls(loaded: LoadedProtocol, i: int, rig: RigFile, rig_path: str) -
     for combo, axis in step.values("axis", number=False):
         if axis in ("+Z", "-Z"):
             line, col = loaded.doc.locate(("steps", i, "axis"))
-            yield Problem(loaded.path, line, col,
-                          f"steps[{i}] (pull): axis = {axis} cannot be pulled on rig '{rig.name}' "
-                          f"({rig_path}): its arm is the twin's (devices.arm: "
-                          f"{rig.devices.arm.driver}), which moves in the plate's plane only "
-                          f"(+X, -X, +Y, -Y); a real arm pulls along Z{_at(combo)}")
+            yield Problem(
+                loaded.path,
+                line,
+                col,
+                f"steps[{i}] (pull): axis = {axis} cannot be pulled on rig '{rig.name}' "
+                f"({rig_path}): its arm is the twin's (devices.arm: "
+                f"{rig.devices.arm.driver}), which moves in the plate's plane only "
+                f"(+X, -X, +Y, -Y); a real arm pulls along Z{_at(combo)}",
+            )
             return
 
 
@@ -218,9 +259,9 @@ def _targets_known(loaded: LoadedProtocol) -> bool:
     return True
 
 
-def checked_protocol(path: str | Path, rig: RigFile, rig_path: str,
-                     overrides: Mapping[str, Any] | None = None
-                     ) -> tuple[LoadedProtocol | None, list[Problem], list[str]]:
+def checked_protocol(
+    path: str | Path, rig: RigFile, rig_path: str, overrides: Mapping[str, Any] | None = None
+) -> tuple[LoadedProtocol | None, list[Problem], list[str]]:
     """Load a protocol and check it against a rig in one pass: (the protocol, or None when it
     could not be read; every problem, schema, design, limits and draws alike; the warnings).
 
@@ -238,15 +279,19 @@ def checked_protocol(path: str | Path, rig: RigFile, rig_path: str,
     if loaded is None:
         return None, problems, []
     errors, warnings = design_problems(loaded, rig, rig_path)
-    drawn = [loaded.doc.problem(("vary",), m) for m in variation_problems(rig, loaded)] \
-        if _targets_known(loaded) else []
+    drawn = (
+        [loaded.doc.problem(("vary",), m) for m in variation_problems(rig, loaded)]
+        if _targets_known(loaded)
+        else []
+    )
     found = dict.fromkeys([*problems, *errors, *drawn])
     ordered = sorted(found, key=lambda p: (p.path != loaded.path, p.path, p.line, p.col))
     return (loaded if not ordered else None), ordered, warnings
 
 
-def load_checked(path: str | Path, rig: RigFile, rig_path: str,
-                 overrides: Mapping[str, Any] | None = None) -> LoadedProtocol:
+def load_checked(
+    path: str | Path, rig: RigFile, rig_path: str, overrides: Mapping[str, Any] | None = None
+) -> LoadedProtocol:
     """The protocol, checked against the rig in one pass (:func:`checked_protocol`); raise
     ValidationFailed with every problem at once (what ``sglab run`` refuses)."""
     loaded, problems, _ = checked_protocol(path, rig, rig_path, overrides)

@@ -17,16 +17,22 @@ from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from softgrip_lab.rig.rigfile import RigLimits
 from softgrip_lab.core.errors import Problem
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol
 from softgrip_lab.protocol.points import distinct, references, shown
+from softgrip_lab.rig.rigfile import RigLimits
 
 TIMED = frozenset({"wait", "prbs", "hold", "triangle", "pull"})
 """The step kinds that move the arm or block for a time known before the run."""
-AXES = {"+X": (1, 0, 0), "-X": (-1, 0, 0), "+Y": (0, 1, 0), "-Y": (0, -1, 0),
-        "+Z": (0, 0, 1), "-Z": (0, 0, -1)}
+AXES = {
+    "+X": (1, 0, 0),
+    "-X": (-1, 0, 0),
+    "+Y": (0, 1, 0),
+    "-Y": (0, -1, 0),
+    "+Z": (0, 0, 1),
+    "-Z": (0, 0, -1),
+}
 
 
 def min_duration_s(step: Any) -> float:
@@ -57,8 +63,9 @@ class _Table:
 
 def _table(loaded: LoadedProtocol, loc: tuple[str | int, ...], raw: Any) -> _Table:
     refs = tuple(n for n in loaded.grid if n in references(raw))
-    return _Table(refs, {tuple((type(c[n]), c[n]) for n in refs): value
-                         for c, value in loaded.variants(loc)})
+    return _Table(
+        refs, {tuple((type(c[n]), c[n]) for n in refs): value for c, value in loaded.variants(loc)}
+    )
 
 
 def _points(loaded: LoadedProtocol, tables: Sequence[_Table]) -> Iterator[dict[str, Any]]:
@@ -97,32 +104,55 @@ def _duration(steps: Mapping[int, Any], limit: float) -> tuple[int, float] | Non
     return None
 
 
-TEXT = {"max_arm_travel_mm": "after this pull the arm is {value:g} mm from where the trial "
-                             "started, beyond the limit of {limit:g} mm",
-        "max_trial_s": "the steps up to its end take at least {value:g} s, beyond the limit of "
-                       "{limit:g} s"}
+TEXT = {
+    "max_arm_travel_mm": "after this pull the arm is {value:g} mm from where the trial "
+    "started, beyond the limit of {limit:g} mm",
+    "max_trial_s": "the steps up to its end take at least {value:g} s, beyond the limit of "
+    "{limit:g} s",
+}
 CHECKS = {"max_arm_travel_mm": _travel, "max_trial_s": _duration}
 
 
-def _message(loaded: LoadedProtocol, key: str, hit: tuple[int, float], kind: str, limit: float,
-             point: Mapping[str, Any]) -> Problem:
+def _message(
+    loaded: LoadedProtocol,
+    key: str,
+    hit: tuple[int, float],
+    kind: str,
+    limit: float,
+    point: Mapping[str, Any],
+) -> Problem:
     i, value = hit
     line, col = loaded.doc.locate(("steps", i))
     at = f" (at {shown(point)})" if point else ""
-    return Problem(loaded.path, line, col, f"steps[{i}] ({kind}): "
-                   f"{TEXT[key].format(value=value, limit=limit)} (limits.{key}){at}")
+    return Problem(
+        loaded.path,
+        line,
+        col,
+        f"steps[{i}] ({kind}): {TEXT[key].format(value=value, limit=limit)} (limits.{key}){at}",
+    )
 
 
 def _could(tables: Mapping[int, _Table], limits: _Table, rig: RigLimits) -> list[str]:
     """The checks some point could fail: the largest travel (every pull's longest distance
     added up) or least time beyond the smallest limit."""
-    lows = {key: min([_limit(v, rig, key) for v in limits.by_key.values()] or
-                     [getattr(rig, key)]) for key in CHECKS}
-    pulls = [max(s.distance_mm for s in t.by_key.values()) for t in tables.values()
-             if next(iter(t.by_key.values())).kind == "pull"]
+    lows = {
+        key: min([_limit(v, rig, key) for v in limits.by_key.values()] or [getattr(rig, key)])
+        for key in CHECKS
+    }
+    pulls = [
+        max(s.distance_mm for s in t.by_key.values())
+        for t in tables.values()
+        if next(iter(t.by_key.values())).kind == "pull"
+    ]
     time = sum(max(map(min_duration_s, t.by_key.values())) for t in tables.values())
-    return [key for key, top in (("max_arm_travel_mm", sum(pulls) if len(pulls) > 1 else 0.0),
-                                 ("max_trial_s", time)) if top > lows[key] + 1e-9]
+    return [
+        key
+        for key, top in (
+            ("max_arm_travel_mm", sum(pulls) if len(pulls) > 1 else 0.0),
+            ("max_trial_s", time),
+        )
+        if top > lows[key] + 1e-9
+    ]
 
 
 def trial_problems(loaded: LoadedProtocol, rig: RigLimits) -> list[Problem]:
@@ -131,8 +161,11 @@ def trial_problems(loaded: LoadedProtocol, rig: RigLimits) -> list[Problem]:
     raw = loaded.doc.data.get("steps")
     if not isinstance(raw, list):
         return []
-    tables = {i: _table(loaded, ("steps", i), r) for i, r in enumerate(raw)
-              if isinstance(r, dict) and isinstance(r.get("kind"), str) and r["kind"] in TIMED}
+    tables = {
+        i: _table(loaded, ("steps", i), r)
+        for i, r in enumerate(raw)
+        if isinstance(r, dict) and isinstance(r.get("kind"), str) and r["kind"] in TIMED
+    }
     if any(not t.by_key for t in tables.values()):
         return []  # a step valid nowhere: the loader reports it
     limits = _table(loaded, ("limits",), loaded.doc.data.get("limits"))

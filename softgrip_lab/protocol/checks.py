@@ -30,7 +30,9 @@ def _sweep_problems(data: Mapping[str, Any], doc: SourceDoc) -> Iterator[Problem
         loc = ("sweep", "grid", name)
         if name not in declared:
             hint = did_you_mean(name, declared) or "; declare it under parameters:"
-            yield doc.problem(loc, f"sweep.grid: '{name}' is not a declared parameter{hint}", key=True)
+            yield doc.problem(
+                loc, f"sweep.grid: '{name}' is not a declared parameter{hint}", key=True
+            )
         elif isinstance(spec, list) and not spec:
             yield doc.problem(loc, f"sweep.grid.{name}: the list of values is empty")
 
@@ -71,16 +73,21 @@ def _measure_problems(name: str, m: Any, data: Mapping[str, Any], doc: SourceDoc
     if m.get("reduce") == "percentile" and m.get("q") is None:
         yield doc.problem(loc, f"measures.{name}: reduce: percentile needs q (0..100)")
     if m.get("q") is not None and m.get("reduce") != "percentile":
-        yield doc.problem((*loc, "q"), f"measures.{name}: q = {m['q']} is used only with reduce: "
-                          f"percentile, not with reduce: {m.get('reduce')}; remove q or use "
-                          "reduce: percentile")
+        yield doc.problem(
+            (*loc, "q"),
+            f"measures.{name}: q = {m['q']} is used only with reduce: "
+            f"percentile, not with reduce: {m.get('reduce')}; remove q or use "
+            "reduce: percentile",
+        )
     for key in ("from", "to"):
         yield from _bound_problems(m.get(key), (*loc, key), data, doc)
-    why = _reversed(m.get("from"), m.get("to")) or _steps_reversed(m.get("from"), m.get("to"),
-                                                                    _list(data.get("steps")))
+    why = _reversed(m.get("from"), m.get("to")) or _steps_reversed(
+        m.get("from"), m.get("to"), _list(data.get("steps"))
+    )
     if why is not None:
-        yield doc.problem((*loc, "to"), f"measures.{name}: the window is {why}; it would hold "
-                          "no samples")
+        yield doc.problem(
+            (*loc, "to"), f"measures.{name}: the window is {why}; it would hold no samples"
+        )
 
 
 def _number(value: Any, default: float) -> float | None:
@@ -126,8 +133,10 @@ def _reversed(start: Any, end: Any) -> str | None:
     same_step = a[0] == b[0] == "step" and a[1] == b[1]
     if a == b or (same_step and a[2] == "end" and b[2] == "start"):
         first, second = (a[1:], b[1:]) if a[0] == "step" else (a[:0:-1], b[:0:-1])
-        edges = (f"from {' '.join(map(str, first))}{_shift(lo)} to "
-                 f"{' '.join(map(str, second))}{_shift(hi)}")
+        edges = (
+            f"from {' '.join(map(str, first))}{_shift(lo)} to "
+            f"{' '.join(map(str, second))}{_shift(hi)}"
+        )
         if hi < lo:  # the end edge of a step is never before its start
             return f"reversed: {edges}"
     return None
@@ -151,7 +160,8 @@ def _lasts(step: Any) -> bool:
     step = _dict(step)
     duration = _number(step.get("duration_s"), 0.0)
     return step.get("kind") == "pull" or (
-        step.get("kind") in ("wait", "hold") and duration is not None and duration > 0)
+        step.get("kind") in ("wait", "hold") and duration is not None and duration > 0
+    )
 
 
 def _steps_reversed(start: Any, end: Any, steps: list[Any]) -> str | None:
@@ -164,8 +174,10 @@ def _steps_reversed(start: Any, end: Any, steps: list[Any]) -> str | None:
     between = [k for k in range(len(steps)) if (k, 0) >= b and (k, 1) <= a]
     if hi < lo or (hi == lo and any(_lasts(steps[k]) for k in between)):
         edge = ("start", "end")
-        return (f"reversed: from steps[{a[0]}] {edge[a[1]]}{_shift(lo)} to the earlier "
-                f"steps[{b[0]}] {edge[b[1]]}{_shift(hi)}")
+        return (
+            f"reversed: from steps[{a[0]}] {edge[a[1]]}{_shift(lo)} to the earlier "
+            f"steps[{b[0]}] {edge[b[1]]}{_shift(hi)}"
+        )
     return None
 
 
@@ -193,9 +205,13 @@ def semantic_problems(doc: SourceDoc) -> list[Problem]:
 def _bound_text(bound: Any, default: str) -> str:
     if bound is None:
         return default
-    at = (f"t = {bound.t_s:g} s" if bound.t_s is not None else
-          f"step '{bound.step}' {bound.edge}" if bound.step is not None else
-          f"{bound.finger} {bound.event}")
+    at = (
+        f"t = {bound.t_s:g} s"
+        if bound.t_s is not None
+        else f"step '{bound.step}' {bound.edge}"
+        if bound.step is not None
+        else f"{bound.finger} {bound.event}"
+    )
     return at + (f" {bound.offset_s:+g} s" if bound.offset_s else "")
 
 
@@ -207,9 +223,12 @@ def window_warning(m: Any, lo: float, hi: float, count: int) -> str | None:
         missing = start if math.isnan(lo) else end
         return f"the window bound '{missing}' never happened in this trial; the value is empty"
     if hi < lo:
-        return (f"the window from '{start}' (t = {lo:.2f} s) to '{end}' (t = {hi:.2f} s) is "
-                "reversed; the value is empty")
+        return (
+            f"the window from '{start}' (t = {lo:.2f} s) to '{end}' (t = {hi:.2f} s) is "
+            "reversed; the value is empty"
+        )
     if count == 0:
-        return (f"the window from t = {lo:.2f} s to t = {hi:.2f} s holds no samples; the value "
-                "is empty")
+        return (
+            f"the window from t = {lo:.2f} s to t = {hi:.2f} s holds no samples; the value is empty"
+        )
     return None

@@ -17,17 +17,17 @@ import yaml
 from pydantic import ValidationError
 
 from softgrip_lab.core.errors import ConfigError, Problem, ValidationFailed
-from softgrip_lab.protocol.checks import semantic_problems
 from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.core.strict import bool_message, bools_in
+from softgrip_lab.core.userfile import read_user_text
+from softgrip_lab.protocol.checks import semantic_problems
 from softgrip_lab.protocol.messages import problems_from_validation_error
 from softgrip_lab.protocol.models import ProtocolBase, protocol_model
 from softgrip_lab.protocol.points import UNSUBSTITUTED, part_type, point_problems, variants
 from softgrip_lab.protocol.points import substitute as _substitute
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
-from softgrip_lab.core.strict import bool_message, bools_in
 from softgrip_lab.protocol.sweeps import count_problems, grid_problems, name_problems, sweep_grid
 from softgrip_lab.protocol.vary import vary_problems
-from softgrip_lab.core.userfile import read_user_text
 
 MAX_TRIALS = 100_000
 MAX_SET_CHARS = 200
@@ -56,8 +56,10 @@ def parse_overrides(pairs: Sequence[str]) -> dict[str, Any]:
         if not sep or not name.strip():
             raise ConfigError(f"--set {pair[:60]!r}: expected NAME=VALUE")
         if len(text) > MAX_SET_CHARS:  # a 5000-digit number is no parameter value
-            raise ConfigError(f"--set {name.strip()[:60]}: the value is {len(text)} characters "
-                              f"long; the limit is {MAX_SET_CHARS} characters")
+            raise ConfigError(
+                f"--set {name.strip()[:60]}: the value is {len(text)} characters "
+                f"long; the limit is {MAX_SET_CHARS} characters"
+            )
         try:
             value = yaml.safe_load(text) if text.strip() else ""
         except (yaml.YAMLError, ValueError) as exc:
@@ -102,8 +104,9 @@ class LoadedProtocol:
         """The grid points of the sweep (one empty point when nothing is swept)."""
         names = list(self.grid)
         combos = itertools.product(*self.grid.values())
-        return [{n: {**self.pinned, **dict(zip(names, c))}[n] for n in self.swept_names}
-                for c in combos]
+        return [
+            {n: {**self.pinned, **dict(zip(names, c))}[n] for n in self.swept_names} for c in combos
+        ]
 
     @property
     def varied_names(self) -> list[str]:
@@ -161,7 +164,9 @@ class LoadedProtocol:
         return yaml.safe_dump(out, sort_keys=False, allow_unicode=True)
 
 
-def _validate(doc: SourceDoc, values: Mapping[str, Any]) -> tuple[ProtocolBase | None, list[Problem]]:
+def _validate(
+    doc: SourceDoc, values: Mapping[str, Any]
+) -> tuple[ProtocolBase | None, list[Problem]]:
     """Substitute ``values`` and validate; returns the model or the located problems."""
     unknown: list = []
     data = {
@@ -225,7 +230,9 @@ def _draft_section(doc: SourceDoc, model_cls: type, key: str, values: Mapping[st
         return None
 
 
-def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[LoadedProtocol, list[Problem]]:
+def _inspect(
+    text: str, path: str, overrides: Mapping[str, Any]
+) -> tuple[LoadedProtocol, list[Problem]]:
     """The protocol (a draft when invalid) and every problem of it, in one pass."""
     doc = load_yaml(text, path)
     raw = doc.data.get("parameters")
@@ -251,8 +258,9 @@ def _inspect(text: str, path: str, overrides: Mapping[str, Any]) -> tuple[Loaded
     pinned = {k: v for k, v in overrides.items() if base.sweep and k in base.sweep.grid}
     loaded = LoadedProtocol(path, text, doc, params, grid, repeats, base, pinned)
     if grid and not counted:
-        problems += point_problems(doc, protocol_model(), params, grid,
-                                   lambda values: _validate(doc, values)[1])
+        problems += point_problems(
+            doc, protocol_model(), params, grid, lambda values: _validate(doc, values)[1]
+        )
     return loaded, sorted(dict.fromkeys(problems), key=lambda p: (p.line, p.col))
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import inspect
 import re
 import types
@@ -303,8 +302,8 @@ _HANDLERS: dict[str, Callable[[_Error], str]] = {
     "literal_error": _literal,
     "value_error": _value_error,
     "assertion_error": _value_error,
-    **{kind: _bound for kind in _BOUNDS},
-    **{kind: _not_a for kind in _NOT_A},
+    **dict.fromkeys(_BOUNDS, _bound),
+    **dict.fromkeys(_NOT_A, _not_a),
 }
 
 

@@ -13,8 +13,8 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_model
 
-from softgrip_lab.core.names import FingerName
 from softgrip_lab.control.settings import FingerSettings
+from softgrip_lab.core.names import FingerName
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.vary import Vary
 from softgrip_lab.steps.step_registry import step_kinds
@@ -82,11 +82,15 @@ class ObjectSpec(_Model):
         84, gt=0, le=500, description="Cylinder height (mm).", json_schema_extra={"unit": "mm"}
     )
     x_mm: float = Field(
-        ge=-150, le=150, description="Centre X in the rig frame (mm), 0 on the gripper axis.",
+        ge=-150,
+        le=150,
+        description="Centre X in the rig frame (mm), 0 on the gripper axis.",
         json_schema_extra={"unit": "mm"},
     )
     y_mm: float = Field(
-        ge=-100, le=400, description="Centre Y in the rig frame (mm).",
+        ge=-100,
+        le=400,
+        description="Centre Y in the rig frame (mm).",
         json_schema_extra={"unit": "mm"},
     )
     mount: Literal["plate", "loadcell", "arm"] = Field(
@@ -103,10 +107,17 @@ class ControllerOverrides(_Model):
     K_f: float | None = Field(None, gt=0, le=10, description="Force gain K_f.")
     z_f: float | None = Field(None, ge=-1, lt=1, description="Force zero z_f.")
     d_bias_pct: float | None = Field(
-        None, ge=0, le=100, description="Dead-zone compensation (%).", json_schema_extra={"unit": "%"}
+        None,
+        ge=0,
+        le=100,
+        description="Dead-zone compensation (%).",
+        json_schema_extra={"unit": "%"},
     )
     contact_duty_min_pct: float | None = Field(
-        None, ge=0, le=100, description="Duty above which contact may be declared (%).",
+        None,
+        ge=0,
+        le=100,
+        description="Duty above which contact may be declared (%).",
         json_schema_extra={"unit": "%"},
     )
 
@@ -150,18 +161,25 @@ class ArxMeasure(_Model):
 
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
-    identify: Literal["arx"] = Field(description="The analysis: arx (least squares with "
-                                     "instrumental variables, the paper's eq. 2).")
+    identify: Literal["arx"] = Field(
+        description="The analysis: arx (least squares with "
+        "instrumental variables, the paper's eq. 2)."
+    )
     finger: FingerName = Field(description="Whose duty -> bending to identify.")
     output: ArxOutput = Field(description="Which number of the identified model to record.")
     na: int = Field(2, ge=1, le=4, description="Order of A(z).")
     nb: int = Field(2, ge=1, le=4, description="Number of B(z) coefficients.")
     nk: int = Field(1, ge=0, le=5, description="Input delay (samples).")
-    holdout: float = Field(0.3, ge=0.1, le=0.9,
-                           description="Share of the window, at its end, held out for fit_pct.")
+    holdout: float = Field(
+        0.3, ge=0.1, le=0.9, description="Share of the window, at its end, held out for fit_pct."
+    )
     dead_zone_pct: float | None = Field(
-        None, ge=0, le=100, description="Valve dead zone removed from the duty (%); default: "
-        "the controller's d_bias_pct.", json_schema_extra={"unit": "%"},
+        None,
+        ge=0,
+        le=100,
+        description="Valve dead zone removed from the duty (%); default: "
+        "the controller's d_bias_pct.",
+        json_schema_extra={"unit": "%"},
     )
     start: WindowBound | None = Field(None, alias="from", description="Window start; trial start.")
     end: WindowBound | None = Field(None, alias="to", description="Window end; trial end.")
@@ -189,8 +207,9 @@ class ProtocolBase(_Model):
     )
     sweep: Sweep | None = Field(None, description="Grid of parameter values and repeats.")
     vary: Vary | None = Field(
-        None, description="Twin and object parameters drawn from distributions, `samples` "
-        "draws per sweep point (a robustness study; docs/robustness.md)."
+        None,
+        description="Twin and object parameters drawn from distributions, `samples` "
+        "draws per sweep point (a robustness study; docs/robustness.md).",
     )
     object: ObjectSpec | None = Field(None, description="The object; none: free fingers.")
     fingers: dict[FingerName, FingerSettings] = Field(

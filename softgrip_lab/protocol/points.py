@@ -64,8 +64,13 @@ def _holes(node: Any) -> Any:
     """The tree of the keys leading to ``${...}`` strings below ``node`` (True at a string)."""
     if isinstance(node, str):
         return True if "${" in node else None
-    items = node.items() if isinstance(node, dict) else enumerate(node) \
-        if isinstance(node, list) else ()
+    items = (
+        node.items()
+        if isinstance(node, dict)
+        else enumerate(node)
+        if isinstance(node, list)
+        else ()
+    )
     tree = {k: t for k, t in ((k, _holes(v)) for k, v in items) if t is not None}
     return tree or None
 
@@ -184,8 +189,13 @@ def _at(combo: Mapping[str, Any], more: int, part: Part) -> str:
     return f" (at {shown(combo)}{tail})"
 
 
-def _scan(part: Part, model: type, params: Mapping[str, Any],
-          grid: Mapping[str, Sequence[Any]], data: Mapping[str, Any]) -> dict[tuple, _Failure]:
+def _scan(
+    part: Part,
+    model: type,
+    params: Mapping[str, Any],
+    grid: Mapping[str, Sequence[Any]],
+    data: Mapping[str, Any],
+) -> dict[tuple, _Failure]:
     """Validate every distinct resolution of ``part``; failures grouped by how they fail."""
     adapter, tp = part_type(model, part.loc)
     failures: dict[tuple, _Failure] = {}
@@ -193,8 +203,10 @@ def _scan(part: Part, model: type, params: Mapping[str, Any],
         value = resolve_part(part, params, combo)
         keys: list[tuple] = []
         if any(isinstance(v, bool) for v in combo.values()):  # literal ones: at the defaults
-            keys += [("bool", loc, bool_message(loc, _placed(data, part.loc, value)))
-                     for loc in bools_in(tp, value, part.loc)]
+            keys += [
+                ("bool", loc, bool_message(loc, _placed(data, part.loc, value)))
+                for loc in bools_in(tp, value, part.loc)
+            ]
         try:
             adapter.validate_python(value)
         except ValidationError as exc:
@@ -221,8 +233,13 @@ def _placed(data: Mapping[str, Any], loc: Loc, value: Any) -> Mapping[str, Any]:
     return top
 
 
-def point_problems(doc: Any, model: type, params: Mapping[str, Any],
-                   grid: Mapping[str, Sequence[Any]], validate: Validate) -> list[Problem]:
+def point_problems(
+    doc: Any,
+    model: type,
+    params: Mapping[str, Any],
+    grid: Mapping[str, Sequence[Any]],
+    validate: Validate,
+) -> list[Problem]:
     """Problems of the protocol at every sweep point, each at the first values that show it.
 
     ``validate(values)`` gives the located problems of the whole protocol at those values; it
@@ -243,15 +260,26 @@ def point_problems(doc: Any, model: type, params: Mapping[str, Any],
     return list(found.values())
 
 
-def variants(doc_data: Mapping[str, Any], model: type, loc: Loc, params: Mapping[str, Any],
-             grid: Mapping[str, Sequence[Any]]) -> Iterator[tuple[dict[str, Any], Any]]:
+def variants(
+    doc_data: Mapping[str, Any],
+    model: type,
+    loc: Loc,
+    params: Mapping[str, Any],
+    grid: Mapping[str, Sequence[Any]],
+) -> Iterator[tuple[dict[str, Any], Any]]:
     """(combination, validated value) of every distinct resolution of the part at ``loc`` that
     validates; one ``({}, value)`` when it references nothing swept."""
     node: Any = doc_data
     for elem in loc:
-        node = node.get(elem) if isinstance(node, dict) else (
-            node[elem] if isinstance(node, list) and isinstance(elem, int) and elem < len(node)
-            else None)
+        node = (
+            node.get(elem)
+            if isinstance(node, dict)
+            else (
+                node[elem]
+                if isinstance(node, list) and isinstance(elem, int) and elem < len(node)
+                else None
+            )
+        )
     used = references(node)
     part = Part(loc, node, tuple(n for n in grid if n in used))
     adapter = part_type(model, loc)[0]

@@ -59,7 +59,8 @@ class _ProtocolLoader(yaml.SafeLoader):
     # PyYAML keeps its resolvers on the class (add_implicit_resolver is a classmethod); the stub
     # declares them as an instance variable.
     yaml_implicit_resolvers: ClassVar[  # type: ignore[misc]
-        dict[str | None, list[tuple[str, re.Pattern[str]]]]] = {
+        dict[str | None, list[tuple[str, re.Pattern[str]]]]
+    ] = {
         first: [(tag, rx) for tag, rx in resolvers if tag not in _UNRESOLVED]
         for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
     }

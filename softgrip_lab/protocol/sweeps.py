@@ -31,13 +31,17 @@ def _entries(model: ProtocolBase, pinned: Collection[str]) -> dict[str, list[Any
 def _sizes(doc: SourceDoc, entries: Mapping[str, list[Any] | SweepRange]) -> Iterator[Problem]:
     for name, spec in entries.items():
         if isinstance(spec, SweepRange) and spec.count() == 0:
-            yield doc.problem(("sweep", "grid", name), f"sweep.grid.{name}: the range {spec} has no "
-                              f"values; stop = {spec.stop:g} must be at or above start = "
-                              f"{spec.start:g}")
+            yield doc.problem(
+                ("sweep", "grid", name),
+                f"sweep.grid.{name}: the range {spec} has no "
+                f"values; stop = {spec.stop:g} must be at or above start = "
+                f"{spec.start:g}",
+            )
 
 
-def count_problems(doc: SourceDoc, model: ProtocolBase, pinned: Collection[str],
-                   max_trials: int) -> list[Problem]:
+def count_problems(
+    doc: SourceDoc, model: ProtocolBase, pinned: Collection[str], max_trials: int
+) -> list[Problem]:
     """Empty ranges, and a sweep over ``max_trials`` trials (counted, not built)."""
     entries = _entries(model, pinned)
     found = list(_sizes(doc, entries))
@@ -53,38 +57,61 @@ def count_problems(doc: SourceDoc, model: ProtocolBase, pinned: Collection[str],
     biggest = max(entries, key=lambda n: _count(entries[n]))
     spec = entries[biggest]
     if math.isinf(points):
-        return [doc.problem(("sweep", "grid", biggest), f"sweep.grid.{biggest}: the range {spec} "
-                            f"has too many values to count; the limit is {max_trials} trials")]
+        return [
+            doc.problem(
+                ("sweep", "grid", biggest),
+                f"sweep.grid.{biggest}: the range {spec} "
+                f"has too many values to count; the limit is {max_trials} trials",
+            )
+        ]
     shown = " x ".join(f"{_count(s):.0f} values of {n}" for n, s in entries.items())
     if model.vary is None:
-        message = (f"sweep: {shown} x {repeats} repeat(s) = {trials:.0f} trials exceed the "
-                   f"limit of {max_trials} trials")
+        message = (
+            f"sweep: {shown} x {repeats} repeat(s) = {trials:.0f} trials exceed the "
+            f"limit of {max_trials} trials"
+        )
         return [doc.problem(("sweep",), message)]
-    return [doc.problem(("vary", "samples"), f"vary.samples: {points:.0f} point(s) x {samples} "
-                        f"samples x {repeats} repeat(s) = {trials:.0f} trials exceed the limit "
-                        f"of {max_trials} trials")]
+    return [
+        doc.problem(
+            ("vary", "samples"),
+            f"vary.samples: {points:.0f} point(s) x {samples} "
+            f"samples x {repeats} repeat(s) = {trials:.0f} trials exceed the limit "
+            f"of {max_trials} trials",
+        )
+    ]
 
 
-def sweep_grid(model: ProtocolBase, pinned: Collection[str], max_trials: int) -> dict[str, list[Any]]:
+def sweep_grid(
+    model: ProtocolBase, pinned: Collection[str], max_trials: int
+) -> dict[str, list[Any]]:
     """The sweep grid as value lists, without the parameters pinned by ``--set``; empty when
     it has no points or more than ``max_trials`` (:func:`count_problems` says so)."""
     entries = _entries(model, pinned)
     counts = [_count(spec) for spec in entries.values()]
     if 0 in counts or math.prod(counts) > max_trials:
         return {}
-    return {n: spec.values() if isinstance(spec, SweepRange) else list(spec)
-            for n, spec in entries.items()}
+    return {
+        n: spec.values() if isinstance(spec, SweepRange) else list(spec)
+        for n, spec in entries.items()
+    }
 
 
-def grid_problems(doc: SourceDoc, model: ProtocolBase, grid: Mapping[str, list[Any]]) -> list[Problem]:
+def grid_problems(
+    doc: SourceDoc, model: ProtocolBase, grid: Mapping[str, list[Any]]
+) -> list[Problem]:
     """Ranges whose values collide once rounded to 12 decimals (a step finer than that)."""
     found = []
     for name, values in grid.items():
         spec = model.sweep.grid.get(name) if model.sweep is not None else None
         if isinstance(spec, SweepRange) and len(set(values)) < len(values):
-            found.append(doc.problem(("sweep", "grid", name, "step"), f"sweep.grid.{name}: step = "
-                                     f"{spec.step:g} is finer than the 1e-12 resolution of sweep "
-                                     "values (they are rounded to 12 decimals)"))
+            found.append(
+                doc.problem(
+                    ("sweep", "grid", name, "step"),
+                    f"sweep.grid.{name}: step = "
+                    f"{spec.step:g} is finer than the 1e-12 resolution of sweep "
+                    "values (they are rounded to 12 decimals)",
+                )
+            )
     return found
 
 
@@ -94,8 +121,9 @@ def _keys(data: Any, *path: str) -> list[str]:
     return list(data) if isinstance(data, dict) else []
 
 
-def _clash(name: str, reserved: Collection[str], grid: Collection[str],
-           varied: Collection[str]) -> str | None:
+def _clash(
+    name: str, reserved: Collection[str], grid: Collection[str], varied: Collection[str]
+) -> str | None:
     if name == "":
         return "needs a name, not ''"
     if name in reserved:
@@ -112,16 +140,30 @@ def name_problems(doc: SourceDoc) -> list[Problem]:
     reserved = (*RESERVED, "sample") if isinstance(data.get("vary"), dict) else RESERVED
     found = []
     if "" in _keys(data, "parameters"):
-        found.append(doc.problem(("parameters", ""), "parameters: a parameter needs a name, "
-                                 "not ''", key=True))
+        found.append(
+            doc.problem(
+                ("parameters", ""), "parameters: a parameter needs a name, not ''", key=True
+            )
+        )
     for name in grid:
         if name in reserved:
-            found.append(doc.problem(("sweep", "grid", name), f"sweep.grid: '{name}' is a column "
-                                     f"summary.csv has of its own ({', '.join(reserved)}); "
-                                     "rename the parameter", key=True))
+            found.append(
+                doc.problem(
+                    ("sweep", "grid", name),
+                    f"sweep.grid: '{name}' is a column "
+                    f"summary.csv has of its own ({', '.join(reserved)}); "
+                    "rename the parameter",
+                    key=True,
+                )
+            )
     for name in _keys(data, "measures"):
         clash = _clash(name, reserved, grid, varied)
         if clash is not None:
-            found.append(doc.problem(("measures", name), f"measures: '{name}' {clash}; "
-                                     "summary.csv needs one column per name", key=True))
+            found.append(
+                doc.problem(
+                    ("measures", name),
+                    f"measures: '{name}' {clash}; summary.csv needs one column per name",
+                    key=True,
+                )
+            )
     return found

@@ -39,8 +39,11 @@ class _Model(BaseModel):
 
 
 def _apply_field() -> Any:
-    return Field("set", description="set: the draw replaces the parameter; add: it is added to "
-                 "the rig's (or the protocol's) value; scale: it multiplies that value.")
+    return Field(
+        "set",
+        description="set: the draw replaces the parameter; add: it is added to "
+        "the rig's (or the protocol's) value; scale: it multiplies that value.",
+    )
 
 
 def _cut(side: str) -> Any:
@@ -89,8 +92,9 @@ class _Dist(_Model):
             raise ValueError(f"low = {low:g} must be below high = {high:g}")
         a, b = self.support()
         if b <= a or self.cdf(b) - self.cdf(a) < TAIL:
-            cut = ", ".join(f"{k} = {v:g}" for k, v in (("low", low), ("high", high))
-                            if v is not None)
+            cut = ", ".join(
+                f"{k} = {v:g}" for k, v in (("low", low), ("high", high)) if v is not None
+            )
             raise ValueError(f"{cut} keep less than {TAIL:g} of {self}; widen the cut")
 
 
@@ -138,8 +142,10 @@ class Normal(_Dist):
 
     def support(self) -> tuple[float, float]:
         """[low, high], unbounded where not given."""
-        return (-math.inf if self.low is None else self.low,
-                math.inf if self.high is None else self.high)
+        return (
+            -math.inf if self.low is None else self.low,
+            math.inf if self.high is None else self.high,
+        )
 
     def __str__(self) -> str:
         return f"normal(mean {self.mean:g}, sd {self.sd:g})"
@@ -167,8 +173,10 @@ class LogNormal(_Dist):
 
     def support(self) -> tuple[float, float]:
         """[max(low, 0), high]."""
-        return (0.0 if self.low is None else max(self.low, 0.0),
-                math.inf if self.high is None else self.high)
+        return (
+            0.0 if self.low is None else max(self.low, 0.0),
+            math.inf if self.high is None else self.high,
+        )
 
     def __str__(self) -> str:
         return f"lognormal(median {self.median:g}, sigma {self.sigma:g})"
@@ -187,17 +195,26 @@ def _uniform(seed: int, point: int, sample: int, name: str) -> float:
 class Vary(_Model):
     """Twin and object parameters drawn per trial: ``samples`` draws at every sweep point."""
 
-    samples: int = Field(ge=1, le=10_000, description="Draws per sweep point; each runs every "
-                         "repeat, so the trial count is points x samples x repeats.")
-    seed: int | None = Field(None, ge=0, le=2**63 - 1,
-                             description="Seed of the draws; none: the run's seed.")
+    samples: int = Field(
+        ge=1,
+        le=10_000,
+        description="Draws per sweep point; each runs every "
+        "repeat, so the trial count is points x samples x repeats.",
+    )
+    seed: int | None = Field(
+        None, ge=0, le=2**63 - 1, description="Seed of the draws; none: the run's seed."
+    )
     common_draws: bool = Field(
-        True, description="true: sample k has the same draws at every sweep point (common "
+        True,
+        description="true: sample k has the same draws at every sweep point (common "
         "random numbers: differences between points come from the sweep, not from different "
-        "rigs); false: independent draws per point.")
+        "rigs); false: independent draws per point.",
+    )
     parameters: dict[str, Distribution] = Field(
-        max_length=64, description="Dotted path -> distribution: sim.<field>, "
-        "sim.fingers.F1.<field>, sim.fingers.F2.<field> or object.<field>.")
+        max_length=64,
+        description="Dotted path -> distribution: sim.<field>, "
+        "sim.fingers.F1.<field>, sim.fingers.F2.<field> or object.<field>.",
+    )
 
     @field_validator("parameters")
     @classmethod
@@ -241,9 +258,13 @@ def _target(keys: tuple[str, ...], info: FieldInfo) -> Target:
     t: dict[str, Any] = {"path": ".".join(keys), "keys": keys, "unit": str(extra.get("unit", "1"))}
     for m in info.metadata:
         if isinstance(m, (at.Ge, at.Gt)):
-            t.update(low=float(getattr(m, "ge", getattr(m, "gt", 0))), low_open=isinstance(m, at.Gt))
+            t.update(
+                low=float(getattr(m, "ge", getattr(m, "gt", 0))), low_open=isinstance(m, at.Gt)
+            )
         elif isinstance(m, (at.Le, at.Lt)):
-            t.update(high=float(getattr(m, "le", getattr(m, "lt", 0))), high_open=isinstance(m, at.Lt))
+            t.update(
+                high=float(getattr(m, "le", getattr(m, "lt", 0))), high_open=isinstance(m, at.Lt)
+            )
     return Target(**t)
 
 
@@ -273,17 +294,22 @@ def find_target(path: str) -> Target:
         return found
     if path in {".".join(keys) for keys, _ in _fields(numeric=False)}:
         return _raise(f"'{path}' is not a number; vary draws numeric fields only")
-    group = [p.removeprefix(path + ".").split(".")[0] for p in targets() if p.startswith(path + ".")]
+    group = [
+        p.removeprefix(path + ".").split(".")[0] for p in targets() if p.startswith(path + ".")
+    ]
     if group:
-        return _raise(f"'{path}' is a group; name one of its fields: "
-                      f"{', '.join(dict.fromkeys(group))}")
+        return _raise(
+            f"'{path}' is a group; name one of its fields: {', '.join(dict.fromkeys(group))}"
+        )
     hint = did_you_mean(path, targets(), cutoff=0.75)
     if not hint:
         # list what the deepest known prefix of the path holds, one level down
         parts = path.split(".")
         for n in range(len(parts) - 1, 0, -1):
             prefix = ".".join(parts[:n]) + "."
-            below = {p.removeprefix(prefix).split(".")[0] for p in targets() if p.startswith(prefix)}
+            below = {
+                p.removeprefix(prefix).split(".")[0] for p in targets() if p.startswith(prefix)
+            }
             if below:
                 order = [p.removeprefix(prefix).split(".")[0] for p in targets()]
                 hint = f"; {prefix}* takes: {', '.join(sorted(below, key=order.index))}"
@@ -322,8 +348,9 @@ def _unit(target: Target) -> str:
     return "" if target.unit == "1" else f" {target.unit}"
 
 
-def _path_problem(doc: SourceDoc, model: Any, name: str, dist: Distribution,
-                  swept: Collection[str]) -> Problem | None:
+def _path_problem(
+    doc: SourceDoc, model: Any, name: str, dist: Distribution, swept: Collection[str]
+) -> Problem | None:
     """What is wrong with varying ``name`` by ``dist`` in ``model``, if anything."""
     loc, where = ("vary", "parameters", name), f"vary.parameters.{name}"
     try:
@@ -334,20 +361,29 @@ def _path_problem(doc: SourceDoc, model: Any, name: str, dist: Distribution,
         return doc.problem(loc, f"{where}: the protocol has no object: to vary", key=True)
     if dist.apply == "scale":
         why = outside(dist, 0.0, math.inf)
-        return doc.problem(loc, f"{where}: a factor (apply: scale) must be positive; {why}") \
-            if why else None
+        return (
+            doc.problem(loc, f"{where}: a factor (apply: scale) must be positive; {why}")
+            if why
+            else None
+        )
     if dist.apply == "add":
         return None  # the base value is the rig's: checked when the run starts
     raw = (doc.data.get("object") or {}) if target.keys[0] == "object" else {}
     used = [n for _, n in _refs(raw.get(target.keys[-1]) if isinstance(raw, dict) else None, ())]
     if any(n in swept for n in used):
-        return doc.problem(loc, f"{where}: {target.path} is swept; apply: add draws an offset "
-                           "around each sweep point's value")
+        return doc.problem(
+            loc,
+            f"{where}: {target.path} is swept; apply: add draws an offset "
+            "around each sweep point's value",
+        )
     why = outside(dist, target.low, target.high)
     if why is None:
         return None
-    return doc.problem(loc, f"{where}: {why}; truncate it with low: and high: inside "
-                       f"{target.low:g}..{target.high:g}{_unit(target)}")
+    return doc.problem(
+        loc,
+        f"{where}: {why}; truncate it with low: and high: inside "
+        f"{target.low:g}..{target.high:g}{_unit(target)}",
+    )
 
 
 def vary_problems(doc: SourceDoc, model: Any, swept: Collection[str]) -> list[Problem]:
@@ -355,12 +391,17 @@ def vary_problems(doc: SourceDoc, model: Any, swept: Collection[str]) -> list[Pr
     vary: Vary | None = getattr(model, "vary", None)
     if vary is None:
         return []
-    found = [doc.problem(loc, f"vary: '${{{n}}}' refers to the swept parameter '{n}'; the draws "
-                         "are the same for the whole sweep")
-             for loc, n in _refs(doc.data.get("vary"), ("vary",)) if n in swept]
+    found = [
+        doc.problem(
+            loc,
+            f"vary: '${{{n}}}' refers to the swept parameter '{n}'; the draws "
+            "are the same for the whole sweep",
+        )
+        for loc, n in _refs(doc.data.get("vary"), ("vary",))
+        if n in swept
+    ]
     for name, dist in vary.parameters.items():
         problem = _path_problem(doc, model, name, dist, swept)
         if problem is not None:
             found.append(problem)
     return found
-

@@ -34,8 +34,10 @@ def _robustness_tables(view: _stats.RunView) -> tuple[pd.DataFrame, pd.DataFrame
     """spread.csv and sensitivity.csv of a run with varied parameters."""
     from softgrip_lab.report import robustness
 
-    return (robustness.spread_frame(view.summary, view.swept, view.measures),
-            robustness.sensitivity_frame(view.summary, view.swept, view.varied, view.measures))
+    return (
+        robustness.spread_frame(view.summary, view.swept, view.measures),
+        robustness.sensitivity_frame(view.summary, view.swept, view.varied, view.measures),
+    )
 
 
 def write_reports(run_dir: Path | str) -> list[str]:

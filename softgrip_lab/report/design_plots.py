@@ -52,20 +52,42 @@ def _arrow(ax: Axes, z: np.ndarray, color: str) -> None:
     length = np.concatenate([[0.0], np.cumsum(steps)])
     i = inside[int(np.searchsorted(length, length[-1] / 2))]
     i = min(max(i, 1), len(z) - 2)
-    ax.annotate("", xy=(z[i + 1].real, z[i + 1].imag), xytext=(z[i - 1].real, z[i - 1].imag),
-                arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.2,
-                            "mutation_scale": 14}, zorder=3)
+    ax.annotate(
+        "",
+        xy=(z[i + 1].real, z[i + 1].imag),
+        xytext=(z[i - 1].real, z[i - 1].imag),
+        arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.2, "mutation_scale": 14},
+        zorder=3,
+    )
 
 
-def _draw_markers(ax: Axes, zeros: np.ndarray, poles: np.ndarray, chosen: np.ndarray,
-                  size: float) -> None:
+def _draw_markers(
+    ax: Axes, zeros: np.ndarray, poles: np.ndarray, chosen: np.ndarray, size: float
+) -> None:
     """Open-loop poles 'x', zeros 'o' and the chosen gain's closed-loop poles (magenta squares)."""
-    ax.plot(poles.real, poles.imag, "x", color="k", ms=size, mew=1.6, zorder=5,
-            label="open-loop poles")
-    ax.plot(zeros.real, zeros.imag, "o", mfc="none", mec="k", ms=size, mew=1.3, zorder=5,
-            label="open-loop zeros")
-    ax.plot(chosen.real, chosen.imag, "s", color=_MAGENTA, ms=size * 0.8, zorder=6,
-            label="closed-loop poles")
+    ax.plot(
+        poles.real, poles.imag, "x", color="k", ms=size, mew=1.6, zorder=5, label="open-loop poles"
+    )
+    ax.plot(
+        zeros.real,
+        zeros.imag,
+        "o",
+        mfc="none",
+        mec="k",
+        ms=size,
+        mew=1.3,
+        zorder=5,
+        label="open-loop zeros",
+    )
+    ax.plot(
+        chosen.real,
+        chosen.imag,
+        "s",
+        color=_MAGENTA,
+        ms=size * 0.8,
+        zorder=6,
+        label="closed-loop poles",
+    )
 
 
 def _unit_circle(ax: Axes) -> None:
@@ -100,26 +122,40 @@ def _inset_bounds(ax: Axes, data: RootLocusData) -> tuple[float, float, float, f
     height = width * (by1 - by0) / (bx1 - bx0) * (x1 - x0) / (y1 - y0)
     # A grid of spots, top-left first so that ties go where the paper's inset is; the margins
     # keep the inset's own tick labels off the main axes' labels.
-    spots = [(float(sx), float(sy)) for sy in np.linspace(0.97 - height, 0.1, 9)
-             for sx in np.linspace(0.1, 0.97 - width, 9)]
+    spots = [
+        (float(sx), float(sy))
+        for sy in np.linspace(0.97 - height, 0.1, 9)
+        for sx in np.linspace(0.1, 0.97 - width, 9)
+    ]
     z = data.branches.ravel()
     u, v = (z.real - x0) / (x1 - x0), (z.imag - y0) / (y1 - y0)
-    frame = ((bx0 - x0) / (x1 - x0), (bx1 - x0) / (x1 - x0),
-             (by0 - y0) / (y1 - y0), (by1 - y0) / (y1 - y0))
+    frame = (
+        (bx0 - x0) / (x1 - x0),
+        (bx1 - x0) / (x1 - x0),
+        (by0 - y0) / (y1 - y0),
+        (by1 - y0) / (y1 - y0),
+    )
 
     def cost(spot: tuple[float, float]) -> float:
         sx, sy = spot
         hits = np.count_nonzero((u > sx) & (u < sx + width) & (v > sy) & (v < sy + height))
-        covers_frame = frame[1] > sx and frame[0] < sx + width and frame[3] > sy \
-            and frame[2] < sy + height
+        covers_frame = (
+            frame[1] > sx and frame[0] < sx + width and frame[3] > sy and frame[2] < sy + height
+        )
         return hits + (1e9 if covers_frame else 0.0)
 
     sx, sy = min(spots, key=cost)
     return sx, sy, width, height
 
 
-def _inset(ax: Axes, data: RootLocusData, zeros: np.ndarray, poles: np.ndarray,
-           chosen: np.ndarray, highlight_zero: float | None) -> Axes:
+def _inset(
+    ax: Axes,
+    data: RootLocusData,
+    zeros: np.ndarray,
+    poles: np.ndarray,
+    chosen: np.ndarray,
+    highlight_zero: float | None,
+) -> Axes:
     """The zoom around the slow poles, framed by a dashed box on the main axes."""
     x0, x1, y0, y1 = INSET_BOX
     ax.add_patch(_rect(x0, y0, x1 - x0, y1 - y0))
@@ -147,10 +183,17 @@ def _rect(x: float, y: float, w: float, h: float):
     return Rectangle((x, y), w, h, fill=False, ls="--", lw=0.9, ec="k", zorder=4)
 
 
-def plot_root_locus(data: RootLocusData, chosen_gain: float, zeros: np.ndarray | Sequence[complex],
-                    poles: np.ndarray | Sequence[complex], ax: Axes | None = None, *,
-                    highlight_zero: float | None = None, gain_name: str = "K",
-                    label: str = "") -> Figure:
+def plot_root_locus(
+    data: RootLocusData,
+    chosen_gain: float,
+    zeros: np.ndarray | Sequence[complex],
+    poles: np.ndarray | Sequence[complex],
+    ax: Axes | None = None,
+    *,
+    highlight_zero: float | None = None,
+    gain_name: str = "K",
+    label: str = "",
+) -> Figure:
     """Root locus as the paper's Fig. 6: branches with arrows, unit circle, inset zoom.
 
     ``label`` (e.g. the finger and the rig) starts the title.
@@ -190,15 +233,15 @@ def _time_axis(resp: Response, unit: str) -> tuple[np.ndarray, str]:
     return resp.k.astype(float), "time (samples)"
 
 
-def plot_responses(step: Response, ramp: Response, time_unit: str = "s",
-                   label: str = "") -> Figure:
+def plot_responses(step: Response, ramp: Response, time_unit: str = "s", label: str = "") -> Figure:
     """Force loop step response, tracking loop ramp response with its reference, ramp error.
 
     ``label`` (e.g. the finger and the rig) is the figure's title.
     """
     plt = _plt()
-    fig, (top, mid, bottom) = plt.subplots(3, 1, figsize=(7.5, 8.0), layout="constrained",
-                                           height_ratios=(1.0, 1.0, 0.7))
+    fig, (top, mid, bottom) = plt.subplots(
+        3, 1, figsize=(7.5, 8.0), layout="constrained", height_ratios=(1.0, 1.0, 0.7)
+    )
     if label:
         fig.suptitle(label, fontsize=11)
     t, label = _time_axis(step, time_unit)

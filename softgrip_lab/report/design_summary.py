@@ -29,8 +29,9 @@ def _poly(coeffs: tuple[float, ...] | list[float], var: str = "z") -> str:
 
 
 def _roots(values: np.ndarray) -> str:
-    return ", ".join(f"{v.real:.4f}" if abs(v.imag) < 1e-9 else f"{v.real:.4f}{v.imag:+.4f}j"
-                     for v in values)
+    return ", ".join(
+        f"{v.real:.4f}" if abs(v.imag) < 1e-9 else f"{v.real:.4f}{v.imag:+.4f}j" for v in values
+    )
 
 
 def identification_lines(result: Identification) -> list[str]:
@@ -39,10 +40,15 @@ def identification_lines(result: Identification) -> list[str]:
     for f, r in result.fingers.items():
         if r.model is not None:
             m = r.model
-            lines += [f"{f}: ARX(2,2,1) from {r.n_samples} open-loop ticks",
-                      f"  A(z) = {_poly(m.a)}", f"  B(z) = {_poly(m.b)}",
-                      (f"  poles {_roots(m.poles)}; zeros {_roots(m.zeros)}; "
-                      f"DC gain {m.dc_gain:.4f} deg/%; fit {r.fit_pct:.1f} % on held-out data")]
+            lines += [
+                f"{f}: ARX(2,2,1) from {r.n_samples} open-loop ticks",
+                f"  A(z) = {_poly(m.a)}",
+                f"  B(z) = {_poly(m.b)}",
+                (
+                    f"  poles {_roots(m.poles)}; zeros {_roots(m.zeros)}; "
+                    f"DC gain {m.dc_gain:.4f} deg/%; fit {r.fit_pct:.1f} % on held-out data"
+                ),
+            ]
         if r.e_tr_deg is not None:
             lines.append(f"{f}: e_tr = {r.e_tr_deg:.3f} deg (from {r.n_errors} tracking errors)")
     return lines
@@ -65,14 +71,18 @@ def design_lines(rig: RigFile, checks: dict[str, DesignCheck]) -> list[str]:
     lines = []
     for f, check in checks.items():
         stated, model = rig.plant_model(f), finger_model(rig, f)  # type: ignore[arg-type]
-        lines += [f"{f} plant: {stated.source or 'model.' + f} at Ts_s = {model.Ts_s:g} s, "
-                  f"dead zone {model.dead_zone_pct:g} %",
-                  f"   A(z) = {_poly(model.a)}; B(z) = {_poly(model.b)}",
-                  f"   open-loop poles: {_roots(model.poles)}; zeros: {_roots(model.zeros)}; "
-                  f"DC gain {model.dc_gain:.4f} deg/%"]
+        lines += [
+            f"{f} plant: {stated.source or 'model.' + f} at Ts_s = {model.Ts_s:g} s, "
+            f"dead zone {model.dead_zone_pct:g} %",
+            f"   A(z) = {_poly(model.a)}; B(z) = {_poly(model.b)}",
+            f"   open-loop poles: {_roots(model.poles)}; zeros: {_roots(model.zeros)}; "
+            f"DC gain {model.dc_gain:.4f} deg/%",
+        ]
         lines += _loop_lines(f, check.tracking) + _loop_lines(f, check.force)
-        lines.append(f"   {f} stable for {_range('K_t', check.tracking.stable_range)} and "
-                     f"{_range('K_f', check.force.stable_range)}")
+        lines.append(
+            f"   {f} stable for {_range('K_t', check.tracking.stable_range)} and "
+            f"{_range('K_f', check.force.stable_range)}"
+        )
     return lines
 
 
@@ -106,11 +116,21 @@ def design_figures(rig: RigFile, out: Path, rig_label: str | None = None) -> lis
         model = finger_model(rig, f)
         label = f"{f}, rig {rig_label or rig.name}"
         locus = root_locus_data(open_loops(model.den, model.num, g)["force"])
-        fig = plot_root_locus(locus, g.K_f, locus.zeros, locus.poles, highlight_zero=g.z_f,
-                              gain_name="K_f", label=label)
+        fig = plot_root_locus(
+            locus,
+            g.K_f,
+            locus.zeros,
+            locus.poles,
+            highlight_zero=g.z_f,
+            gain_name="K_f",
+            label=label,
+        )
         loops = loop_transfer_functions(model.den, model.num, g, rig.Ts_s)
-        resp = plot_responses(step_response(loops["T_f"], 60, 10.0),
-                              ramp_response(loops["T_t"], 200, 4.0), label=label)
+        resp = plot_responses(
+            step_response(loops["T_f"], 60, 10.0),
+            ramp_response(loops["T_t"], 200, 4.0),
+            label=label,
+        )
         for name, figure in (("root_locus_force", fig), ("responses", resp)):
             for ext in ("png", "pdf"):
                 path = out / f"{f}_{name}.{ext}"

@@ -21,8 +21,9 @@ _CHAR_IN = _TABLE_FONT * 0.602 / 72  # DejaVu Sans Mono advance (inches)
 # -- text pages: title, stats table, failed trials ---------------------------------------------
 
 
-def _table_layout(columns: Sequence[str], rows: Sequence[Sequence[str]],
-                  width_chars: int, wrap: Sequence[str]) -> list[int]:
+def _table_layout(
+    columns: Sequence[str], rows: Sequence[Sequence[str]], width_chars: int, wrap: Sequence[str]
+) -> list[int]:
     """Column widths (chars): natural widths; the ``wrap`` columns share what is left."""
     natural = [max([len(str(c))] + [len(str(r[i])) for r in rows]) for i, c in enumerate(columns)]
     fixed = sum(w + 2 for c, w in zip(columns, natural) if c not in wrap)
@@ -50,12 +51,28 @@ class TextPage:
         """Room left on the page (inches)."""
         return self.height_in - self.margin - self.y
 
-    def text(self, s: str, size: float = 9.5, weight: str = "normal", color: str = "black",
-             x: float | None = None, family: str = "sans-serif", advance: bool = True) -> None:
+    def text(
+        self,
+        s: str,
+        size: float = 9.5,
+        weight: str = "normal",
+        color: str = "black",
+        x: float | None = None,
+        family: str = "sans-serif",
+        advance: bool = True,
+    ) -> None:
         """One line of text at the current height."""
-        self.fig.text((x if x is not None else self.margin) / self.width_in,
-                      1 - self.y / self.height_in, s, fontsize=size, fontweight=weight,
-                      color=color, va="top", ha="left", family=family)
+        self.fig.text(
+            (x if x is not None else self.margin) / self.width_in,
+            1 - self.y / self.height_in,
+            s,
+            fontsize=size,
+            fontweight=weight,
+            color=color,
+            va="top",
+            ha="left",
+            family=family,
+        )
         if advance:
             self.y += size * 1.45 / 72
 
@@ -64,15 +81,27 @@ class TextPage:
         y = 1 - (self.y + 0.02) / self.height_in
         from matplotlib.lines import Line2D
 
-        self.fig.add_artist(Line2D(
-            [self.margin / self.width_in, 1 - self.margin / self.width_in], [y, y],
-            color="0.3", lw=weight))
+        self.fig.add_artist(
+            Line2D(
+                [self.margin / self.width_in, 1 - self.margin / self.width_in],
+                [y, y],
+                color="0.3",
+                lw=weight,
+            )
+        )
         self.y += 0.05
 
 
-def _table(page: TextPage, columns: Sequence[str], cells: Sequence[Sequence[str]],
-           widths: Sequence[int], numeric: Sequence[bool], start: int) -> int:
+def _table(
+    page: TextPage,
+    columns: Sequence[str],
+    cells: Sequence[Sequence[str]],
+    widths: Sequence[int],
+    numeric: Sequence[bool],
+    start: int,
+) -> int:
     """Draw rows from ``start`` while they fit; returns the index of the first row not drawn."""
+
     def line(values: Sequence[str], weight: str = "normal") -> None:
         # Monospace: one text per printed line, columns padded to their widths.
         wrapped = [wrap_text(v, w) for v, w in zip(values, widths)]
@@ -81,8 +110,13 @@ def _table(page: TextPage, columns: Sequence[str], cells: Sequence[Sequence[str]
             for w, lines, right in zip(widths, wrapped, numeric):
                 s = lines[k] if k < len(lines) else ""
                 parts.append(s.rjust(w) if right else s.ljust(w))
-            page.text("  ".join(parts).rstrip(), size=_TABLE_FONT, weight=weight,
-                      family="monospace", advance=False)
+            page.text(
+                "  ".join(parts).rstrip(),
+                size=_TABLE_FONT,
+                weight=weight,
+                family="monospace",
+                advance=False,
+            )
             page.y += _LINE_IN
 
     line(columns, "bold")
@@ -98,8 +132,13 @@ def _table(page: TextPage, columns: Sequence[str], cells: Sequence[Sequence[str]
     return i
 
 
-def table_pages(title: str, frame: pd.DataFrame, first: TextPage | None = None,
-                wrap: Sequence[str] = ("reason",), empty: str = "(none)") -> list[Any]:
+def table_pages(
+    title: str,
+    frame: pd.DataFrame,
+    first: TextPage | None = None,
+    wrap: Sequence[str] = ("reason",),
+    empty: str = "(none)",
+) -> list[Any]:
     """``frame`` as a table on as many pages as it needs (continuing on ``first`` if given)."""
     columns = [str(c) for c in frame.columns]
     cells = [[fmt_number(v) for v in row] for row in frame.itertuples(index=False, name=None)]
@@ -123,8 +162,13 @@ def table_pages(title: str, frame: pd.DataFrame, first: TextPage | None = None,
         pages.append(page)
 
 
-def title_pages(name: str, description: str, info: Sequence[tuple[str, str]],
-                stats: pd.DataFrame, notes: Sequence[str]) -> list[Any]:
+def title_pages(
+    name: str,
+    description: str,
+    info: Sequence[tuple[str, str]],
+    stats: pd.DataFrame,
+    notes: Sequence[str],
+) -> list[Any]:
     """Title page: protocol, run metadata, what is missing, then the stats table."""
     page = TextPage(f"softgrip-lab report: {name}")
     for line in wrap_text(" ".join(description.split()), 105) if description.strip() else []:
@@ -134,9 +178,13 @@ def title_pages(name: str, description: str, info: Sequence[tuple[str, str]],
     for key, value in info:
         lines = wrap_text(value, 80)
         page.text(key, size=9, weight="bold", advance=False)
-        for k, line in enumerate(lines):
-            page.text(line, size=9, x=page.margin + key_w,
-                      family="monospace" if key == "protocol sha256" else "sans-serif")
+        for line in lines:
+            page.text(
+                line,
+                size=9,
+                x=page.margin + key_w,
+                family="monospace" if key == "protocol sha256" else "sans-serif",
+            )
     if notes:
         page.y += 0.12
         page.text("What is missing or incomplete", size=10, weight="bold")
@@ -144,18 +192,26 @@ def title_pages(name: str, description: str, info: Sequence[tuple[str, str]],
             for k, line in enumerate(wrap_text(note, 110)):
                 page.text(("• " if k == 0 else "   ") + line, size=8.5, color="#a03000")
     page.y += 0.15
-    page.text("Statistics per sweep point (completed trials; std with ddof = 1)", size=10,
-              weight="bold")
-    return table_pages("Statistics per sweep point", stats, first=page, wrap=(),
-                       empty="(no measures: the protocol names none, or no trial has data)")
+    page.text(
+        "Statistics per sweep point (completed trials; std with ddof = 1)", size=10, weight="bold"
+    )
+    return table_pages(
+        "Statistics per sweep point",
+        stats,
+        first=page,
+        wrap=(),
+        empty="(no measures: the protocol names none, or no trial has data)",
+    )
 
 
 def failed_pages(frame: pd.DataFrame, n_never_started: int = 0) -> list[Any]:
     """Failed or aborted trials with their reasons; 'all trials completed' if none."""
     page = TextPage("Failed or aborted trials")
     if frame.empty:
-        page.text("All trials completed." if n_never_started == 0 else
-                  "Every trial that ran completed.", size=10)
+        page.text(
+            "All trials completed." if n_never_started == 0 else "Every trial that ran completed.",
+            size=10,
+        )
         if n_never_started:
             page.text(f"{n_never_started} trial(s) never started.", size=10, color="#a03000")
         return [page.fig]

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from softgrip_lab.data.atomic import write_bytes_atomic
 from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.data.atomic import write_bytes_atomic
 from softgrip_lab.report import figures as F
 from softgrip_lab.report import pages as P
 from softgrip_lab.report import robustness as R
@@ -94,8 +94,13 @@ def _title(view: S.RunView, stats: pd.DataFrame) -> list[Page]:
         ("protocol sha256", str(m.get("protocol_sha256", "–"))),
         ("swept", ", ".join(view.swept) or "nothing (one point)"),
         *([("varied", ", ".join(view.varied))] if view.varied else []),
-        ("trials", (f"{len(summary)} with data of {expected}; {n_done} completed, "
-                    f"{len(summary) - n_done} failed or aborted")),
+        (
+            "trials",
+            (
+                f"{len(summary)} with data of {expected}; {n_done} completed, "
+                f"{len(summary) - n_done} failed or aborted"
+            ),
+        ),
     ]
     description = str(proto.get("description") or "")
     table = stats.copy()
@@ -119,14 +124,22 @@ def _fit_pages(view: S.RunView, fits: pd.DataFrame) -> list[Page]:
     pages = []
     for measure in view.measures:
         for param in view.swept:
+
             def page(m: str = measure, p: str = param) -> list[Page]:
                 return [_fit_page(view, done, fits, m, p, numeric)]
+
             pages += _guard(view, f"{measure} vs {param}", page)
     return pages
 
 
-def _fit_page(view: S.RunView, done: pd.DataFrame, fits: pd.DataFrame, measure: str,
-              param: str, numeric: Sequence[str]) -> Page:
+def _fit_page(
+    view: S.RunView,
+    done: pd.DataFrame,
+    fits: pd.DataFrame,
+    measure: str,
+    param: str,
+    numeric: Sequence[str],
+) -> Page:
     """measure vs param: every completed trial, the mean per value, the fitted line."""
     others = [p for p in view.swept if p != param]
     y = pd.to_numeric(done[measure], errors="coerce").to_numpy(dtype=float)
@@ -139,12 +152,15 @@ def _fit_page(view: S.RunView, done: pd.DataFrame, fits: pd.DataFrame, measure: 
         categories = list(dict.fromkeys(str(v) for v in view.summary[param]))
         x = np.array([categories.index(v) for v in labels], dtype=float)
     if others:
-        group = [", ".join(f"{p} = {F.fmt_number(v)}" for p, v in zip(others, row))
-                 for row in done[others].itertuples(index=False, name=None)]
+        group = [
+            ", ".join(f"{p} = {F.fmt_number(v)}" for p, v in zip(others, row))
+            for row in done[others].itertuples(index=False, name=None)
+        ]
     else:
         symbol = F.axis_label(param).rsplit(" (", 1)[0]
-        group = [f"{symbol} = {F.fmt_number(v) if is_num else v}"
-                 for v in (x if is_num else done[param])]
+        group = [
+            f"{symbol} = {F.fmt_number(v) if is_num else v}" for v in (x if is_num else done[param])
+        ]
     points = pd.DataFrame({"x": x, "y": y, "group": group})
     points = points[np.isfinite(points["x"]) & np.isfinite(points["y"])]
     means = points.groupby("x", sort=True)["y"].mean().reset_index(name="mean")
@@ -167,8 +183,17 @@ def _fit_page(view: S.RunView, done: pd.DataFrame, fits: pd.DataFrame, measure: 
     elif not line:
         notes.append(f"fewer than 2 distinct {param} values with data: no fit line")
     title = f"{measure} vs {param}: {len(points)} completed trial(s) with a value"
-    fig = F.fit_figure(points, means, fit, param, measure, title, note="; ".join(notes),
-                       categories=categories, band=band)
+    fig = F.fit_figure(
+        points,
+        means,
+        fit,
+        param,
+        measure,
+        title,
+        note="; ".join(notes),
+        categories=categories,
+        band=band,
+    )
     return Page(fig, f"fit_{_safe(measure)}_vs_{_safe(param)}.png")
 
 
@@ -194,20 +219,34 @@ def _timeseries_page(view: S.RunView) -> list[Page]:
     samples = view.samples(index)
     if samples is None:
         view.note(f"trial {index} (the representative trial) has no samples: no time-series figure")
-        return [Page(P.message_figure(f"Representative trial {index}",
-                                      [f"{why}.", "Its samples.csv is missing or empty."]))]
+        return [
+            Page(
+                P.message_figure(
+                    f"Representative trial {index}",
+                    [f"{why}.", "Its samples.csv is missing or empty."],
+                )
+            )
+        ]
     events = view.events(index)
     t = pd.to_numeric(samples["t_s"], errors="coerce")
     line = S.trial_timeline(events, float(t.max()))
     values = _values_text(view, index)
     title = f"Trial {index} ({values}): {why}"
-    note = ("references green/magenta (tracking: $R^{ref}$; force: $y_{con}$ + $e_{des}$), "
-            "F1 red, F2 blue; dashed: contact detected")
+    note = (
+        "references green/magenta (tracking: $R^{ref}$; force: $y_{con}$ + $e_{des}$), "
+        "F1 red, F2 blue; dashed: contact detected"
+    )
     if not line.contacts:
         note += "\nno contact detected in this trial"
-    fig = F.timeseries_figure(samples, line.contacts, line.pull, title,
-                              pull_complete=line.pull_complete, note=note,
-                              forces=view.forces(index))
+    fig = F.timeseries_figure(
+        samples,
+        line.contacts,
+        line.pull,
+        title,
+        pull_complete=line.pull_complete,
+        note=note,
+        forces=view.forces(index),
+    )
     return [Page(fig, f"timeseries_trial_{index:03d}.png")]
 
 
@@ -217,15 +256,22 @@ def _cdf_page(view: S.RunView) -> list[Page]:
         return []
     errors = S.triangle_abs_errors(view)
     if not any(e.size for e in errors.values()):
-        view.note("the protocol has a triangle step but no completed trial has tracking samples "
-                  "in its windows: no CDF figure")
+        view.note(
+            "the protocol has a triangle step but no completed trial has tracking samples "
+            "in its windows: no CDF figure"
+        )
         return []
     p80 = {f: float(np.percentile(e, 80)) if e.size else float("nan") for f, e in errors.items()}
     thresholds, sources = S.contact_thresholds(view)
     n = int(view.completed["trial"].isin(view.trial_indexes).sum())
-    fig = F.cdf_figure(errors, p80, thresholds, sources,
-                       f"Empirical CDF of the tracking error $|e_t|$ in the triangle windows "
-                       f"({n} completed trial(s))")
+    fig = F.cdf_figure(
+        errors,
+        p80,
+        thresholds,
+        sources,
+        f"Empirical CDF of the tracking error $|e_t|$ in the triangle windows "
+        f"({n} completed trial(s))",
+    )
     return [Page(fig, "cdf_abs_error.png")]
 
 
@@ -237,8 +283,12 @@ def _failed_page(view: S.RunView) -> list[Page]:
     return [Page(f) for f in P.failed_pages(frame, missing)]
 
 
-def build_pages(view: S.RunView, stats: pd.DataFrame, fits: pd.DataFrame,
-                robust: tuple[pd.DataFrame, pd.DataFrame] | None = None) -> list[Page]:
+def build_pages(
+    view: S.RunView,
+    stats: pd.DataFrame,
+    fits: pd.DataFrame,
+    robust: tuple[pd.DataFrame, pd.DataFrame] | None = None,
+) -> list[Page]:
     """Every page in order: fits, robustness (``robust``: the spread and sensitivity tables of
     a run with varied parameters), time series, CDF and failed trials; the title page first
     (built last, so that it lists every note the other pages added)."""
@@ -246,8 +296,11 @@ def build_pages(view: S.RunView, stats: pd.DataFrame, fits: pd.DataFrame,
     if robust is not None:
         from softgrip_lab.report.robustness_pages import robustness_pages
 
-        body += _guard(view, "the robustness pages",
-                       lambda: [Page(f, png) for f, png in robustness_pages(view, *robust)])
+        body += _guard(
+            view,
+            "the robustness pages",
+            lambda: [Page(f, png) for f, png in robustness_pages(view, *robust)],
+        )
     body += _guard(view, "the time-series figure", lambda: _timeseries_page(view))
     body += _guard(view, "the CDF figure", lambda: _cdf_page(view))
     body += _guard(view, "the failed-trials table", lambda: _failed_page(view))

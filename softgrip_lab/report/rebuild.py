@@ -17,13 +17,13 @@ import io
 from pathlib import Path
 from typing import Any
 
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.data.atomic import write_text_atomic
 from softgrip_lab.data.measures import evaluate_measures, run_d_bias
 from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
 from softgrip_lab.data.summary import summary_columns, summary_row
 from softgrip_lab.data.writer import summary_text
-from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.protocol.loader import LoadedProtocol, load_protocol_text
 
 _ENDED = ("completed", "failed", "aborted")
@@ -48,26 +48,36 @@ def _recorded(run_dir: Path) -> dict[int, dict[str, str]]:
     return {int(r["trial"]): r for r in rows if str(r.get("trial", "")).isdigit()}
 
 
-def _rows_to_rebuild(run: RunData, recorded: dict[int, dict[str, str]]
-                     ) -> tuple[list[int] | None, str | None]:
+def _rows_to_rebuild(
+    run: RunData, recorded: dict[int, dict[str, str]]
+) -> tuple[list[int] | None, str | None]:
     """The trials whose rows the report may rewrite, or None and why summary.csv stays as is."""
     status, n_trials = run.manifest.get("status"), run.manifest.get("n_trials")
     if status not in _ENDED:
-        return None, (f"the run has not ended (manifest status {status!r}: still running, or "
-                      "killed): summary.csv is left as the run wrote it, for --resume; trials "
-                      "missing from it are rebuilt from their events in this report only")
+        return None, (
+            f"the run has not ended (manifest status {status!r}: still running, or "
+            "killed): summary.csv is left as the run wrote it, for --resume; trials "
+            "missing from it are rebuilt from their events in this report only"
+        )
     if status == "completed" and not recorded:  # a finished run's lost table: every trial ended
         return list(run.trial_indexes), None
     if not isinstance(n_trials, int) or len(recorded) < n_trials:
-        return None, (f"the run is unfinished ({len(recorded)} of {n_trials} trials in "
-                      "summary.csv; sglab run --resume runs the rest): summary.csv is left as "
-                      "the run wrote it; the others are rebuilt from their events in this "
-                      "report only")
+        return None, (
+            f"the run is unfinished ({len(recorded)} of {n_trials} trials in "
+            "summary.csv; sglab run --resume runs the rest): summary.csv is left as "
+            "the run wrote it; the others are rebuilt from their events in this "
+            "report only"
+        )
     return sorted(recorded), None
 
 
-def _row(run: RunData, loaded: LoadedProtocol, index: int, varied: list[str],
-         recorded: dict[str, str] | None) -> tuple[dict[str, Any], str, str]:
+def _row(
+    run: RunData,
+    loaded: LoadedProtocol,
+    index: int,
+    varied: list[str],
+    recorded: dict[str, str] | None,
+) -> tuple[dict[str, Any], str, str]:
     """One trial's summary row recomputed from its samples and events, and its status and
     reason; the recorded row of a trial that never ended (its worker died) or has no folder is
     kept as it is."""
@@ -79,13 +89,25 @@ def _row(run: RunData, loaded: LoadedProtocol, index: int, varied: list[str],
         return dict(recorded), recorded["status"], recorded.get("reason") or ""
     values = dict(start.get("values") or {})
     protocol = loaded.resolve(values)
-    measures = evaluate_measures(protocol.measures, run.samples(index), events,
-                                 protocol.steps,  # type: ignore[attr-defined]
-                                 run_d_bias(run.manifest, protocol), run.forces(index))
+    measures = evaluate_measures(
+        protocol.measures,
+        run.samples(index),
+        events,
+        protocol.steps,  # type: ignore[attr-defined]
+        run_d_bias(run.manifest, protocol),
+        run.forces(index),
+    )
     drawn = dict(start.get("varied") or {})
-    row = summary_row(index, start.get("repeat", ""), values, status, reason, measures,
-                      varied={k: drawn.get(k) for k in varied} if varied else None,
-                      sample=start.get("sample"))
+    row = summary_row(
+        index,
+        start.get("repeat", ""),
+        values,
+        status,
+        reason,
+        measures,
+        varied={k: drawn.get(k) for k in varied} if varied else None,
+        sample=start.get("sample"),
+    )
     return row, status, reason
 
 
@@ -100,9 +122,11 @@ def _lock(run_dir: Path) -> tuple[RunLock | None, str | None]:
         who = lock_holder(run_dir)
         if who is None:  # nobody holds it: the folder cannot be written (an archive), only read
             return None, None
-        return None, (f"run directory {run_dir} is in use by process {who} "
-                      "(a run or resume in progress): summary.csv and manifest.json are left as "
-                      "they are; trials missing from summary.csv are rebuilt in this report only")
+        return None, (
+            f"run directory {run_dir} is in use by process {who} "
+            "(a run or resume in progress): summary.csv and manifest.json are left as "
+            "they are; trials missing from summary.csv are rebuilt in this report only"
+        )
 
 
 def rebuild_reports(run_dir: Path) -> list[str]:

@@ -62,12 +62,16 @@ def spread_stats(values: np.ndarray) -> dict[str, float]:
     if not v.size:
         return {"n": 0, "mean": math.nan, **{f"p{q:g}": math.nan for q in PERCENTILES}}
     qs = np.percentile(v, PERCENTILES)
-    return {"n": int(v.size), "mean": float(v.mean()),
-            **{f"p{q:g}": float(x) for q, x in zip(PERCENTILES, qs)}}
+    return {
+        "n": int(v.size),
+        "mean": float(v.mean()),
+        **{f"p{q:g}": float(x) for q, x in zip(PERCENTILES, qs)},
+    }
 
 
-def spread_frame(summary: pd.DataFrame, swept: Sequence[str],
-                 measures: Sequence[str]) -> pd.DataFrame:
+def spread_frame(
+    summary: pd.DataFrame, swept: Sequence[str], measures: Sequence[str]
+) -> pd.DataFrame:
     """spread.csv: per sweep point and measure, n, mean, p5, p50, p95 of completed trials."""
     columns = [*swept, *SPREAD_COLUMNS]
     done = _completed(summary)
@@ -78,8 +82,13 @@ def spread_frame(summary: pd.DataFrame, swept: Sequence[str],
     for point in sweep_points(summary, swept):
         here = np.array([k == point for k in keys], dtype=bool)
         for m in measures:
-            rows.append({**_point_values(swept, point), "measure": m,
-                         **spread_stats(_numbers(done, m)[here])})
+            rows.append(
+                {
+                    **_point_values(swept, point),
+                    "measure": m,
+                    **spread_stats(_numbers(done, m)[here]),
+                }
+            )
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -87,8 +96,10 @@ def percentile_band(x: np.ndarray, y: np.ndarray) -> pd.DataFrame:
     """Per distinct finite x: mean, p5 and p95 of the finite y (the figure's band)."""
     frame = pd.DataFrame({"x": np.asarray(x, dtype=float), "y": np.asarray(y, dtype=float)})
     frame = frame[np.isfinite(frame["x"]) & np.isfinite(frame["y"])]
-    rows = [{"x": float(xv), **spread_stats(g["y"].to_numpy())}
-            for xv, g in frame.groupby("x", sort=True)]
+    rows = [
+        {"x": float(xv), **spread_stats(g["y"].to_numpy())}
+        for xv, g in frame.groupby("x", sort=True)
+    ]
     return pd.DataFrame(rows, columns=["x", "n", "mean", "p5", "p50", "p95"])
 
 
@@ -106,8 +117,7 @@ def _correlation(kind: str, x: np.ndarray, y: np.ndarray) -> dict[str, float]:
         return {"n": n, "rho": math.nan, "p_value": math.nan}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # a near-constant side warns; rho is still defined
-        result = (scipy_stats.spearmanr(x, y) if kind == "spearman" else
-                  scipy_stats.pearsonr(x, y))
+        result = scipy_stats.spearmanr(x, y) if kind == "spearman" else scipy_stats.pearsonr(x, y)
     return {"n": n, "rho": float(result.statistic), "p_value": float(result.pvalue)}
 
 
@@ -128,8 +138,9 @@ def within_point_ranks(values: np.ndarray, keys: Sequence[tuple[Any, ...]]) -> n
     return out
 
 
-def pooled_rank_correlation(x: np.ndarray, y: np.ndarray,
-                            keys: Sequence[tuple[Any, ...]]) -> dict[str, float]:
+def pooled_rank_correlation(
+    x: np.ndarray, y: np.ndarray, keys: Sequence[tuple[Any, ...]]
+) -> dict[str, float]:
     """rho over all points of ranks taken within each point (pairs with both values finite)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     both = np.isfinite(x) & np.isfinite(y)
@@ -154,8 +165,13 @@ def partial_rank_correlations(ranks: np.ndarray, y: np.ndarray) -> np.ndarray:
     return out
 
 
-def _prcc(done: pd.DataFrame, names: Sequence[str], measure: str,
-          keys: Sequence[tuple[Any, ...]], here: np.ndarray) -> dict[str, float]:
+def _prcc(
+    done: pd.DataFrame,
+    names: Sequence[str],
+    measure: str,
+    keys: Sequence[tuple[Any, ...]],
+    here: np.ndarray,
+) -> dict[str, float]:
     """PRCC per varied parameter over the rows ``here`` with every value finite."""
     table = np.column_stack([_numbers(done, c) for c in (*names, measure)])
     rows = here & np.isfinite(table).all(axis=1)
@@ -164,22 +180,34 @@ def _prcc(done: pd.DataFrame, names: Sequence[str], measure: str,
     return dict(zip(names, partial_rank_correlations(ranks[:, :-1], ranks[:, -1])))
 
 
-def _scope_rows(done: pd.DataFrame, swept: Sequence[str], names: Sequence[str],
-                measures: Sequence[str], keys: Sequence[tuple[Any, ...]],
-                point: tuple[Any, ...] | None) -> list[dict[str, Any]]:
+def _scope_rows(
+    done: pd.DataFrame,
+    swept: Sequence[str],
+    names: Sequence[str],
+    measures: Sequence[str],
+    keys: Sequence[tuple[Any, ...]],
+    point: tuple[Any, ...] | None,
+) -> list[dict[str, Any]]:
     """The rows of one scope: every point pooled (``point`` None), or one sweep point."""
-    here = (np.ones(len(done), dtype=bool) if point is None else
-            np.array([k == point for k in keys], dtype=bool))
-    head = ({"scope": "pooled", **dict.fromkeys(swept, math.nan)} if point is None else
-            {"scope": "point", **_point_values(swept, point)})
+    here = (
+        np.ones(len(done), dtype=bool)
+        if point is None
+        else np.array([k == point for k in keys], dtype=bool)
+    )
+    head = (
+        {"scope": "pooled", **dict.fromkeys(swept, math.nan)}
+        if point is None
+        else {"scope": "point", **_point_values(swept, point)}
+    )
     rows = []
     independent = _own_draws(done, names, here)
     for m in measures:
         y, prcc = _numbers(done, m), _prcc(done, names, m, keys, here)
         for v in names:
             x = _numbers(done, v)
-            rho = (pooled_rank_correlation(x, y, keys) if point is None else
-                   spearman(x[here], y[here]))
+            rho = (
+                pooled_rank_correlation(x, y, keys) if point is None else spearman(x[here], y[here])
+            )
             if not independent:
                 rho["p_value"] = math.nan
             rows.append({**head, "measure": m, "parameter": v, **rho, "prcc": prcc[v]})
@@ -192,8 +220,9 @@ def _own_draws(done: pd.DataFrame, names: Sequence[str], here: np.ndarray) -> bo
     return not drawn.duplicated().any()
 
 
-def sensitivity_frame(summary: pd.DataFrame, swept: Sequence[str], varied: Sequence[str],
-                      measures: Sequence[str]) -> pd.DataFrame:
+def sensitivity_frame(
+    summary: pd.DataFrame, swept: Sequence[str], varied: Sequence[str], measures: Sequence[str]
+) -> pd.DataFrame:
     """sensitivity.csv: rho and PRCC of each varied parameter with each measure; the pooled
     rows first, then one block per sweep point (only when there are several)."""
     columns = ["scope", *swept, *SENSITIVITY_COLUMNS]

@@ -45,7 +45,9 @@ def _key(values: Iterable[Any]) -> tuple[Any, ...]:
     return tuple("<missing>" if is_missing(v) else v for v in values)
 
 
-def stats_frame(summary: pd.DataFrame, swept: Sequence[str], measures: Sequence[str]) -> pd.DataFrame:
+def stats_frame(
+    summary: pd.DataFrame, swept: Sequence[str], measures: Sequence[str]
+) -> pd.DataFrame:
     """stats.csv: per sweep point and measure, n/mean/std/min/max of completed trials, n_failed.
 
     ``n`` counts the completed trials whose value is finite; ``std`` has ddof = 1 (NaN for
@@ -54,8 +56,11 @@ def stats_frame(summary: pd.DataFrame, swept: Sequence[str], measures: Sequence[
     columns = [*swept, *STAT_COLUMNS]
     if summary.empty or not measures:
         return pd.DataFrame(columns=columns)
-    keys = ([_key(r) for r in summary[list(swept)].itertuples(index=False, name=None)]
-            if swept else [()] * len(summary))
+    keys = (
+        [_key(r) for r in summary[list(swept)].itertuples(index=False, name=None)]
+        if swept
+        else [()] * len(summary)
+    )
     ok = (summary["status"] == COMPLETED).to_numpy()
     rows = []
     for point in dict.fromkeys(keys):
@@ -65,15 +70,18 @@ def stats_frame(summary: pd.DataFrame, swept: Sequence[str], measures: Sequence[
             v = pd.to_numeric(summary[m], errors="coerce").to_numpy(dtype=float)[here & ok]
             v = v[np.isfinite(v)]
             n = int(v.size)
-            rows.append({
-                **{p: (math.nan if x == "<missing>" else x) for p, x in zip(swept, point)},
-                "measure": m, "n": n,
-                "mean": float(v.mean()) if n else math.nan,
-                "std": float(v.std(ddof=1)) if n >= 2 else math.nan,
-                "min": float(v.min()) if n else math.nan,
-                "max": float(v.max()) if n else math.nan,
-                "n_failed": n_failed,
-            })
+            rows.append(
+                {
+                    **{p: (math.nan if x == "<missing>" else x) for p, x in zip(swept, point)},
+                    "measure": m,
+                    "n": n,
+                    "mean": float(v.mean()) if n else math.nan,
+                    "std": float(v.std(ddof=1)) if n >= 2 else math.nan,
+                    "min": float(v.min()) if n else math.nan,
+                    "max": float(v.max()) if n else math.nan,
+                    "n_failed": n_failed,
+                }
+            )
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -112,12 +120,17 @@ def linear_fit(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
     intercept = float(y.mean() - slope * x.mean())
     res = y - (slope * x + intercept)
     ss_tot = float(((y - y.mean()) ** 2).sum())
-    out.update(slope=slope, intercept=intercept,
-               r2=(1.0 - float(res @ res) / ss_tot) if ss_tot > 0 else math.nan)
+    out.update(
+        slope=slope,
+        intercept=intercept,
+        r2=(1.0 - float(res @ res) / ss_tot) if ss_tot > 0 else math.nan,
+    )
     return out
 
 
-def fits_frame(summary: pd.DataFrame, swept: Sequence[str], measures: Sequence[str]) -> pd.DataFrame:
+def fits_frame(
+    summary: pd.DataFrame, swept: Sequence[str], measures: Sequence[str]
+) -> pd.DataFrame:
     """fits.csv: a least-squares line of each measure against each numeric swept parameter,
     over the completed trials with finite values (other swept parameters pooled)."""
     rows = []
@@ -152,8 +165,9 @@ def representative_trial(view: RunView) -> tuple[int | None, str]:
                 label = f"largest {first} = {_fmt(values.max())}"
             else:
                 last = sweep_points(done, swept)[-1]
-                pick = done[[_key(r) == last for r in
-                             done[list(swept)].itertuples(index=False, name=None)]]
+                pick = done[
+                    [_key(r) == last for r in done[list(swept)].itertuples(index=False, name=None)]
+                ]
                 label = "last sweep point"
             for index in pick["trial"]:
                 if int(index) in view.trial_indexes:
@@ -195,11 +209,18 @@ def trial_timeline(events: Sequence[Mapping[str, Any]], t_last: float) -> Timeli
     for e in events:
         if e.get("event") == "contact" and isinstance(e.get("t_s"), (int, float)):
             out.contacts.append((str(e.get("finger")), float(e["t_s"])))
-    start = next((e for e in events if e.get("event") == "step_start" and e.get("kind") == "pull"),
-                 None)
+    start = next(
+        (e for e in events if e.get("event") == "step_start" and e.get("kind") == "pull"), None
+    )
     if start is not None:
-        end = next((e for e in events if e.get("event") == "step_end"
-                    and e.get("index") == start.get("index")), None)
+        end = next(
+            (
+                e
+                for e in events
+                if e.get("event") == "step_end" and e.get("index") == start.get("index")
+            ),
+            None,
+        )
         t0 = float(start["t_s"])
         if end is None:
             out.pull, out.pull_complete = (t0, max(t0, t_last)), False
@@ -235,8 +256,9 @@ def _fingers_of(selection: Any) -> list[str]:
     return list(FINGERS) if selection == "both" else [str(selection)]
 
 
-def triangle_windows(steps: Sequence[Mapping[str, Any]], events: Sequence[Mapping[str, Any]],
-                     t_last: float) -> dict[str, list[tuple[float, float]]]:
+def triangle_windows(
+    steps: Sequence[Mapping[str, Any]], events: Sequence[Mapping[str, Any]], t_last: float
+) -> dict[str, list[tuple[float, float]]]:
     """Per finger, the time windows its triangle references were active in one trial.
 
     A triangle runs from its step start + delay_s for cycles * period_s, cut short by the next
@@ -263,8 +285,11 @@ def triangle_windows(steps: Sequence[Mapping[str, Any]], events: Sequence[Mappin
             t1 = min(t0 + period * cycles, t_last)
             for j in range(i + 1, len(steps)):
                 later = steps[j]
-                if (j in starts and later.get("kind") in _REFERENCE_KINDS
-                        and f in _fingers_of(later.get("finger"))):
+                if (
+                    j in starts
+                    and later.get("kind") in _REFERENCE_KINDS
+                    and f in _fingers_of(later.get("finger"))
+                ):
                     t1 = min(t1, starts[j])
                     break
             if t1 > t0:
@@ -316,8 +341,12 @@ def contact_thresholds(view: RunView) -> tuple[dict[str, float], dict[str, str]]
     source: dict[str, str] = {}
     candidates = [
         ("manifest", view.manifest.get("fingers")),
-        ("manifest rig", (view.manifest.get("rig") or {}).get("fingers")
-         if isinstance(view.manifest.get("rig"), dict) else None),
+        (
+            "manifest rig",
+            (view.manifest.get("rig") or {}).get("fingers")
+            if isinstance(view.manifest.get("rig"), dict)
+            else None,
+        ),
         ("protocol", (view.protocol or {}).get("fingers")),
     ]
     for f in FINGERS:

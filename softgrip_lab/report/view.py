@@ -17,10 +17,10 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant, read_samples
-from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.core.userfile import read_user_text
+from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant, read_samples
+from softgrip_lab.data.writer import trial_dir
 
 COMPLETED = "completed"
 _FIXED = ("trial", "repeat", "status", "reason")
@@ -127,8 +127,17 @@ def load_view(run_dir: Path | str) -> RunView:
         )
     raw = _read_summary(run, notes)
     varied = _varied(manifest, protocol, raw)
-    view = RunView(run, manifest, protocol, _swept(manifest, protocol, raw, varied), [],
-                   pd.DataFrame(), indexes, notes, varied=varied)
+    view = RunView(
+        run,
+        manifest,
+        protocol,
+        _swept(manifest, protocol, raw, varied),
+        [],
+        pd.DataFrame(),
+        indexes,
+        notes,
+        varied=varied,
+    )
     view.summary, view.measures = _summary_view(view, raw)
     _note_run_state(view)
     _note_empty_measures(view)
@@ -187,8 +196,9 @@ def _read_summary(run: Path, notes: list[str]) -> pd.DataFrame:
         return pd.DataFrame()
 
 
-def _varied(manifest: Mapping[str, Any], protocol: Mapping[str, Any] | None,
-            summary: pd.DataFrame) -> list[str]:
+def _varied(
+    manifest: Mapping[str, Any], protocol: Mapping[str, Any] | None, summary: pd.DataFrame
+) -> list[str]:
     """The varied parameter names: the manifest's, else the protocol's ``vary.parameters``,
     else the summary.csv columns between ``repeat`` and ``status`` with a dot in their name (a
     varied path has one, a parameter name cannot)."""
@@ -201,12 +211,16 @@ def _varied(manifest: Mapping[str, Any], protocol: Mapping[str, Any] | None,
         return [str(k) for k in params] if isinstance(params, dict) else []
     cols = [str(c) for c in summary.columns]
     if "repeat" in cols and "status" in cols and cols.index("repeat") < cols.index("status"):
-        return [c for c in cols[cols.index("repeat") + 1:cols.index("status")] if "." in c]
+        return [c for c in cols[cols.index("repeat") + 1 : cols.index("status")] if "." in c]
     return []
 
 
-def _swept(manifest: Mapping[str, Any], protocol: Mapping[str, Any] | None,
-           summary: pd.DataFrame, varied: Sequence[str] = ()) -> list[str]:
+def _swept(
+    manifest: Mapping[str, Any],
+    protocol: Mapping[str, Any] | None,
+    summary: pd.DataFrame,
+    varied: Sequence[str] = (),
+) -> list[str]:
     """The swept parameter names: the manifest's, else the protocol's sweep grid, else the
     summary.csv columns between ``repeat`` and ``status`` (its layout) but the drawn ones."""
     swept = manifest.get("swept")
@@ -219,7 +233,7 @@ def _swept(manifest: Mapping[str, Any], protocol: Mapping[str, Any] | None,
     cols = [str(c) for c in summary.columns]
     if "repeat" in cols and "status" in cols and cols.index("repeat") < cols.index("status"):
         drawn = {"sample", *varied} if varied else set()
-        return [c for c in cols[cols.index("repeat") + 1:cols.index("status")] if c not in drawn]
+        return [c for c in cols[cols.index("repeat") + 1 : cols.index("status")] if c not in drawn]
     return []
 
 
@@ -227,8 +241,10 @@ def _summary_view(view: RunView, summary: pd.DataFrame) -> tuple[pd.DataFrame, l
     """summary.csv, with rows rebuilt from events for trials it lacks; and the measure names."""
     if summary.empty or "trial" not in summary:
         if view.trial_indexes:
-            view.note("summary.csv is missing or empty: rebuilt from the trials' events "
-                      "(measures recomputed from samples)")
+            view.note(
+                "summary.csv is missing or empty: rebuilt from the trials' events "
+                "(measures recomputed from samples)"
+            )
         summary = pd.DataFrame(columns=["trial", "repeat", *view.swept, "status", "reason"])
     declared = (view.protocol or {}).get("measures")
     declared = [str(m) for m in declared] if isinstance(declared, dict) else []
@@ -243,12 +259,25 @@ def _summary_view(view: RunView, summary: pd.DataFrame) -> tuple[pd.DataFrame, l
     if rows:
         if known:
             listed = ", ".join(str(i) for i in missing)
-            view.note(f"trial(s) {listed} not in summary.csv (the run stopped before writing "
-                      "them): rebuilt from their events")
-        summary = pd.concat([summary, pd.DataFrame(rows)], ignore_index=True) if len(summary) else \
-            pd.DataFrame(rows)
-    columns = ["trial", "repeat", *view.drawn_columns[:1], *view.swept, *view.varied, "status",
-               *measures, "reason"]
+            view.note(
+                f"trial(s) {listed} not in summary.csv (the run stopped before writing "
+                "them): rebuilt from their events"
+            )
+        summary = (
+            pd.concat([summary, pd.DataFrame(rows)], ignore_index=True)
+            if len(summary)
+            else pd.DataFrame(rows)
+        )
+    columns = [
+        "trial",
+        "repeat",
+        *view.drawn_columns[:1],
+        *view.swept,
+        *view.varied,
+        "status",
+        *measures,
+        "reason",
+    ]
     for col in columns:
         if col not in summary:
             summary[col] = np.nan
@@ -284,8 +313,12 @@ def _rebuilt_row(view: RunView, index: int, measures: Sequence[str]) -> dict[str
         status, reason = str(end.get("status")), str(end.get("reason") or "")
     raw_values, raw_drawn = start.get("values"), start.get("varied")
     values: dict[str, Any] = raw_values if isinstance(raw_values, dict) else {}
-    row: dict[str, Any] = {"trial": index, "repeat": start.get("repeat", np.nan),
-                           "status": status, "reason": reason}
+    row: dict[str, Any] = {
+        "trial": index,
+        "repeat": start.get("repeat", np.nan),
+        "status": status,
+        "reason": reason,
+    }
     row.update({p: values.get(p, np.nan) for p in view.swept})
     if view.varied:
         drawn: dict[str, Any] = raw_drawn if isinstance(raw_drawn, dict) else {}
@@ -294,8 +327,13 @@ def _rebuilt_row(view: RunView, index: int, measures: Sequence[str]) -> dict[str
     return row
 
 
-def _recompute_measures(view: RunView, index: int, values: Mapping[str, Any],
-                        events: list[dict[str, Any]], measures: Sequence[str]) -> dict[str, float]:
+def _recompute_measures(
+    view: RunView,
+    index: int,
+    values: Mapping[str, Any],
+    events: list[dict[str, Any]],
+    measures: Sequence[str],
+) -> dict[str, float]:
     """The protocol's measures on one trial, via the package's evaluator; NaN where it cannot."""
     nan = dict.fromkeys(measures, math.nan)
     loaded = _loaded_protocol(view) if measures else None
@@ -308,9 +346,14 @@ def _recompute_measures(view: RunView, index: int, values: Mapping[str, Any],
         from softgrip_lab.data.measures import evaluate_measures, run_d_bias
 
         protocol = loaded.resolve(dict(values))
-        found = evaluate_measures(protocol.measures, samples, events,
-                                  protocol.steps,  # type: ignore[attr-defined]
-                                  run_d_bias(view.manifest, protocol), view.forces(index))
+        found = evaluate_measures(
+            protocol.measures,
+            samples,
+            events,
+            protocol.steps,  # type: ignore[attr-defined]
+            run_d_bias(view.manifest, protocol),
+            view.forces(index),
+        )
     except Exception as exc:  # noqa: BLE001 - the report says why and goes on
         view.note(f"trial {index}: measures not recomputed ({type(exc).__name__}: {exc})")
         return nan
@@ -327,11 +370,14 @@ def _loaded_protocol(view: RunView) -> Any:
             try:
                 from softgrip_lab.protocol.loader import load_protocol_text
 
-                view.cache["loaded"] = load_protocol_text(path.read_text(encoding="utf-8"),
-                                                          str(path))
+                view.cache["loaded"] = load_protocol_text(
+                    path.read_text(encoding="utf-8"), str(path)
+                )
             except Exception as exc:  # noqa: BLE001
-                view.note(f"protocol.yaml does not load here ({type(exc).__name__}: {exc}): "
-                          "measures of trials missing from summary.csv are not recomputed")
+                view.note(
+                    f"protocol.yaml does not load here ({type(exc).__name__}: {exc}): "
+                    "measures of trials missing from summary.csv are not recomputed"
+                )
     return view.cache["loaded"]
 
 
@@ -339,8 +385,10 @@ def _note_run_state(view: RunView) -> None:
     """Notes on an unfinished run and on trials that never started."""
     status = view.manifest.get("status")
     if status == "running":
-        view.note("the manifest says 'running': the run was killed or is still going; "
-                  "this report covers what is on disk")
+        view.note(
+            "the manifest says 'running': the run was killed or is still going; "
+            "this report covers what is on disk"
+        )
     elif status == "aborted":
         view.note(f"the run was aborted: {view.manifest.get('reason') or 'no reason recorded'}")
     expected = view.manifest.get("n_trials")
@@ -358,8 +406,16 @@ def _note_empty_measures(view: RunView) -> None:
         empty = [int(t) for t in done.loc[done[m].isna(), "trial"]]
         if not empty:
             continue
-        warned = next((e for e in view.events(empty[0]) if e.get("event") == "measure_warning"
-                       and e.get("measure") == m), {})
+        warned = next(
+            (
+                e
+                for e in view.events(empty[0])
+                if e.get("event") == "measure_warning" and e.get("measure") == m
+            ),
+            {},
+        )
         why = f": {warned['reason']}" if warned.get("reason") else ""
-        view.note(f"measure {m}: no value in {len(empty)} completed trial(s) "
-                  f"(first: trial {empty[0]}{why})")
+        view.note(
+            f"measure {m}: no value in {len(empty)} completed trial(s) "
+            f"(first: trial {empty[0]}{why})"
+        )

@@ -9,8 +9,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from softgrip_lab.core.clock import RealTimeClock, SimClock
+from softgrip_lab.core.errors import ConfigError, DeviceError, VentFailed
 from softgrip_lab.core.interfaces import (
-    FINGERS,
     Arm,
     BendingSensor,
     Clock,
@@ -18,14 +19,12 @@ from softgrip_lab.core.interfaces import (
     Valves,
     Wrench,
 )
-from softgrip_lab.devices.driver_registry import ROLES, driver_names, drivers
-from softgrip_lab.core.clock import RealTimeClock, SimClock
-from softgrip_lab.rig.fault_injection import EventLog, FaultInjector, arm_faults
 from softgrip_lab.core.interrupts import deferred_signals
-from softgrip_lab.rig.rigfile import DriverSpec, RigFile
-from softgrip_lab.core.errors import ConfigError, DeviceError, VentFailed
-from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.core.names import FINGERS, did_you_mean
+from softgrip_lab.devices.driver_registry import ROLES, driver_names, drivers
 from softgrip_lab.protocol.models import ObjectSpec
+from softgrip_lab.rig.fault_injection import EventLog, FaultInjector, arm_faults
+from softgrip_lab.rig.rigfile import DriverSpec, RigFile
 from softgrip_lab.sim.arm import Vec3, axis_vector
 from softgrip_lab.sim.substeps import checked_rate
 from softgrip_lab.sim.world import DEFAULT_FORCE_RATE_HZ, Scene, SimWorld, build_sim_world
@@ -34,10 +33,24 @@ from softgrip_lab.sim.world import DEFAULT_FORCE_RATE_HZ, Scene, SimWorld, build
 def scene_of(obj: ObjectSpec | None) -> Scene:
     """The simulated scene for a protocol's object (none: no object at all)."""
     if obj is None:
-        return Scene(radius_mm=20.0, height_mm=84.0, x_mm=0.0, y_mm=0.0, fixed=True,
-                     mount="plate", present=False)
-    return Scene(radius_mm=obj.radius_mm, height_mm=obj.height_mm, x_mm=obj.x_mm, y_mm=obj.y_mm,
-                 fixed=obj.fixed, mount=obj.mount, present=True)
+        return Scene(
+            radius_mm=20.0,
+            height_mm=84.0,
+            x_mm=0.0,
+            y_mm=0.0,
+            fixed=True,
+            mount="plate",
+            present=False,
+        )
+    return Scene(
+        radius_mm=obj.radius_mm,
+        height_mm=obj.height_mm,
+        x_mm=obj.x_mm,
+        y_mm=obj.y_mm,
+        fixed=obj.fixed,
+        mount=obj.mount,
+        present=True,
+    )
 
 
 ACTIVE_RIGS: list[Rig] = []
@@ -64,8 +77,14 @@ class RigEnv:
         """The trial's simulated world, created on first use (only simulated drivers ask)."""
         if self._world is None:
             assert isinstance(self.clock, (SimClock, RealTimeClock))
-            self._world = build_sim_world(self.rig.sim, self.scene, self.rig.Ts_s, self.seed,
-                                          self.clock, force_rate_hz(self.rig))
+            self._world = build_sim_world(
+                self.rig.sim,
+                self.scene,
+                self.rig.Ts_s,
+                self.seed,
+                self.clock,
+                force_rate_hz(self.rig),
+            )
             for hook in WORLD_HOOKS:
                 hook(self._world)
         return self._world
@@ -134,9 +153,14 @@ class SupervisedArm:
         pos = self.driver.position_mm()
         done = sum((p - s) * a for p, s, a in zip(pos, start, axis))
         if done < distance_mm - max(0.5, 0.01 * distance_mm):  # real arms stop within ~0.1 mm
-            raise seen(self._label, self._clock, DeviceError(
-                f"unexpected stop: the move ended after {done:.1f} of {distance_mm:g} mm "
-                "without a stop command"))
+            raise seen(
+                self._label,
+                self._clock,
+                DeviceError(
+                    f"unexpected stop: the move ended after {done:.1f} of {distance_mm:g} mm "
+                    "without a stop command"
+                ),
+            )
 
     def stop(self) -> None:
         """Stop the driver (an asked-for stop is not an unexpected one)."""
@@ -168,6 +192,11 @@ class Rig:
     labels: Mapping[str, str] = field(default_factory=dict)
     _closed: bool = field(default=False, repr=False)
 
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` has run (its vent may still have failed)."""
+        return self._closed
+
     def _seen(self, role: str, exc: DeviceError) -> DeviceError:
         return seen(self.labels.get(role, f"devices.{role}"), self.clock, exc)
 
@@ -184,8 +213,9 @@ class Rig:
         except DeviceError as exc:
             raise self._seen("loadcell", exc) from exc
         drain = getattr(self.loadcell, "drain_samples", None)  # every sample, for forces.csv
-        return Reading(bending, wrench, self.arm.position_mm(), obj,
-                       drain() if drain is not None else None)
+        return Reading(
+            bending, wrench, self.arm.position_mm(), obj, drain() if drain is not None else None
+        )
 
     def write(self, duty_pct: Mapping[str, float]) -> None:
         """Command the valves' duties (%); errors name the device and time."""
@@ -273,8 +303,13 @@ def _filmed(made: dict[str, Any], specs: Mapping[Any, Any], env: RigEnv) -> None
         made["bending"] = recorded(made["bending"], env)
 
 
-def build_rig(config: RigFile, obj: ObjectSpec | None, seed: int,
-              record_dir: Path | None = None, trial: int | None = None) -> Rig:
+def build_rig(
+    config: RigFile,
+    obj: ObjectSpec | None,
+    seed: int,
+    record_dir: Path | None = None,
+    trial: int | None = None,
+) -> Rig:
     """Open every device of the rig for one trial (simulated devices share one world).
 
     ``trial`` (the trial's index) selects the rig's faults that name trials; without it only
@@ -288,18 +323,29 @@ def build_rig(config: RigFile, obj: ObjectSpec | None, seed: int,
         for role in ROLES:
             made[role] = _make(role, specs[role], env)
         _filmed(made, specs, env)
-        faults = arm_faults(config.faults, trial, made,
-                            {role: spec.model_dump() for role, spec in specs.items()})
+        faults = arm_faults(
+            config.faults, trial, made, {role: spec.model_dump() for role, spec in specs.items()}
+        )
     except BaseException:  # a device that failed to open must not leave the others open
         for dev in made.values():
             with contextlib.suppress(Exception):
                 dev.close()
         raise
     labels: dict[str, str] = {
-        role: f"devices.{role} ({spec.driver})" for role, spec in specs.items()}
+        role: f"devices.{role} ({spec.driver})" for role, spec in specs.items()
+    }
     arm = SupervisedArm(made["arm"], clock, labels["arm"])
-    rig = Rig(config, clock, made["bending"], made["valves"], made["loadcell"], arm,
-              env._world, faults, labels)
+    rig = Rig(
+        config,
+        clock,
+        made["bending"],
+        made["valves"],
+        made["loadcell"],
+        arm,
+        env.world() if env.has_world else None,
+        faults,
+        labels,
+    )
     if faults is not None:
         clock.subscribe(faults.update)  # after the world's own listener: faults act on tick k
         faults.update(0.0)
@@ -328,7 +374,7 @@ def close_open_rigs() -> list[str]:
     with deferred_signals():
         for rig in list(ACTIVE_RIGS):
             try:
-                if not rig._closed:
+                if not rig.closed:
                     rig.close()
                     continue
                 rig.valves.vent()  # its vent failed before: its valves were left open for this

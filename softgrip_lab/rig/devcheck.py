@@ -7,11 +7,11 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-from softgrip_lab.devices.driver_registry import ROLES
 from softgrip_lab.core.clock import RealTimeClock, SimClock
+from softgrip_lab.core.errors import SglabError
+from softgrip_lab.devices.driver_registry import ROLES
 from softgrip_lab.rig.assembly import RigEnv, _make, scene_of
 from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.core.errors import SglabError
 
 
 @dataclass(frozen=True)
@@ -34,9 +34,11 @@ def _bending(device: Any) -> str:
     else:
         _, m = snapshot(float(getattr(device, "first_frame_timeout_s", 0.0)))
         values, reasons = m.bending(), m.reasons()
-    return ", ".join(f"{f} {f'{v:.1f} deg' if v is not None else '-'}"
-                     + (f" ({reasons[f]})" if v is None and reasons.get(f) else "")
-                     for f, v in values.items())
+    return ", ".join(
+        f"{f} {f'{v:.1f} deg' if v is not None else '-'}"
+        + (f" ({reasons[f]})" if v is None and reasons.get(f) else "")
+        for f, v in values.items()
+    )
 
 
 def _probe(role: str, device: Any) -> str:

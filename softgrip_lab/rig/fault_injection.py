@@ -13,8 +13,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
-from softgrip_lab.rig.fault_schedule import ROLE, Fault
 from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.rig.fault_schedule import ROLE, Fault
 
 _EPS_S = 1e-9  # tick times are k * Ts rounded to 1e-9 s
 
@@ -94,8 +94,12 @@ class FaultInjector:
             self._log("fault", t_s, **data)
 
 
-def arm_faults(faults: Sequence[Fault], trial: int | None, devices: Mapping[str, Any],
-               specs: Mapping[str, Mapping[str, Any]]) -> FaultInjector | None:
+def arm_faults(
+    faults: Sequence[Fault],
+    trial: int | None,
+    devices: Mapping[str, Any],
+    specs: Mapping[str, Mapping[str, Any]],
+) -> FaultInjector | None:
     """The injector of one trial's faults on its opened devices; None when there are none.
 
     ``devices`` and ``specs`` are by role. A device that can take no injected fault (a real
@@ -111,7 +115,8 @@ def arm_faults(faults: Sequence[Fault], trial: int | None, devices: Mapping[str,
             raise ConfigError(
                 f"faults[{i}] ({fault.device}: {fault.fault}): devices.{role} (driver "
                 f"'{specs[role].get('driver')}') cannot take injected faults; only the simulated "
-                "devices and the emulators of a hardware-in-the-loop bench can")
+                "devices and the emulators of a hardware-in-the-loop bench can"
+            )
         armed.append(_Armed(fault, target))
     return FaultInjector(armed) if armed else None
 

@@ -18,8 +18,8 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Self, get_args
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.protocol.loader import MAX_TRIALS
 from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.protocol.loader import MAX_TRIALS
 
 if TYPE_CHECKING:
     from softgrip_lab.rig.rigfile import RigFile
@@ -33,15 +33,24 @@ ROLE = {"camera": "bending", "valves": "valves", "loadcell": "loadcell", "arm": 
 class _Fault(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    at_s: float = Field(ge=0, le=86_400, description="Trial time at which the fault starts (s).",
-                        json_schema_extra={"unit": "s"})
+    at_s: float = Field(
+        ge=0,
+        le=86_400,
+        description="Trial time at which the fault starts (s).",
+        json_schema_extra={"unit": "s"},
+    )
     duration_s: float | None = Field(
-        None, gt=0, le=86_400, json_schema_extra={"unit": "s"},
+        None,
+        gt=0,
+        le=86_400,
+        json_schema_extra={"unit": "s"},
         description="How long the fault lasts (s), at least one tick; null: to the end of the trial.",
     )
     trials: list[Annotated[int, Field(ge=0, lt=MAX_TRIALS)]] | None = Field(
-        None, min_length=1, max_length=MAX_TRIALS,
-        description="Indices of the trials it is injected in; null: every trial."
+        None,
+        min_length=1,
+        max_length=MAX_TRIALS,
+        description="Indices of the trials it is injected in; null: every trial.",
     )
 
     @property
@@ -69,7 +78,9 @@ class CameraFault(_Fault):
     @model_validator(mode="after")
     def _finger_for_markers_only(self) -> Self:
         if self.finger is not None and self.fault != "markers_lost":
-            raise ValueError("finger applies to markers_lost only (a stalled frame stalls both fingers)")
+            raise ValueError(
+                "finger applies to markers_lost only (a stalled frame stalls both fingers)"
+            )
         return self
 
 
@@ -105,7 +116,9 @@ class ArmFault(_Fault):
     )
 
 
-Fault = Annotated[CameraFault | ValvesFault | LoadCellFault | ArmFault, Field(discriminator="device")]
+Fault = Annotated[
+    CameraFault | ValvesFault | LoadCellFault | ArmFault, Field(discriminator="device")
+]
 FAULT_KINDS: dict[str, tuple[str, ...]] = {
     get_args(m.model_fields["device"].annotation)[0]: get_args(m.model_fields["fault"].annotation)
     for m in (CameraFault, ValvesFault, LoadCellFault, ArmFault)
@@ -118,10 +131,18 @@ _ADAPTER: TypeAdapter[Any] = TypeAdapter(Fault)
 
 SPEC_FORMAT = "DEVICE:FAULT@AT_S[,duration=S][,trials=N+M|N-M][,finger=F1|F2]"
 _SPEC = re.compile(r"^(?P<device>[^:@,]*):(?P<fault>[^@,]*)@(?P<at>[^,]*)(?P<options>(,[^,]*)*)$")
-_OPTIONS = {"duration": "duration_s", "duration_s": "duration_s", "trials": "trials",
-            "trial": "trials", "finger": "finger"}
-_BOUNDS = {"greater_than_equal": ("ge", "is below the minimum of"),
-           "greater_than": ("gt", "must be above"), "less_than_equal": ("le", "exceeds the limit of")}
+_OPTIONS = {
+    "duration": "duration_s",
+    "duration_s": "duration_s",
+    "trials": "trials",
+    "trial": "trials",
+    "finger": "finger",
+}
+_BOUNDS = {
+    "greater_than_equal": ("ge", "is below the minimum of"),
+    "greater_than": ("gt", "must be above"),
+    "less_than_equal": ("le", "exceeds the limit of"),
+}
 
 
 def parse_fault_spec(spec: str) -> Fault:
@@ -138,7 +159,11 @@ def parse_fault_spec(spec: str) -> Fault:
         kinds = FAULT_KINDS[device]
         hint = did_you_mean(fault, kinds) or f"; one of: {', '.join(kinds)}"
         raise ConfigError(f"{where}: unknown {device} fault '{fault}'{hint}")
-    data: dict[str, Any] = {"device": device, "fault": fault, "at_s": _number(where, "at_s", m["at"])}
+    data: dict[str, Any] = {
+        "device": device,
+        "fault": fault,
+        "at_s": _number(where, "at_s", m["at"]),
+    }
     for option in filter(None, m["options"].split(",")):
         data.update(_option(where, option))
     try:
@@ -151,7 +176,9 @@ def _number(where: str, name: str, text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise ConfigError(f"{where}: {name} = {text.strip()!r} is not a number of seconds") from None
+        raise ConfigError(
+            f"{where}: {name} = {text.strip()!r} is not a number of seconds"
+        ) from None
     if not math.isfinite(value):
         raise ConfigError(f"{where}: {name} must be a finite number of seconds")
     return value
@@ -161,7 +188,10 @@ def _option(where: str, option: str) -> dict[str, Any]:
     key, sep, value = (part.strip() for part in option.partition("="))
     name = _OPTIONS.get(key)
     if name is None or not sep:
-        hint = did_you_mean(key, ["duration", "trials", "finger"]) or "; options: duration, trials, finger"
+        hint = (
+            did_you_mean(key, ["duration", "trials", "finger"])
+            or "; options: duration, trials, finger"
+        )
         raise ConfigError(f"{where}: unknown option '{option.strip()}'{hint}")
     if name == "duration_s":
         return {name: _number(where, "duration", value)}
@@ -178,14 +208,19 @@ def _trials(where: str, text: str) -> list[int]:
         try:
             first, last = int(low), int(high if dash else low)
         except ValueError:
-            raise ConfigError(f"{where}: trials = {text[:40]!r}: expected N, N+M or N-M "
-                              "(trial indices from 0)") from None
+            raise ConfigError(
+                f"{where}: trials = {text[:40]!r}: expected N, N+M or N-M (trial indices from 0)"
+            ) from None
         if last >= MAX_TRIALS:  # checked before the range is built: 0-99999999 is 10^8 ints
-            raise ConfigError(f"{where}: trials = {text[:40]!r}: trial {last} is beyond the "
-                              f"largest sweep ({MAX_TRIALS} trials: 0 to {MAX_TRIALS - 1})")
+            raise ConfigError(
+                f"{where}: trials = {text[:40]!r}: trial {last} is beyond the "
+                f"largest sweep ({MAX_TRIALS} trials: 0 to {MAX_TRIALS - 1})"
+            )
         if first > last:
-            raise ConfigError(f"{where}: trials = {text[:40]!r}: {first}-{last} is empty "
-                              "(write the smaller index first)")
+            raise ConfigError(
+                f"{where}: trials = {text[:40]!r}: {first}-{last} is empty "
+                "(write the smaller index first)"
+            )
         out.update(range(first, last + 1))
     return sorted(out)
 
@@ -207,6 +242,8 @@ def with_faults(rig: RigFile, specs: Sequence[str]) -> RigFile:
     if not specs:
         return rig
     if len(rig.faults) + len(specs) > MAX_FAULTS:
-        raise ConfigError(f"--fault: {len(specs)} given and {len(rig.faults)} in the rig file; "
-                          f"a rig takes at most {MAX_FAULTS} faults")
+        raise ConfigError(
+            f"--fault: {len(specs)} given and {len(rig.faults)} in the rig file; "
+            f"a rig takes at most {MAX_FAULTS} faults"
+        )
     return rig.model_copy(update={"faults": [*rig.faults, *(parse_fault_spec(s) for s in specs)]})

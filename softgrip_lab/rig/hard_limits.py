@@ -6,10 +6,10 @@ import math
 from collections import deque
 from collections.abc import Mapping
 
-from softgrip_lab.rig.assembly import Reading
-from softgrip_lab.rig.rigfile import RigLimits
 from softgrip_lab.core.errors import DeviceError, LimitExceeded
 from softgrip_lab.protocol.models import ProtocolBase
+from softgrip_lab.rig.assembly import Reading
+from softgrip_lab.rig.rigfile import RigLimits
 
 
 def check_limits(limits: RigLimits, t_s: float, m: Reading) -> None:
@@ -34,8 +34,9 @@ def check_limits(limits: RigLimits, t_s: float, m: Reading) -> None:
 
 def effective_limits(rig: RigLimits, protocol: ProtocolBase) -> RigLimits:
     """The rig's limits, each tightened to the protocol's where it gives a smaller one."""
-    tighter = {k: min(v, getattr(rig, k))
-               for k, v in protocol.limits.model_dump(exclude_none=True).items()}
+    tighter = {
+        k: min(v, getattr(rig, k)) for k, v in protocol.limits.model_dump(exclude_none=True).items()
+    }
     return rig.model_copy(update=tighter)
 
 
@@ -53,7 +54,8 @@ class LimitChecker:
         self.limits = limits
         self._arm0: tuple[float, float, float] | None = None
         self._arm: deque[tuple[float, tuple[float, float, float]]] = deque(
-            maxlen=SPEED_WINDOW_TICKS + 1)
+            maxlen=SPEED_WINDOW_TICKS + 1
+        )
 
     def check_duties(self, t_s: float, duties: Mapping[str, float]) -> None:
         """Before the duties are written: none may exceed ``max_duty_pct``."""
@@ -61,7 +63,8 @@ class LimitChecker:
             if duty > self.limits.max_duty_pct:
                 raise LimitExceeded(
                     f"limits.max_duty_pct: {finger} duty {duty:.1f} % at t = {t_s:.2f} s "
-                    f"exceeds the limit of {self.limits.max_duty_pct:g} %")
+                    f"exceeds the limit of {self.limits.max_duty_pct:g} %"
+                )
 
     def check(self, t_s: float, m: Reading) -> None:
         """Raise :class:`LimitExceeded` naming the limit, the value and the unit."""
@@ -72,7 +75,8 @@ class LimitChecker:
         if travel > self.limits.max_arm_travel_mm:
             raise LimitExceeded(
                 f"limits.max_arm_travel_mm: the arm travelled {travel:.1f} mm at t = {t_s:.2f} s, "
-                f"beyond the limit of {self.limits.max_arm_travel_mm:g} mm")
+                f"beyond the limit of {self.limits.max_arm_travel_mm:g} mm"
+            )
         self._check_speed(t_s, m.arm_mm)
 
     def _check_speed(self, t_s: float, arm_mm: tuple[float, float, float]) -> None:
@@ -86,7 +90,8 @@ class LimitChecker:
         if speed > limit * (1 + SPEED_TOLERANCE):
             raise LimitExceeded(
                 f"limits.max_arm_speed_mm_s: the arm moved at {speed:.1f} mm/s at t = {t_s:.2f} s "
-                f"(over {t_s - t0:.2f} s), above the limit of {limit:g} mm/s")
+                f"(over {t_s - t0:.2f} s), above the limit of {limit:g} mm/s"
+            )
 
 
 class DropoutCounter:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Literal, Self, get_args
+from typing import Any, Literal, Self
 
 from pydantic import (
     BaseModel,
@@ -16,17 +16,15 @@ from pydantic import (
     model_validator,
 )
 
-from softgrip_lab.core.names import FingerName, FINGERS
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
-from softgrip_lab.rig.fault_schedule import MAX_FAULTS, Fault
 from softgrip_lab.core.errors import ConfigError, Problem, ValidationFailed
-from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.core.names import FINGERS, FingerName, did_you_mean
+from softgrip_lab.core.strict import bool_message, bools_in
+from softgrip_lab.core.userfile import read_user_text
 from softgrip_lab.protocol.messages import problems_from_validation_error
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
-from softgrip_lab.core.strict import bool_message, bools_in
+from softgrip_lab.rig.fault_schedule import MAX_FAULTS, Fault
 from softgrip_lab.sim.params import SimFingerParams, SimParams
-from softgrip_lab.core.userfile import read_user_text
-
 
 
 class _Model(BaseModel):
@@ -65,33 +63,54 @@ class RigLimits(_Model):
     """Hard limits of the rig: a violation vents and aborts the trial."""
 
     max_bending_deg: float = Field(
-        120, gt=0, le=180, description="Largest bending measurement allowed (deg).",
+        120,
+        gt=0,
+        le=180,
+        description="Largest bending measurement allowed (deg).",
         json_schema_extra={"unit": "deg"},
     )
     max_force_N: float = Field(
-        5.0, gt=0, le=100, description="Largest force on the object allowed (N).",
+        5.0,
+        gt=0,
+        le=100,
+        description="Largest force on the object allowed (N).",
         json_schema_extra={"unit": "N"},
     )
     max_duty_pct: float = Field(
-        100, gt=0, le=100, description="Largest valve duty the controllers may command (%).",
+        100,
+        gt=0,
+        le=100,
+        description="Largest valve duty the controllers may command (%).",
         json_schema_extra={"unit": "%"},
     )
     max_arm_travel_mm: float = Field(
-        300, gt=0, le=1000, description="Longest arm travel from where a trial started (mm).",
+        300,
+        gt=0,
+        le=1000,
+        description="Longest arm travel from where a trial started (mm).",
         json_schema_extra={"unit": "mm"},
     )
     max_arm_speed_mm_s: float = Field(
-        100, gt=0, le=1000, description="Fastest arm move a step may ask for (mm/s).",
+        100,
+        gt=0,
+        le=1000,
+        description="Fastest arm move a step may ask for (mm/s).",
         json_schema_extra={"unit": "mm/s"},
     )
     max_dropout_ticks: int = Field(
-        10, ge=1, le=10_000,
+        10,
+        ge=1,
+        le=10_000,
         description="Consecutive ticks a finger may go without a bending measurement (markers "
         "lost, stale frames) before the trial is aborted; meanwhile its last duty is held.",
     )
     max_trial_s: float = Field(
-        1800, gt=0, le=86_400, description="Longest trial allowed (s); calibration runs are the "
-        "long ones (two 5-minute sequences).", json_schema_extra={"unit": "s"}
+        1800,
+        gt=0,
+        le=86_400,
+        description="Longest trial allowed (s); calibration runs are the "
+        "long ones (two 5-minute sequences).",
+        json_schema_extra={"unit": "s"},
     )
 
 
@@ -100,47 +119,72 @@ class PlantModel(_Model):
     ``G(z) = B(z)/A(z)``, ``A = z^2 + a1 z + a2``, ``B = b1 z + b2`` (the paper's eq. 2), with the
     valve's dead zone removed from the duty and the sample time the data were taken at."""
 
-    a: list[float] = Field(min_length=2, max_length=6, description="A(z), descending powers, A[0] = 1.")
-    b: list[float] = Field(min_length=1, max_length=6, description="B(z), descending powers (deg/%).")
+    a: list[float] = Field(
+        min_length=2, max_length=6, description="A(z), descending powers, A[0] = 1."
+    )
+    b: list[float] = Field(
+        min_length=1, max_length=6, description="B(z), descending powers (deg/%)."
+    )
     dead_zone_pct: float = Field(
-        ge=0, le=100, description="Valve dead zone removed from the duty before B(z) (%).",
+        ge=0,
+        le=100,
+        description="Valve dead zone removed from the duty before B(z) (%).",
         json_schema_extra={"unit": "%"},
     )
     Ts_s: float = Field(
-        gt=0, le=1.0, description="Sample time the model was identified at (s); a rig running at "
+        gt=0,
+        le=1.0,
+        description="Sample time the model was identified at (s); a rig running at "
         "another Ts_s is refused (a model is never resampled silently).",
         json_schema_extra={"unit": "s"},
     )
-    fit_pct: float | None = Field(None, description="Fit on held-out data (%), from sglab identify.")
-    source: str | None = Field(None, description="Where the model comes from (the run directory "
-                               "sglab identify fitted it on).")
+    fit_pct: float | None = Field(
+        None, description="Fit on held-out data (%), from sglab identify."
+    )
+    source: str | None = Field(
+        None,
+        description="Where the model comes from (the run directory sglab identify fitted it on).",
+    )
 
     @model_validator(mode="after")
     def _proper_and_monic(self) -> Self:
         # The design checks and the twin need G(z) proper with a monic A(z): say so here, located.
         if self.a[0] != 1:
-            raise ValueError(f"a[0] = {self.a[0]:g}: A(z) must be monic (a[0] = 1), e.g. "
-                             f"a: {PAPER_MODEL['a']}")
+            raise ValueError(
+                f"a[0] = {self.a[0]:g}: A(z) must be monic (a[0] = 1), e.g. a: {PAPER_MODEL['a']}"
+            )
         b = list(self.b)
         while b and b[0] == 0:
             b.pop(0)
         if not b:
             raise ValueError("b is all zeros: the model would have no gain from duty to bending")
         if len(b) > len(self.a):
-            raise ValueError(f"b has degree {len(b) - 1} above A(z)'s degree {len(self.a) - 1}: "
-                             "the model must be proper (no more zeros than poles)")
+            raise ValueError(
+                f"b has degree {len(b) - 1} above A(z)'s degree {len(self.a) - 1}: "
+                "the model must be proper (no more zeros than poles)"
+            )
         return self
 
 
-PAPER_MODEL = {"a": [1.0, -0.7655, 0.03624], "b": [0.04074, 0.3601], "dead_zone_pct": 20.0,
-               "Ts_s": 0.1, "source": "the paper's model (eq. 2)"}
+PAPER_MODEL = {
+    "a": [1.0, -0.7655, 0.03624],
+    "b": [0.04074, 0.3601],
+    "dead_zone_pct": 20.0,
+    "Ts_s": 0.1,
+    "source": "the paper's model (eq. 2)",
+}
 """The paper identified it at 0.01 s but designed with it at the controller's 0.1 s (DESIGN.md)."""
 
 
 def twin_plant_model(p: SimFingerParams, Ts_s: float, finger: str) -> PlantModel:
     """The twin's own plant of ``finger``: its ARX steps once per control period Ts_s."""
-    return PlantModel(a=[1.0, p.a1, p.a2], b=[p.b1, p.b2], dead_zone_pct=p.dead_zone_pct,
-                      Ts_s=Ts_s, source=f"the twin's own plant (sim.fingers.{finger})")
+    return PlantModel(
+        a=[1.0, p.a1, p.a2],
+        b=[p.b1, p.b2],
+        dead_zone_pct=p.dead_zone_pct,
+        Ts_s=Ts_s,
+        source=f"the twin's own plant (sim.fingers.{finger})",
+    )
 
 
 def _default_fingers() -> dict[FingerName, FingerSettings]:
@@ -153,7 +197,10 @@ class RigFile(_Model):
     name: str = Field("sim", pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$", description="Rig name.")
     description: str = Field("", max_length=4000, description="What this rig is.")
     Ts_s: float = Field(
-        0.1, gt=0.001, le=1.0, description="Control period (s); the camera rate on the paper's rig.",
+        0.1,
+        gt=0.001,
+        le=1.0,
+        description="Control period (s); the camera rate on the paper's rig.",
         json_schema_extra={"unit": "s"},
     )
     clock: Literal["simulated", "realtime"] = Field(
@@ -176,13 +223,15 @@ class RigFile(_Model):
         "(devices.bending: sim), else the paper's model at Ts_s = 0.1 s.",
     )
     calibration: str | None = Field(
-        None, description="A calibration file (from sglab identify), relative to the rig file; "
+        None,
+        description="A calibration file (from sglab identify), relative to the rig file; "
         "its model and thresholds replace the rig's.",
     )
     limits: RigLimits = Field(default_factory=RigLimits, description="Hard limits.")
     sim: SimParams = Field(default_factory=SimParams, description="Digital-twin parameters.")
     faults: list[Fault] = Field(
-        default_factory=list, max_length=MAX_FAULTS,
+        default_factory=list,
+        max_length=MAX_FAULTS,
         description="Faults to inject (simulated devices, hardware-in-the-loop emulators), "
         "each at a trial time; docs/reliability.md.",
     )
@@ -193,9 +242,11 @@ class RigFile(_Model):
         missing = [f for f in FINGERS if f not in value]
         if missing and (value or info.field_name != "model"):  # model: {} is "the default"
             what = "model" if info.field_name == "model" else "settings (e_tr_deg)"
-            raise ValueError(f"no {what} for {', '.join(missing)}: give one for each finger "
-                             f"({', '.join(FINGERS)}), or leave {info.field_name} out for the "
-                             "paper's")
+            raise ValueError(
+                f"no {what} for {', '.join(missing)}: give one for each finger "
+                f"({', '.join(FINGERS)}), or leave {info.field_name} out for the "
+                "paper's"
+            )
         return value
 
     @property
@@ -265,14 +316,20 @@ def sample_time_mismatches(rig: RigFile) -> list[tuple[FingerName, str]]:
     for f in ("F1", "F2"):
         m = rig.plant_model(f)  # type: ignore[arg-type]
         if not math.isclose(m.Ts_s, rig.Ts_s, rel_tol=1e-9):
-            out.append((f, f"{f}'s model ({m.source or 'model.' + f}) was identified at Ts_s = "  # type: ignore[arg-type]
-                           f"{m.Ts_s:g} s but the rig runs at Ts_s = {rig.Ts_s:g} s; identify "
-                           f"{f} at {rig.Ts_s:g} s (sglab identify) or run the rig at {m.Ts_s:g} s"))
+            out.append(
+                (
+                    f,
+                    f"{f}'s model ({m.source or 'model.' + f}) was identified at Ts_s = "  # type: ignore[arg-type]
+                    f"{m.Ts_s:g} s but the rig runs at Ts_s = {rig.Ts_s:g} s; identify "
+                    f"{f} at {rig.Ts_s:g} s (sglab identify) or run the rig at {m.Ts_s:g} s",
+                )
+            )
     return out
 
 
-def _sample_time_problems(rig: RigFile, doc: SourceDoc,
-                          cal: tuple[CalibrationFile, SourceDoc] | None) -> list[Problem]:
+def _sample_time_problems(
+    rig: RigFile, doc: SourceDoc, cal: tuple[CalibrationFile, SourceDoc] | None
+) -> list[Problem]:
     """Each mismatch located where its model is stated: calibration file, rig file, or Ts_s."""
     problems = []
     for f, message in sample_time_mismatches(rig):
@@ -291,15 +348,21 @@ def load_rig_text(text: str, path: str = "<rig>") -> RigFile:
     cal = None
     if rig.calibration is not None:
         cal = _calibration(Path(path).parent / rig.calibration)
-        rig = rig.model_copy(update={"model": {**rig.model, **cal[0].model},
-                                     "fingers": {**rig.fingers, **cal[0].fingers}})
+        rig = rig.model_copy(
+            update={
+                "model": {**rig.model, **cal[0].model},
+                "fingers": {**rig.fingers, **cal[0].fingers},
+            }
+        )
     problems = _sample_time_problems(rig, doc, cal)
     if problems:
         raise ValidationFailed(problems)
     return rig
 
 
-def load_rig(path: str | Path | None, protocol_path: str | Path | None = None) -> tuple[RigFile, str]:
+def load_rig(
+    path: str | Path | None, protocol_path: str | Path | None = None
+) -> tuple[RigFile, str]:
     """The rig at ``path``; without one, ``rigs/sim.yaml`` beside the protocol, else built-in sim."""
     if path is None and protocol_path is not None:
         beside = Path(protocol_path).parent / "rigs" / "sim.yaml"

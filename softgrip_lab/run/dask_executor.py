@@ -14,6 +14,8 @@ import signal
 from collections.abc import Iterable, Iterator
 from typing import Any
 
+from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.extras import optional_module
 from softgrip_lab.run.execute import (
     TrialJob,
     TrialResult,
@@ -22,8 +24,6 @@ from softgrip_lab.run.execute import (
     infrastructure_error,
     lost_trial,
 )
-from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.core.extras import optional_module
 
 #: Trials submitted ahead of the finished ones per worker: enough to keep workers busy without
 #: holding a 100,000-trial sweep's futures at once.
@@ -31,8 +31,9 @@ _AHEAD_PER_WORKER = 4
 
 
 def _import_distributed() -> Any:
-    return optional_module("distributed", "--executor dask needs Dask distributed: pip install "
-                           "'softgrip-lab[dask]'")
+    return optional_module(
+        "distributed", "--executor dask needs Dask distributed: pip install 'softgrip-lab[dask]'"
+    )
 
 
 def _parent_decides(distributed: Any) -> Any:
@@ -78,9 +79,13 @@ class DaskExecutor:
                 return distributed.Client(self.scheduler, timeout="10s"), None
             # silence_logs: a lost task comes back as its trial's reason; the workers' own
             # warnings at shutdown (cancelled tasks, a closed scheduler) are no news to the user
-            cluster = distributed.LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                               processes=True, dashboard_address=None,
-                                               silence_logs=logging.CRITICAL)
+            cluster = distributed.LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.CRITICAL,
+            )
             client = distributed.Client(cluster)
             client.register_plugin(_parent_decides(distributed))
             return client, cluster
@@ -107,8 +112,9 @@ class DaskExecutor:
             self.close()
 
     @staticmethod
-    def _submit(client: Any, futures: Any, pending: Iterator[TrialJob],
-                jobs_of: dict[str, TrialJob]) -> None:
+    def _submit(
+        client: Any, futures: Any, pending: Iterator[TrialJob], jobs_of: dict[str, TrialJob]
+    ) -> None:
         job = next(pending, None)
         if job is None:
             return
@@ -126,5 +132,8 @@ class DaskExecutor:
             full = full_disk(exc, job)
             if full is not None:  # no later trial has room either: the run stops
                 raise full from exc
-            return lost_trial(job, f"dask task failed: {type(exc).__name__}: {exc}",
-                              infra=infrastructure_error(exc))
+            return lost_trial(
+                job,
+                f"dask task failed: {type(exc).__name__}: {exc}",
+                infra=infrastructure_error(exc),
+            )

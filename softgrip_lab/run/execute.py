@@ -16,17 +16,17 @@ from typing import Any
 import numpy as np
 
 from softgrip_lab.core.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
+from softgrip_lab.core.errors import DiskFull, RunInterrupted
 from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.summary import summary_row
 from softgrip_lab.data.writer import TrialWriter, trial_dir
+from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
 from softgrip_lab.rig.assembly import build_rig
 from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.trial.loop import Operator, TrialOutcome, gains_for, run_trial
 from softgrip_lab.trial.draws import apply_variation, varied_values
-from softgrip_lab.core.errors import DiskFull, RunInterrupted
-from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
+from softgrip_lab.trial.loop import Operator, TrialOutcome, gains_for, run_trial
 
 
 def trial_seed(run_seed: int, index: int) -> int:
@@ -46,8 +46,11 @@ class ProtocolRecipe:
     def of(cls, loaded: LoadedProtocol) -> ProtocolRecipe:
         """The recipe of a loaded protocol (overrides: the pinned and changed parameters)."""
         declared = loaded.doc.data.get("parameters") or {}
-        changed = {k: v for k, v in loaded.parameters.items()
-                   if k in loaded.pinned or (k not in loaded.grid and declared.get(k) != v)}
+        changed = {
+            k: v
+            for k, v in loaded.parameters.items()
+            if k in loaded.pinned or (k not in loaded.grid and declared.get(k) != v)
+        }
         recipe = cls(loaded.text, loaded.path, tuple(sorted(changed.items())))
         _LOADED[recipe] = loaded  # this process needs no second validation
         return recipe
@@ -89,8 +92,9 @@ class TrialResult:
     outcome: TrialOutcome
 
 
-def execute_trial(job: TrialJob, operator: Operator | None = None,
-                  observe: Any = None) -> TrialResult:
+def execute_trial(
+    job: TrialJob, operator: Operator | None = None, observe: Any = None
+) -> TrialResult:
     """Run one trial into its folder and compute its measures from what was written.
 
     ``observe(writer)`` may wrap the trial writer (the progress display's step reports).
@@ -102,29 +106,47 @@ def execute_trial(job: TrialJob, operator: Operator | None = None,
     seed = trial_seed(job.run_seed, tp.index)
     folder = trial_dir(job.run_dir, tp.index)
     drawn = {"sample": tp.sample, "varied": varied} if varied else {}
-    force_measures = any(getattr(m, "signal", None) in FORCE_SIGNALS
-                         for m in protocol.measures.values())
+    force_measures = any(
+        getattr(m, "signal", None) in FORCE_SIGNALS for m in protocol.measures.values()
+    )
     with TrialWriter(folder, SAMPLE_COLUMNS, keep_forces=force_measures) as raw:
         if job.fault is not None:
             job.fault(raw, tp.index)
         tw = observe(raw) if observe else raw
-        tw.event("trial_start", 0.0, trial=tp.index, repeat=tp.repeat, seed=seed, values=tp.values,
-                 **drawn)
+        tw.event(
+            "trial_start",
+            0.0,
+            trial=tp.index,
+            repeat=tp.repeat,
+            seed=seed,
+            values=tp.values,
+            **drawn,
+        )
         try:
-            rig = build_rig(rig_file, protocol.object, seed,
-                            record_dir=folder if job.record_video else None, trial=tp.index)
+            rig = build_rig(
+                rig_file,
+                protocol.object,
+                seed,
+                record_dir=folder if job.record_video else None,
+                trial=tp.index,
+            )
         except RunInterrupted as exc:  # before the tick loop: no valve was commanded yet
             tw.event("trial_end", 0.0, status="aborted", reason=str(exc), dropouts={})
             raise
         outcome = run_trial(rig, protocol, tw, operator)
     measures = evaluate_measures(
-        protocol.measures, read_csv_tolerant(folder / "samples.csv"),
-        read_jsonl_tolerant(folder / "events.jsonl"), protocol.steps,  # type: ignore[attr-defined]
+        protocol.measures,
+        read_csv_tolerant(folder / "samples.csv"),
+        read_jsonl_tolerant(folder / "events.jsonl"),
+        protocol.steps,  # type: ignore[attr-defined]
         gains_for(rig_file, protocol).d_bias_pct,
         raw.forces() if force_measures else None,  # as forces.csv reads back, kept in memory
         # a trial that did not complete explains its empty windows itself
-        warn=(event_appender(folder / "events.jsonl", outcome.duration_s)
-              if outcome.status == "completed" else None),
+        warn=(
+            event_appender(folder / "events.jsonl", outcome.duration_s)
+            if outcome.status == "completed"
+            else None
+        ),
     )
     return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
 
@@ -145,15 +167,15 @@ def is_infrastructure(reason: object) -> bool:
 
 
 #: Errors of the machine or the cluster, not of the trial (by name: Dask's are optional).
-_INFRA_ERRORS = frozenset({"KilledWorker", "CommClosedError", "CancelledError",
-                           "FutureCancelledError"})
+_INFRA_ERRORS = frozenset(
+    {"KilledWorker", "CommClosedError", "CancelledError", "FutureCancelledError"}
+)
 
 
 def infrastructure_error(exc: BaseException) -> bool:
     """True for an error that says nothing about the trial: a full disk, no memory, a lost
     Dask worker or connection."""
-    return (isinstance(exc, (OSError, MemoryError, DiskFull))
-            or type(exc).__name__ in _INFRA_ERRORS)
+    return isinstance(exc, (OSError, MemoryError, DiskFull)) or type(exc).__name__ in _INFRA_ERRORS
 
 
 def full_disk(exc: BaseException, job: TrialJob) -> DiskFull | None:
@@ -172,14 +194,23 @@ def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:
     infrastructure lost it (the reason says so, and ``--retry-failed`` may redo it)."""
     reason = INFRA_PREFIX + reason if infra else reason
     tp, loaded = job.point, job.recipe.load()
-    measures = {name: math.nan for name in loaded.model.measures}
+    measures = dict.fromkeys(loaded.model.measures, math.nan)
     varied = dict.fromkeys(loaded.varied_names, math.nan)  # the worker's draws came not back
     outcome = TrialOutcome("failed", reason, 0.0, {})
     return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
 
 
-def _row(tp: TrialPoint, outcome: TrialOutcome, measures: dict[str, float],
-         varied: dict[str, float]) -> dict[str, Any]:
+def _row(
+    tp: TrialPoint, outcome: TrialOutcome, measures: dict[str, float], varied: dict[str, float]
+) -> dict[str, Any]:
     """The trial's summary.csv row (with its sample and draws when the protocol varies any)."""
-    return summary_row(tp.index, tp.repeat, tp.values, outcome.status, outcome.reason, measures,
-                       varied=varied or None, sample=tp.sample if varied else None)
+    return summary_row(
+        tp.index,
+        tp.repeat,
+        tp.values,
+        outcome.status,
+        outcome.reason,
+        measures,
+        varied=varied or None,
+        sample=tp.sample if varied else None,
+    )

@@ -20,11 +20,11 @@ from multiprocessing.connection import wait
 from multiprocessing.process import BaseProcess
 from typing import Any, Protocol
 
+from softgrip_lab.core.errors import DiskFull
 from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.devices.driver_registry import drivers
 from softgrip_lab.run.execute import TrialJob, TrialResult, execute_trial, lost_trial
 from softgrip_lab.run.worker import PARENT_ENDS, worker_main
-from softgrip_lab.core.errors import DiskFull
 
 #: A worker that dies before it starts a trial (it never made the trial's folder) hands the
 #: trial to a fresh worker, up to this many times.
@@ -56,8 +56,9 @@ class _Worker:
         self.conn, child = ctx.Pipe()
         PARENT_ENDS.add(self.conn)
         parent = os.getpid() if ctx.get_start_method() == "fork" else None
-        self.process: BaseProcess = ctx.Process(target=worker_main, args=(child, parent),
-                                                daemon=True)
+        self.process: BaseProcess = ctx.Process(
+            target=worker_main, args=(child, parent), daemon=True
+        )
         self.process.start()
         child.close()
         self.job: TrialJob | None = None
@@ -120,7 +121,9 @@ class InlineExecutor:
     def run(self, jobs: Iterable[TrialJob]) -> Iterator[TrialResult]:
         """Run each job here; exceptions (interrupts, vent failures) propagate."""
         for job in jobs:
-            yield execute_trial(job, self.operator, self.observe(job.point) if self.observe else None)
+            yield execute_trial(
+                job, self.operator, self.observe(job.point) if self.observe else None
+            )
 
 
 class ProcessExecutor:
@@ -205,8 +208,9 @@ class ProcessExecutor:
         when = "during the trial" if started else f"before the trial, {_MAX_RETRIES + 1} times"
         return lost_trial(job, f"worker process died {when} (exit code {code})")
 
-    def _collect(self, pool: list[_Worker], pending: Iterator[TrialJob],
-                 ctx: Any) -> Iterator[TrialResult]:
+    def _collect(
+        self, pool: list[_Worker], pending: Iterator[TrialJob], ctx: Any
+    ) -> Iterator[TrialResult]:
         """Wait for any busy worker to answer or die; yield what came back."""
         busy = [w for w in pool if w.job is not None]
         ready = wait([w.conn for w in busy] + [w.process.sentinel for w in busy])

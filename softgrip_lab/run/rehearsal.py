@@ -17,12 +17,12 @@ from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.data.measures import evaluate_measures
 from softgrip_lab.data.memory import MemoryTrialWriter
 from softgrip_lab.preflight.design_gate import preflight
-from softgrip_lab.run.execute import trial_seed
+from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
 from softgrip_lab.rig.assembly import build_rig
 from softgrip_lab.rig.rigfile import RigDevices, RigFile
-from softgrip_lab.trial.loop import gains_for, run_trial
+from softgrip_lab.run.execute import trial_seed
 from softgrip_lab.trial.draws import apply_variation, varied_values
-from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
+from softgrip_lab.trial.loop import gains_for, run_trial
 
 
 @dataclass(frozen=True)
@@ -105,6 +105,7 @@ def twin_of(rig: RigFile) -> RigFile:
 def _spans(events: list[dict[str, Any]]) -> list[StepSpan]:
     starts = {e["index"]: e for e in events if e["event"] == "step_start"}
     ends = {e["index"]: e["t_s"] for e in events if e["event"] == "step_end"}
+
     def label(e: dict[str, Any]) -> str:
         return f"{e['kind']} ({e['id']})" if e.get("id") else str(e["kind"])
 
@@ -118,13 +119,28 @@ def rehearse_trial(loaded: LoadedProtocol, twin: RigFile, tp: TrialPoint, seed: 
     rig = build_rig(rig_file, protocol.object, trial_seed(seed, tp.index))
     outcome = run_trial(rig, protocol, writer)
     contacts = [(e["finger"], e["t_s"]) for e in writer.events if e["event"] == "contact"]
-    measures = evaluate_measures(protocol.measures, writer.samples(), writer.events,
-                                 protocol.steps,  # type: ignore[attr-defined]
-                                 gains_for(rig_file, protocol).d_bias_pct, writer.forces())
+    measures = evaluate_measures(
+        protocol.measures,
+        writer.samples(),
+        writer.events,
+        protocol.steps,  # type: ignore[attr-defined]
+        gains_for(rig_file, protocol).d_bias_pct,
+        writer.forces(),
+    )
     varied = varied_values(rig_file, protocol) if tp.varied else {}
-    return PointPlan(tp.values, outcome.status, outcome.reason, outcome.duration_s,
-                     _spans(writer.events), contacts, measures, tp.point, tp.index, tp.sample,
-                     varied)
+    return PointPlan(
+        tp.values,
+        outcome.status,
+        outcome.reason,
+        outcome.duration_s,
+        _spans(writer.events),
+        contacts,
+        measures,
+        tp.point,
+        tp.index,
+        tp.sample,
+        varied,
+    )
 
 
 def rehearsed_samples(samples: int, draws: int) -> list[int]:
@@ -143,16 +159,27 @@ def rehearsed_trials(loaded: LoadedProtocol, seed: int, draws: int = 1) -> list[
     return out
 
 
-def plan_protocol(loaded: LoadedProtocol, rig: RigFile, seed: int = 0, rig_path: str = "<rig>",
-                  draws: int = 1) -> Plan:
+def plan_protocol(
+    loaded: LoadedProtocol, rig: RigFile, seed: int = 0, rig_path: str = "<rig>", draws: int = 1
+) -> Plan:
     """Check the protocol as a run would (same gates), then rehearse ``draws`` trials per sweep
     point on the rig's twin. Raises ValidationFailed or ConfigError where the run would."""
     warnings = preflight(loaded, rig, rig_path)
     twin = twin_of(rig)
-    points = [rehearse_trial(loaded, twin, tp, seed) for tp in rehearsed_trials(loaded, seed, draws)]
+    points = [
+        rehearse_trial(loaded, twin, tp, seed) for tp in rehearsed_trials(loaded, seed, draws)
+    ]
     prompts = sum(s.kind == "prompt" for s in loaded.model.steps)  # type: ignore[attr-defined]
-    return Plan(loaded.name, rig.name, loaded.repeats, points, prompts, loaded.samples,
-                len(loaded.points()), warnings)
+    return Plan(
+        loaded.name,
+        rig.name,
+        loaded.repeats,
+        points,
+        prompts,
+        loaded.samples,
+        len(loaded.points()),
+        warnings,
+    )
 
 
 def hms(seconds: float) -> str:

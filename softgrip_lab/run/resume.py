@@ -21,12 +21,14 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.userfile import read_user_text
 from softgrip_lab.data.manifest_check import check_manifest
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock
 from softgrip_lab.data.writer import RunWriter, format_field, trial_dir
-from softgrip_lab.run.execute import INFRA_PREFIX, is_infrastructure
-from softgrip_lab.trial.operator import require_operator
+from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
 from softgrip_lab.rig.rigfile import RigFile, load_rig
+from softgrip_lab.run.execute import INFRA_PREFIX, is_infrastructure
 from softgrip_lab.run.runner import (
     Run,
     RunExecutor,
@@ -36,9 +38,7 @@ from softgrip_lab.run.runner import (
     rig_sha256,
     start_and_drive,
 )
-from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
-from softgrip_lab.core.userfile import read_user_text
+from softgrip_lab.trial.operator import require_operator
 
 SUMMARY_MAX_BYTES = 1 << 28
 """Largest summary.csv a resume reads (bytes): far above the longest sweep allowed."""
@@ -68,9 +68,11 @@ class ResumePlan:
         """What the operator should hear: the lost trials, redone or left with the offer."""
         if not self.lost:
             return []
-        head = ("--retry-failed: redoing the trials lost to the infrastructure:"
-                if self.retry_failed else
-                "trials lost to the infrastructure (--resume --retry-failed redoes them):")
+        head = (
+            "--retry-failed: redoing the trials lost to the infrastructure:"
+            if self.retry_failed
+            else "trials lost to the infrastructure (--resume --retry-failed redoes them):"
+        )
         return [head, *(f"  {lost_line(r)}" for r in self.lost)]
 
 
@@ -86,8 +88,9 @@ def _manifest(run_dir: Path) -> dict[str, Any]:
     try:
         manifest = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ConfigError(f"{path}:{exc.lineno}:{exc.colno}: manifest.json is corrupt: "
-                          f"bad JSON: {exc.msg}") from exc
+        raise ConfigError(
+            f"{path}:{exc.lineno}:{exc.colno}: manifest.json is corrupt: bad JSON: {exc.msg}"
+        ) from exc
     return check_manifest(manifest, where)
 
 
@@ -104,15 +107,19 @@ def _done_rows(run_dir: Path, loaded: LoadedProtocol, seed: int) -> list[dict[st
     reader = csv.DictReader(io.StringIO(text, newline=""))
     expected = columns_of(loaded)
     if text and reader.fieldnames != expected:
-        raise ConfigError(f"{path}:1: summary.csv is corrupt: its columns "
-                          f"{reader.fieldnames} are not this protocol's {expected}")
+        raise ConfigError(
+            f"{path}:1: summary.csv is corrupt: its columns "
+            f"{reader.fieldnames} are not this protocol's {expected}"
+        )
     points = {tp.index: tp for tp in loaded.trials(seed)}
     rows: dict[int, dict[str, Any]] = {}
     for line, row in enumerate(reader, start=2):
         index = _row_trial(path, line, row, points)
         if index in rows:
-            raise ConfigError(f"{path}:{line}: summary.csv is corrupt: trial {index} has a "
-                              "second row; resuming would count it twice")
+            raise ConfigError(
+                f"{path}:{line}: summary.csv is corrupt: trial {index} has a "
+                "second row; resuming would count it twice"
+            )
         rows[index] = {**row, "trial": index}
     return [rows[i] for i in sorted(rows)]
 
@@ -122,20 +129,25 @@ def _row_trial(path: Path, line: int, row: dict[str, Any], points: dict[int, Tri
     where = f"{path}:{line}: summary.csv is corrupt"
     text = row.get("trial") or ""
     if not text.isdigit() or int(text) not in points:
-        raise ConfigError(f"{where}: trial = {text[:20]!r} is not one of the run's trials "
-                          f"(0 to {len(points) - 1})")
+        raise ConfigError(
+            f"{where}: trial = {text[:20]!r} is not one of the run's trials "
+            f"(0 to {len(points) - 1})"
+        )
     tp = points[int(text)]
     if None in row or any(v is None for v in row.values()):
         raise ConfigError(f"{where}: the row has a different number of fields than the header")
     if row.get("status") not in ("completed", "failed", "aborted"):
-        raise ConfigError(f"{where}: status = {row.get('status')!r} is not completed, failed "
-                          "or aborted")
+        raise ConfigError(
+            f"{where}: status = {row.get('status')!r} is not completed, failed or aborted"
+        )
     shown = {"repeat": tp.repeat, **tp.values}
     for name, value in shown.items():
         want = value if isinstance(value, str) else format_field(value)
         if row.get(name) != want:
-            raise ConfigError(f"{where}: trial {tp.index} has {name} = {row.get(name)!r}, but "
-                              f"the run's trial {tp.index} has {name} = {want}")
+            raise ConfigError(
+                f"{where}: trial {tp.index} has {name} = {row.get(name)!r}, but "
+                f"the run's trial {tp.index} has {name} = {want}"
+            )
     return tp.index
 
 
@@ -144,7 +156,8 @@ def _same(what: str, path: str, recorded: str | None, now: str) -> None:
         raise ConfigError(
             f"--resume: the {what} {path} changed since the run started (sha256 {str(recorded)[:12]}"
             f"... then, {now[:12]}... now); a sweep cannot go on with a different {what}: "
-            "start a new run")
+            "start a new run"
+        )
 
 
 def _rig_of(manifest: dict[str, Any]) -> RigFile:
@@ -176,15 +189,20 @@ def _plan(run_dir: Path, legacy: bool, lock: RunLock, retry_failed: bool) -> Res
         raise ConfigError(f"--resume {run_dir}: the run is still running (pid {manifest['pid']})")
     path = manifest.get("protocol_path")
     if not path or not Path(path).is_file():
-        hint = "" if not path or Path(path).is_absolute() else (
-            " (the run recorded it relative to the folder it started in: resume from there)")
+        hint = (
+            ""
+            if not path or Path(path).is_absolute()
+            else (" (the run recorded it relative to the folder it started in: resume from there)")
+        )
         raise ConfigError(f"--resume {run_dir}: the protocol {path} is no longer there{hint}")
     loaded = load_protocol(path, manifest.get("overrides") or {})
     _same("protocol", path, manifest.get("protocol_sha256"), loaded.sha256)
     rig = _rig_of(manifest)
     if manifest.get("n_trials", loaded.n_trials) != loaded.n_trials:
-        raise ConfigError(f"--resume {run_dir}: manifest.json field 'n_trials' = "
-                          f"{manifest['n_trials']}, but the protocol has {loaded.n_trials} trials")
+        raise ConfigError(
+            f"--resume {run_dir}: manifest.json field 'n_trials' = "
+            f"{manifest['n_trials']}, but the protocol has {loaded.n_trials} trials"
+        )
     seed = int(manifest.get("seed", 0))
     done = _done_rows(run_dir, loaded, seed)
     lost = [r for r in done if is_infrastructure(r.get("reason"))]
@@ -193,10 +211,15 @@ def _plan(run_dir: Path, legacy: bool, lock: RunLock, retry_failed: bool) -> Res
     finished = {r["trial"] for r in done}
     todo = [tp for tp in loaded.trials(seed) if tp.index not in finished]
     if not todo:
-        offer = (f"; lost to the infrastructure: {'; '.join(lost_line(r) for r in lost)} "
-                 "(--retry-failed redoes them)" if lost else " (sglab report rebuilds its reports)")
-        raise ConfigError(f"--resume {run_dir}: nothing to resume: all {loaded.n_trials} trials "
-                          f"have ended{offer}")
+        offer = (
+            f"; lost to the infrastructure: {'; '.join(lost_line(r) for r in lost)} "
+            "(--retry-failed redoes them)"
+            if lost
+            else " (sglab report rebuilds its reports)"
+        )
+        raise ConfigError(
+            f"--resume {run_dir}: nothing to resume: all {loaded.n_trials} trials have ended{offer}"
+        )
     return ResumePlan(run_dir, manifest, loaded, rig, done, todo, lost, retry_failed, lock)
 
 
@@ -234,8 +257,14 @@ def resume_run(plan: ResumePlan, options: RunOptions) -> Run:
     require_operator(loaded, rig, options.operator)
     lock = plan.lock or RunLock.acquire(plan.run_dir)
     try:
-        executor = make_executor(options.workers, options.executor, options.scheduler, rig,
-                                 options.operator, options.observer)
+        executor = make_executor(
+            options.workers,
+            options.executor,
+            options.scheduler,
+            rig,
+            options.operator,
+            options.observer,
+        )
     except BaseException:
         lock.release()
         raise
@@ -247,14 +276,29 @@ def resume_run(plan: ResumePlan, options: RunOptions) -> Run:
         except BaseException:
             lock.release()
             raise
-        resumes = [*plan.manifest.get("resumed", []), {
-            "at_utc": datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
-            "previous_status": plan.manifest.get("status"), "trials_left": len(plan.todo),
-            "set_aside": moved,
-            "retried": [r["trial"] for r in plan.lost] if plan.retry_failed else []}]
-        writer.update_manifest(resumed=resumes,
-                               executor={"kind": options.executor, "workers": executor.workers})
-        return RunExecutor(loaded, rig, writer, int(plan.manifest.get("seed", 0)), executor,
-                           options.observer, plan.done_rows, options.record_video, options.fault)
+        resumes = [
+            *plan.manifest.get("resumed", []),
+            {
+                "at_utc": datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
+                "previous_status": plan.manifest.get("status"),
+                "trials_left": len(plan.todo),
+                "set_aside": moved,
+                "retried": [r["trial"] for r in plan.lost] if plan.retry_failed else [],
+            },
+        ]
+        writer.update_manifest(
+            resumed=resumes, executor={"kind": options.executor, "workers": executor.workers}
+        )
+        return RunExecutor(
+            loaded,
+            rig,
+            writer,
+            int(plan.manifest.get("seed", 0)),
+            executor,
+            options.observer,
+            plan.done_rows,
+            options.record_video,
+            options.fault,
+        )
 
     return start_and_drive(executor, open_run, loaded, plan.todo)

@@ -11,6 +11,8 @@ from typing import Any, Protocol
 
 import pandas as pd
 
+from softgrip_lab.core.errors import ConfigError, DiskFull, RunInterrupted, VentFailed
+from softgrip_lab.core.interrupts import checkpoint, deferred_signals
 from softgrip_lab.core.version import __version__
 from softgrip_lab.data.manifest_check import absolute, manifest_checksums
 from softgrip_lab.data.reader import read_csv_tolerant
@@ -18,16 +20,14 @@ from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
 from softgrip_lab.data.writer import FinalStatus, RunWriter, claim_run_dir
 from softgrip_lab.preflight.design_gate import preflight
-from softgrip_lab.run.execute import ProtocolRecipe, TrialJob
-from softgrip_lab.core.interrupts import checkpoint, deferred_signals
 from softgrip_lab.preflight.limit_gate import load_checked
-from softgrip_lab.trial.operator import require_operator
-from softgrip_lab.run.pool import Executor, InlineExecutor, ProcessExecutor
+from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
 from softgrip_lab.rig.assembly import close_open_rigs
 from softgrip_lab.rig.rigfile import RigFile, load_rig, rig_summary
+from softgrip_lab.run.execute import ProtocolRecipe, TrialJob
+from softgrip_lab.run.pool import Executor, InlineExecutor, ProcessExecutor
 from softgrip_lab.trial.loop import Operator, TrialOutcome, finger_settings
-from softgrip_lab.core.errors import ConfigError, DiskFull, RunInterrupted, VentFailed
-from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
+from softgrip_lab.trial.operator import require_operator
 
 
 class RunObserver(Protocol):
@@ -79,8 +79,14 @@ class Run:
         return str(self.manifest.get("status"))
 
 
-def make_executor(workers: int, executor: str, scheduler: str | None, rig: RigFile,
-                  operator: Operator | None, observer: RunObserver | None) -> Executor:
+def make_executor(
+    workers: int,
+    executor: str,
+    scheduler: str | None,
+    rig: RigFile,
+    operator: Operator | None,
+    observer: RunObserver | None,
+) -> Executor:
     """The executor asked for on the command line; hardware rigs run one trial at a time."""
     if workers < 1:
         raise ConfigError(f"--workers {workers}: needs at least 1 worker")
@@ -88,7 +94,8 @@ def make_executor(workers: int, executor: str, scheduler: str | None, rig: RigFi
         asked = f"--workers {workers}" + (f" --executor {executor}" if executor != "local" else "")
         raise ConfigError(
             f"{asked}: rig '{rig.name}' runs on hardware "
-            "(clock: realtime); it has one gripper, so its trials run one at a time in this process")
+            "(clock: realtime); it has one gripper, so its trials run one at a time in this process"
+        )
     if executor == "dask":
         from softgrip_lab.run.dask_executor import DaskExecutor
 
@@ -104,17 +111,30 @@ def make_executor(workers: int, executor: str, scheduler: str | None, rig: RigFi
 class RunExecutor:
     """Hands a run's trials to an executor and gathers what comes back into the run directory."""
 
-    def __init__(self, loaded: LoadedProtocol, rig: RigFile, writer: RunWriter, seed: int,
-                 executor: Executor, observer: RunObserver | None = None,
-                 done_rows: Sequence[Mapping[str, Any]] = (), record_video: bool = False,
-                 fault: Any = None) -> None:
+    def __init__(
+        self,
+        loaded: LoadedProtocol,
+        rig: RigFile,
+        writer: RunWriter,
+        seed: int,
+        executor: Executor,
+        observer: RunObserver | None = None,
+        done_rows: Sequence[Mapping[str, Any]] = (),
+        record_video: bool = False,
+        fault: Any = None,
+    ) -> None:
         self.loaded, self.rig, self.writer, self.seed = loaded, rig, writer, seed
         self.executor, self.observer = executor, observer
         self.record_video, self.fault = record_video, fault
         self.summary = SummaryStream(writer.dir / "summary.csv", columns_of(loaded), done_rows)
-        self.worst: dict[str, float] = {"max_lateness_ms": 0.0, "p99_lateness_ms": 0.0,
-                                        "median_lateness_ms": 0.0, "overruns": 0,
-                                        "missed_deadlines": 0, "ticks": 0}
+        self.worst: dict[str, float] = {
+            "max_lateness_ms": 0.0,
+            "p99_lateness_ms": 0.0,
+            "median_lateness_ms": 0.0,
+            "overruns": 0,
+            "missed_deadlines": 0,
+            "ticks": 0,
+        }
         self._stop: str | None = None
 
     @property
@@ -131,8 +151,9 @@ class RunExecutor:
             checkpoint("trial")
             if self.observer:
                 self.observer.trial_started(tp)
-            yield TrialJob(recipe, self.rig, str(self.writer.dir), self.seed, tp, self.record_video,
-                           self.fault)
+            yield TrialJob(
+                recipe, self.rig, str(self.writer.dir), self.seed, tp, self.record_video, self.fault
+            )
 
     def _merge_timing(self, timing: Mapping[str, float | int]) -> None:
         """Worst trial's lateness figures; counts summed over trials."""
@@ -148,9 +169,7 @@ class RunExecutor:
         policy = self.loaded.model.on_failure
         return policy or ("continue" if self.rig.simulated else "stop")
 
-    def run_all(
-        self, todo: Sequence[TrialPoint] | None = None
-    ) -> tuple[FinalStatus, str | None]:
+    def run_all(self, todo: Sequence[TrialPoint] | None = None) -> tuple[FinalStatus, str | None]:
         """Run ``todo`` (default: every trial); with on_failure: stop, no new trial starts after
         a failure (those already running in parallel finish). Returns status and reason."""
         todo = list(self.loaded.trials(self.seed)) if todo is None else list(todo)
@@ -162,7 +181,9 @@ class RunExecutor:
             if self.observer:
                 self.observer.trial_finished(tp, outcome, len(self.summary.rows))
             if outcome.status != "completed" and self.on_failure() == "stop" and self._stop is None:
-                self._stop = f"trial {tp.index} {outcome.status} (on_failure: stop): {outcome.reason}"
+                self._stop = (
+                    f"trial {tp.index} {outcome.status} (on_failure: stop): {outcome.reason}"
+                )
         self.summary.finalize()
         return self._status()
 
@@ -197,18 +218,28 @@ def rig_sha256(rig: RigFile) -> str:
     return hashlib.sha256(rig.model_dump_json().encode()).hexdigest()
 
 
-def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | None = None,
-               seed: int = 0, operator: Operator | None = None,
-               observer: RunObserver | None = None, root: Path = Path("reports"),
-               record_video: bool = False, options: RunOptions | None = None) -> Run:
+def run_loaded(
+    loaded: LoadedProtocol,
+    rig: RigFile,
+    rig_path: str,
+    out: Path | None = None,
+    seed: int = 0,
+    operator: Operator | None = None,
+    observer: RunObserver | None = None,
+    root: Path = Path("reports"),
+    record_video: bool = False,
+    options: RunOptions | None = None,
+) -> Run:
     """Run a validated protocol on a rig; the run directory records everything."""
-    opts = options or RunOptions(seed, operator=operator, observer=observer,
-                                 record_video=record_video)
+    opts = options or RunOptions(
+        seed, operator=operator, observer=observer, record_video=record_video
+    )
     if opts.record_video and not rig.simulated:
         raise ConfigError("--record-video renders the simulated fingers: it needs a simulated rig")
     require_operator(loaded, rig, opts.operator)
-    executor = make_executor(opts.workers, opts.executor, opts.scheduler, rig, opts.operator,
-                             opts.observer)
+    executor = make_executor(
+        opts.workers, opts.executor, opts.scheduler, rig, opts.operator, opts.observer
+    )
     executor.start()  # worker processes come up while the checks run
     try:
         warnings = preflight(loaded, rig, rig_path)
@@ -219,14 +250,30 @@ def run_loaded(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | 
 
     def open_run() -> RunExecutor:
         writer = _create_run(loaded, rig, rig_path, out, root, opts, executor.workers, warnings)
-        return RunExecutor(loaded, rig, writer, opts.seed, executor, opts.observer,
-                           record_video=opts.record_video, fault=opts.fault)
+        return RunExecutor(
+            loaded,
+            rig,
+            writer,
+            opts.seed,
+            executor,
+            opts.observer,
+            record_video=opts.record_video,
+            fault=opts.fault,
+        )
 
     return start_and_drive(executor, open_run, loaded, None)
 
 
-def _create_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path | None,
-                root: Path, opts: RunOptions, workers: int, warnings: list[str]) -> RunWriter:
+def _create_run(
+    loaded: LoadedProtocol,
+    rig: RigFile,
+    rig_path: str,
+    out: Path | None,
+    root: Path,
+    opts: RunOptions,
+    workers: int,
+    warnings: list[str],
+) -> RunWriter:
     """Claim the run directory (its lock is the claim), write protocol.yaml and the manifest."""
     claim = claim_run_dir(out, loaded.name, root=root)
     try:
@@ -235,24 +282,35 @@ def _create_run(loaded: LoadedProtocol, rig: RigFile, rig_path: str, out: Path |
         claim.release()
         raise
     writer.write_protocol(loaded.resolved_yaml())
-    fields = dict(
-        protocol=loaded.name, protocol_path=absolute(loaded.path), protocol_sha256=loaded.sha256,
-        overrides=dict(ProtocolRecipe.of(loaded).overrides),
-        rig={**rig_summary(rig), "path": absolute(rig_path)}, rig_sha256=rig_sha256(rig),
-        seed=opts.seed,
-        version=__version__, parameters=loaded.parameters, swept=loaded.swept_names,
-        varied=loaded.varied_names, n_trials=loaded.n_trials,
-        fingers={f: s.model_dump() for f, s in finger_settings(rig, loaded.model).items()},
-        warnings=warnings, executor={"kind": opts.executor, "workers": workers},
-    )
+    fields = {
+        "protocol": loaded.name,
+        "protocol_path": absolute(loaded.path),
+        "protocol_sha256": loaded.sha256,
+        "overrides": dict(ProtocolRecipe.of(loaded).overrides),
+        "rig": {**rig_summary(rig), "path": absolute(rig_path)},
+        "rig_sha256": rig_sha256(rig),
+        "seed": opts.seed,
+        "version": __version__,
+        "parameters": loaded.parameters,
+        "swept": loaded.swept_names,
+        "varied": loaded.varied_names,
+        "n_trials": loaded.n_trials,
+        "fingers": {f: s.model_dump() for f, s in finger_settings(rig, loaded.model).items()},
+        "warnings": warnings,
+        "executor": {"kind": opts.executor, "workers": workers},
+    }
     writer.start_manifest(**fields, checksums=manifest_checksums(fields))
     for warning in warnings:
         print(warning, file=sys.stderr)
     return writer
 
 
-def start_and_drive(executor: Executor, open_run: Callable[[], RunExecutor],
-                    loaded: LoadedProtocol, todo: Sequence[TrialPoint] | None) -> Run:
+def start_and_drive(
+    executor: Executor,
+    open_run: Callable[[], RunExecutor],
+    loaded: LoadedProtocol,
+    todo: Sequence[TrialPoint] | None,
+) -> Run:
     """Open the run with signals held (the directory gets its manifest, or nothing), then drive
     it; an interrupt before the first trial still finishes the manifest as aborted."""
     runner: RunExecutor | None = None
@@ -319,14 +377,22 @@ def _finish(runner: RunExecutor, status: FinalStatus, reason: str | None, **fiel
         runner.summary.finalize()
     except DiskFull as exc:  # the rows streamed so far stay; readers sort them
         status, reason = "failed", reason or str(exc)
-    runner.writer.finish(status, reason, trials_done=len(runner.summary.rows),
-                         timing=runner.worst, **fields)
+    runner.writer.finish(
+        status, reason, trials_done=len(runner.summary.rows), timing=runner.worst, **fields
+    )
 
 
-def run_protocol(path: str | Path, rig: str | Path | None = None, out: str | Path | None = None,
-                 overrides: Mapping[str, Any] | None = None, seed: int = 0,
-                 workers: int = 1, executor: str = "local",
-                 scheduler: str | None = None, operator: Operator | None = None) -> Run:
+def run_protocol(
+    path: str | Path,
+    rig: str | Path | None = None,
+    out: str | Path | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    executor: str = "local",
+    scheduler: str | None = None,
+    operator: Operator | None = None,
+) -> Run:
     """Validate and run a protocol file (in simulation unless the rig says otherwise).
 
     The data only: :func:`softgrip_lab.api.run_protocol` (``softgrip_lab.run_protocol``) can
@@ -340,5 +406,6 @@ def run_protocol(path: str | Path, rig: str | Path | None = None, out: str | Pat
     rig_file, rig_path = load_rig(rig, path)
     loaded = load_checked(path, rig_file, rig_path, overrides)  # every problem at once
     options = RunOptions(seed, workers, executor, scheduler, operator)
-    return run_loaded(loaded, rig_file, rig_path, Path(out) if out is not None else None,
-                      options=options)
+    return run_loaded(
+        loaded, rig_file, rig_path, Path(out) if out is not None else None, options=options
+    )

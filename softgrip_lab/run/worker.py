@@ -17,6 +17,9 @@ import weakref
 from multiprocessing.connection import Connection
 from typing import Any
 
+from softgrip_lab.core.errors import DiskFull, RunInterrupted
+from softgrip_lab.core.interrupts import interrupted
+from softgrip_lab.rig.assembly import close_open_rigs
 from softgrip_lab.run.execute import (
     TrialResult,
     execute_trial,
@@ -24,9 +27,6 @@ from softgrip_lab.run.execute import (
     infrastructure_error,
     lost_trial,
 )
-from softgrip_lab.core.interrupts import interrupted
-from softgrip_lab.rig.assembly import close_open_rigs
-from softgrip_lab.core.errors import DiskFull, RunInterrupted
 
 #: A worker idle for this long checks that its parent is still alive (where the parent-death
 #: signal is not available; on Linux the kernel tells it at once).
@@ -77,13 +77,13 @@ def _release_fork_server() -> None:
     holds it, the server outlives the run, and so (its children) do the workers."""
     from multiprocessing import forkserver
 
-    server = forkserver._forkserver  # type: ignore[attr-defined]
+    server = forkserver._forkserver  # type: ignore[attr-defined]  # noqa: SLF001
     fd = getattr(server, "_forkserver_alive_fd", None)
     if fd is not None:
         with contextlib.suppress(OSError):
             os.close(fd)
         # a private CPython attribute (read with getattr above), absent from typeshed's ForkServer
-        server._forkserver_alive_fd = None  # type: ignore[attr-defined]
+        server._forkserver_alive_fd = None  # type: ignore[attr-defined]  # noqa: SLF001
 
 
 def _serve(conn: Connection, parent: int) -> None:
@@ -105,9 +105,9 @@ def _serve(conn: Connection, parent: int) -> None:
             close_open_rigs()  # a trial that raised before its own cleanup: vent it here
             # a full disk fails every later trial too: the run's process stops the run
             result = full_disk(exc, job) or lost_trial(
-                job, f"worker error: {type(exc).__name__}: {exc}", infra=infrastructure_error(exc))
+                job, f"worker error: {type(exc).__name__}: {exc}", infra=infrastructure_error(exc)
+            )
         try:
             conn.send(result)
         except OSError:  # the parent is gone (a broken pipe): nobody to tell
             return
-

@@ -9,9 +9,12 @@ from softgrip_lab.core.errors import ConfigError
 Vec3 = tuple[float, float, float]
 
 _AXES: dict[str, Vec3] = {
-    "+X": (1.0, 0.0, 0.0), "-X": (-1.0, 0.0, 0.0),
-    "+Y": (0.0, 1.0, 0.0), "-Y": (0.0, -1.0, 0.0),
-    "+Z": (0.0, 0.0, 1.0), "-Z": (0.0, 0.0, -1.0),
+    "+X": (1.0, 0.0, 0.0),
+    "-X": (-1.0, 0.0, 0.0),
+    "+Y": (0.0, 1.0, 0.0),
+    "-Y": (0.0, -1.0, 0.0),
+    "+Z": (0.0, 0.0, 1.0),
+    "-Z": (0.0, 0.0, -1.0),
 }
 
 
@@ -56,8 +59,11 @@ class ArmMotion:
         reach = self._speed * duration_s if self.moving() else 0.0
         out = []
         for j in range(1, steps + 1):
-            s = min(self._distance, self._travelled + reach * (j / steps)) if reach else \
-                self._travelled
+            s = (
+                min(self._distance, self._travelled + reach * (j / steps))
+                if reach
+                else self._travelled
+            )
             out.append((o[0] + d[0] * s, o[1] + d[1] * s, o[2] + d[2] * s))
         return out
 

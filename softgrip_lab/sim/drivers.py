@@ -16,8 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from softgrip_lab.core.names import FINGERS
+from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.core.interfaces import Clock, Wrench
+from softgrip_lab.core.names import FINGERS
+from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.devices.loadcell.streaming import (
     GAMMA_RANGE,
     Range6,
@@ -25,8 +27,6 @@ from softgrip_lab.devices.loadcell.streaming import (
     stale_message,
     status_message,
 )
-from softgrip_lab.core.errors import DeviceError
-from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.sim import fault_symptoms as txt
 from softgrip_lab.sim.arm import ArmMotion, Vec3
 from softgrip_lab.sim.force_stream import TwinSamples
@@ -50,8 +50,10 @@ class SimBending:
         if self._fault is None:
             return self._world.measured_bending()
         if self._fault == "markers_lost":
-            return {f: None if self._finger in (None, f) else y
-                    for f, y in self._world.measured_bending().items()}
+            return {
+                f: None if self._finger in (None, f) else y
+                for f, y in self._world.measured_bending().items()
+            }
         t_frame, values = self._frame  # frames_stalled: the newest frame stops changing
         if self._world.t_s - t_frame > self.max_age_s + 1e-9:
             return dict.fromkeys(FINGERS)  # as the camera driver drops a stale frame
@@ -89,7 +91,7 @@ class SimValves:
 
     def vent(self) -> None:
         """0 % on every channel."""
-        vented = {name: 0.0 for name in FINGERS}
+        vented = dict.fromkeys(FINGERS, 0.0)
         if self._fault or self._lost or self._tripped:
             self._faulty("V", vented)
         else:
@@ -113,7 +115,7 @@ class SimValves:
         self._fault = fault
         self._lost = self._lost or fault == "disconnect"
         if fault == "watchdog_trip" and any(self._world.duty().values()):
-            self._world.set_duty({name: 0.0 for name in FINGERS})  # the firmware vents
+            self._world.set_duty(dict.fromkeys(FINGERS, 0.0))  # the firmware vents
             self._tripped = True  # only an armed watchdog (a valve open) trips
 
     def end_fault(self, fault: str) -> None:
@@ -128,8 +130,12 @@ class SimValves:
 class SimLoadCell:
     """Six-axis load cell of the simulated rig."""
 
-    def __init__(self, world: SimWorld, max_age_s: float = txt.LOADCELL_MAX_AGE_S,
-                 ranges: Range6 = GAMMA_RANGE) -> None:
+    def __init__(
+        self,
+        world: SimWorld,
+        max_age_s: float = txt.LOADCELL_MAX_AGE_S,
+        ranges: Range6 = GAMMA_RANGE,
+    ) -> None:
         self._world = world
         self.max_age_s, self.ranges = max_age_s, ranges
         self._fault: str | None = None
@@ -152,8 +158,12 @@ class SimLoadCell:
         if self._fault == "timeout":
             return _NO_SAMPLES
         if self._fault == "overload":
-            return np.concatenate([np.asarray(b) for _, b in blocks]) + \
-                (0.0, 0.0, 0.0, txt.OVERLOAD_FZ_N)
+            return np.concatenate([np.asarray(b) for _, b in blocks]) + (
+                0.0,
+                0.0,
+                0.0,
+                txt.OVERLOAD_FZ_N,
+            )
         if len(blocks) == 1:
             return blocks[0][1]  # computed with its neighbours when forces.csv is written
         return TwinSamples.concat([b for _, b in blocks])

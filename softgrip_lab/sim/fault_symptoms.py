@@ -23,18 +23,26 @@ ARM_FAULT = "arm (simulated): the arm stopped on a fault (reflex) and refuses mo
 def valve_board_error(fault: str, letter: str) -> str:
     """The driver's error for command ``letter`` (D, V) on a board showing ``fault``."""
     if fault == "disconnect" and letter == "V":
-        return (f"{VALVE_BOARD}: cannot vent: link lost (cable pulled); the board's watchdog "
-                f"vents within {WATCHDOG_MS} ms of the last command")
+        return (
+            f"{VALVE_BOARD}: cannot vent: link lost (cable pulled); the board's watchdog "
+            f"vents within {WATCHDOG_MS} ms of the last command"
+        )
     if fault == "disconnect":
-        return (f"{VALVE_BOARD}: link lost during {letter}: cable pulled; vent attempt failed; "
-                f"the board's watchdog vents within {WATCHDOG_MS} ms")
+        return (
+            f"{VALVE_BOARD}: link lost during {letter}: cable pulled; vent attempt failed; "
+            f"the board's watchdog vents within {WATCHDOG_MS} ms"
+        )
     if fault == "timeout":
         return f"{VALVE_BOARD}: no reply to {letter} within {TIMEOUT_MS} ms ({TRIES} tries)"
     if fault == "corrupt_reply":
-        return (f"{VALVE_BOARD}: no valid reply to {letter} in {TRIES} tries of {TIMEOUT_MS} ms: "
-                f"{TRIES} corrupt")
-    return (f"{VALVE_BOARD}: the board's watchdog tripped (no command for {WATCHDOG_MS} ms) and "
-            "vented; vent() re-arms it")
+        return (
+            f"{VALVE_BOARD}: no valid reply to {letter} in {TRIES} tries of {TIMEOUT_MS} ms: "
+            f"{TRIES} corrupt"
+        )
+    return (
+        f"{VALVE_BOARD}: the board's watchdog tripped (no command for {WATCHDOG_MS} ms) and "
+        "vented; vent() re-arms it"
+    )
 
 
 def error_frame_error(total: int) -> str:

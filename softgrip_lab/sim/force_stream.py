@@ -14,9 +14,15 @@ class SampleFrame:
     """What turns a control sample's noise draws and forces into load-cell samples: shared by
     every :class:`TwinSamples` of one world."""
 
-    def __init__(self, n: int, Ts_s: float, sigma_N: float, to_sensor: np.ndarray,
-                 on_load_cell: bool) -> None:
-        self.n, self.sigma_N, self.to_sensor, self.on_load_cell = n, sigma_N, to_sensor, on_load_cell
+    def __init__(
+        self, n: int, Ts_s: float, sigma_N: float, to_sensor: np.ndarray, on_load_cell: bool
+    ) -> None:
+        self.n, self.sigma_N, self.to_sensor, self.on_load_cell = (
+            n,
+            sigma_N,
+            to_sensor,
+            on_load_cell,
+        )
         self.w = np.arange(1, n + 1) / n
         self.t_after = self.w * Ts_s  # load-cell sample times after the previous control sample
 
@@ -36,9 +42,13 @@ class TwinSamples:
 
     __slots__ = ("ends", "forces", "frame", "zf")
 
-    def __init__(self, frame: SampleFrame, zf: np.ndarray,
-                 ends: tuple[float, float, float, float, float, float, float, float],
-                 forces: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        frame: SampleFrame,
+        zf: np.ndarray,
+        ends: tuple[float, float, float, float, float, float, float, float],
+        forces: np.ndarray | None = None,
+    ) -> None:
         self.frame, self.zf, self.ends, self.forces = frame, zf, ends, forces
 
     def __len__(self) -> int:
@@ -64,8 +74,11 @@ class TwinSamples:
         out = np.empty((T, n, 5))
         ends = np.array([it.ends for it in items])
         if n > 1:
-            np.multiply(np.concatenate([it.zf for it in items]).reshape(T, n - 1, 3),
-                        frame.sigma_N, out=out[:, :-1, 1:4])
+            np.multiply(
+                np.concatenate([it.zf for it in items]).reshape(T, n - 1, 3),
+                frame.sigma_N,
+                out=out[:, :-1, 1:4],
+            )
         np.multiply(ends[:, 5:8], frame.sigma_N, out=out[:, -1, 1:4])
         if frame.on_load_cell:
             f = ends[:, None, 1:3] + frame.w[None, :, None] * ends[:, None, 3:5]

@@ -64,8 +64,14 @@ class FingerGeometry:
     @classmethod
     def from_params(cls, name: FingerName, p: SimFingerParams) -> FingerGeometry:
         """Build from the finger's parameters; F1 bends toward -X, F2 toward +X."""
-        return cls(p.base_x_mm, p.base_y_mm, p.length_mm, 2.0 * p.marker_spacing_mm,
-                   p.half_thickness_mm, -1 if name == "F1" else 1)
+        return cls(
+            p.base_x_mm,
+            p.base_y_mm,
+            p.length_mm,
+            2.0 * p.marker_spacing_mm,
+            p.half_thickness_mm,
+            -1 if name == "F1" else 1,
+        )
 
     def max_theta(self) -> float:
         """Largest tip angle of the scan (rad): 180 deg marker angle, at most a full turn."""
@@ -177,9 +183,16 @@ def _touch_cached(finger: FingerGeometry, x: float, y: float, r: float) -> Touch
     # moment arm of the contact force (along n, through the contact point) about the base
     rx, ry = point[0] - finger.base_x_mm, point[1] - finger.base_y_mm
     lever = abs(rx * float(n[1]) - ry * float(n[0]))
-    return Touch(marker_from_theta(finger, theta), theta, point, (float(n[0]), float(n[1])),
-                 s, (float(tip[0]), float(tip[1])), theta * s / finger.length_mm,
-                 max(lever, MIN_LEVER_MM))
+    return Touch(
+        marker_from_theta(finger, theta),
+        theta,
+        point,
+        (float(n[0]), float(n[1])),
+        s,
+        (float(tip[0]), float(tip[1])),
+        theta * s / finger.length_mm,
+        max(lever, MIN_LEVER_MM),
+    )
 
 
 def touch(finger: FingerGeometry, x_mm: float, y_mm: float, radius_mm: float) -> Touch | None:
@@ -187,8 +200,11 @@ def touch(finger: FingerGeometry, x_mm: float, y_mm: float, radius_mm: float) ->
 
     ``point_mm`` is the contact point on the cylinder surface; cached per position at 1e-6 mm.
     """
-    key = (round(x_mm, _CACHE_DECIMALS), round(y_mm, _CACHE_DECIMALS),
-           round(radius_mm, _CACHE_DECIMALS))
+    key = (
+        round(x_mm, _CACHE_DECIMALS),
+        round(y_mm, _CACHE_DECIMALS),
+        round(radius_mm, _CACHE_DECIMALS),
+    )
     return _touch_cached(finger, *key)
 
 

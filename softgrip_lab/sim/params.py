@@ -8,11 +8,11 @@ docs/simulated-rig.md says which figure fixes which number. The rig file
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from softgrip_lab.core.names import FingerName
 
+from softgrip_lab.core.names import FingerName
 
 
 def _f(default: float, unit: str, description: str, **bounds: Any) -> Any:
@@ -27,42 +27,93 @@ class SimFingerParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    a1: float = _f(-0.7655, "1", "ARX A(z) = z^2 + a1 z + a2, coefficient a1; paper eq. (2)",
-                   ge=-2.0, le=2.0)
+    a1: float = _f(
+        -0.7655, "1", "ARX A(z) = z^2 + a1 z + a2, coefficient a1; paper eq. (2)", ge=-2.0, le=2.0
+    )
     a2: float = _f(0.03624, "1", "ARX A(z) coefficient a2; paper eq. (2)", ge=-1.0, le=1.0)
-    b1: float = _f(0.04074, "deg/%", "ARX B(z) = b1 z + b2, coefficient b1; paper eq. (2)",
-                   ge=-10.0, le=10.0)
+    b1: float = _f(
+        0.04074, "deg/%", "ARX B(z) = b1 z + b2, coefficient b1; paper eq. (2)", ge=-10.0, le=10.0
+    )
     b2: float = _f(0.3601, "deg/%", "ARX B(z) coefficient b2; paper eq. (2)", ge=-10.0, le=10.0)
-    dead_zone_pct: float = _f(20.0, "%", "Valve dead zone: duty below it does not inflate; paper",
-                              ge=0.0, le=100.0)
-    base_x_mm: float = _f(75.0, "mm", "X of the finger base (bases 150 mm apart; paper)",
-                          ge=-500.0, le=500.0)
-    base_y_mm: float = _f(65.0, "mm", "Y of the finger base; chosen so the pinch (0,150) and "
-                          "power (0,62.5) positions are physical and F2 reaches (12.5,150) "
-                          "with margin", ge=-500.0, le=500.0)
+    dead_zone_pct: float = _f(
+        20.0, "%", "Valve dead zone: duty below it does not inflate; paper", ge=0.0, le=100.0
+    )
+    base_x_mm: float = _f(
+        75.0, "mm", "X of the finger base (bases 150 mm apart; paper)", ge=-500.0, le=500.0
+    )
+    base_y_mm: float = _f(
+        65.0,
+        "mm",
+        "Y of the finger base; chosen so the pinch (0,150) and "
+        "power (0,62.5) positions are physical and F2 reaches (12.5,150) "
+        "with margin",
+        ge=-500.0,
+        le=500.0,
+    )
     length_mm: float = _f(107.0, "mm", "Finger length; paper", gt=0.0, le=1000.0)
-    marker_s0_mm: float = _f(45.0, "mm", "Arc length from the base to the first marker (no "
-                             "effect on a single arc)", ge=0.0, le=1000.0)
-    marker_spacing_mm: float = _f(27.3, "mm", "Arc length between adjacent markers; paper",
-                                  gt=0.0, le=500.0)
-    half_thickness_mm: float = _f(10.0, "mm", "Half thickness of the finger (centre line to "
-                                  "contact surface)", ge=0.0, le=100.0)
+    marker_s0_mm: float = _f(
+        45.0,
+        "mm",
+        "Arc length from the base to the first marker (no effect on a single arc)",
+        ge=0.0,
+        le=1000.0,
+    )
+    marker_spacing_mm: float = _f(
+        27.3, "mm", "Arc length between adjacent markers; paper", gt=0.0, le=500.0
+    )
+    half_thickness_mm: float = _f(
+        10.0,
+        "mm",
+        "Half thickness of the finger (centre line to contact surface)",
+        ge=0.0,
+        le=100.0,
+    )
     bending_stiffness_Nmm_per_deg: float = _f(
-        0.88, "N mm/deg", "Pseudo-rigid-body bending stiffness: moment about the base per degree "
+        0.88,
+        "N mm/deg",
+        "Pseudo-rigid-body bending stiffness: moment about the base per degree "
         "of free bending beyond touch; the normal force is it over the contact's moment arm; "
-        "Fig. 7 (0.25 N at mu = 5)", ge=0.0, le=1000.0)
-    onset_gain: float = _f(0.2, "1", "Fraction of the free bending beyond touch the camera sees "
-                           "while the finger first conforms to the object", ge=0.0, le=1.0)
-    wrap_onset_deg: float = _f(10.0, "deg", "Free bending beyond touch over which the finger "
-                               "conforms (onset_gain and onset_force_fraction apply); 0 gives one "
-                               "linear wrap law", ge=0.0, le=180.0)
-    onset_force_fraction: float = _f(0.3, "1", "Fraction of the free excess that loads the "
-                                     "spring while the finger conforms (its pad flattens); "
-                                     "Figs. 4, 7, 8 (gentle forces at mu = 0)", ge=0.0, le=1.0)
-    wrap_gain: float = _f(0.7, "1", "Fraction of the free bending beyond touch the camera sees "
-                          "once the finger wraps (past the onset)", gt=0.0, le=1.0)
-    bending_noise_deg: float = _f(0.4, "deg", "Std of the Gaussian camera noise on the bending",
-                                  ge=0.0, le=90.0)
+        "Fig. 7 (0.25 N at mu = 5)",
+        ge=0.0,
+        le=1000.0,
+    )
+    onset_gain: float = _f(
+        0.2,
+        "1",
+        "Fraction of the free bending beyond touch the camera sees "
+        "while the finger first conforms to the object",
+        ge=0.0,
+        le=1.0,
+    )
+    wrap_onset_deg: float = _f(
+        10.0,
+        "deg",
+        "Free bending beyond touch over which the finger "
+        "conforms (onset_gain and onset_force_fraction apply); 0 gives one "
+        "linear wrap law",
+        ge=0.0,
+        le=180.0,
+    )
+    onset_force_fraction: float = _f(
+        0.3,
+        "1",
+        "Fraction of the free excess that loads the "
+        "spring while the finger conforms (its pad flattens); "
+        "Figs. 4, 7, 8 (gentle forces at mu = 0)",
+        ge=0.0,
+        le=1.0,
+    )
+    wrap_gain: float = _f(
+        0.7,
+        "1",
+        "Fraction of the free bending beyond touch the camera sees "
+        "once the finger wraps (past the onset)",
+        gt=0.0,
+        le=1.0,
+    )
+    bending_noise_deg: float = _f(
+        0.4, "deg", "Std of the Gaussian camera noise on the bending", ge=0.0, le=90.0
+    )
 
 
 F2_PLANT = {"a1": -0.9007, "a2": 0.043095, "b1": 0.021427, "b2": 0.189394}
@@ -75,8 +126,9 @@ def default_fingers() -> dict[FingerName, SimFingerParams]:
     """F1 with the paper's plant; F2 mirrored, slower (larger e_tr), noisier and a little softer."""
     return {
         "F1": SimFingerParams(),
-        "F2": SimFingerParams(base_x_mm=-75.0, bending_noise_deg=0.5,
-                              bending_stiffness_Nmm_per_deg=0.84, **F2_PLANT),
+        "F2": SimFingerParams(
+            base_x_mm=-75.0, bending_noise_deg=0.5, bending_stiffness_Nmm_per_deg=0.84, **F2_PLANT
+        ),
     }
 
 
@@ -90,31 +142,68 @@ class SimParams(BaseModel):
         description="Per-finger parameters (F1 on +X, F2 on -X); given keys override that "
         "finger's defaults, a finger left out keeps all of them",
     )
-    force_noise_N: float = _f(0.002, "N", "Std of the Gaussian load-cell noise per axis",
-                              ge=0.0, le=10.0)
-    stiffness_jitter_sigma: float = _f(0.08, "1", "Sigma of the per-trial lognormal factor on "
-                                       "the bending stiffness (spread of forces grows with mu)",
-                                       ge=0.0, le=2.0)
-    plate_friction: float = _f(0.09, "1", "Object-plate Coulomb friction coefficient; paper",
-                               ge=0.0, le=2.0)
-    object_mass_kg: float = _f(0.08, "kg", "Mass of the cylinder (PLA print, r 20 mm, h 84 mm, "
-                               "partly filled)", gt=0.0, le=10.0)
-    slide_damping_N_s_per_mm: float = _f(0.05, "N s/mm", "Viscous coefficient of the quasi-"
-                                         "static slide: speed = excess force / damping",
-                                         gt=0.0, le=100.0)
-    finger_object_mu_static: float = _f(0.25, "1", "Effective static friction coefficient of "
-                                        "the finger wrap on the object (capstan law); Fig. 9",
-                                        ge=0.0, le=5.0)
-    finger_object_mu_kinetic: float = _f(0.2, "1", "Effective kinetic friction coefficient of "
-                                         "the finger wrap on the object", ge=0.0, le=5.0)
-    tangential_stiffness_N_per_mm: float = _f(0.05, "N/mm", "Stiffness of a sticking finger "
-                                              "contact along the object's motion (skin shear "
-                                              "and finger drag) before it slips",
-                                              ge=0.0, le=100.0)
-    sensor_yaw_deg: float = _f(180.0, "deg", "Rotation about Z from the rig frame to the "
-                               "measurement frame of the load cell and the arm; 180: the paper's "
-                               "frame, in which the arm's -Y pull draws the object out of the "
-                               "grasp (+Y in the rig frame)", ge=-360.0, le=360.0)
+    force_noise_N: float = _f(
+        0.002, "N", "Std of the Gaussian load-cell noise per axis", ge=0.0, le=10.0
+    )
+    stiffness_jitter_sigma: float = _f(
+        0.08,
+        "1",
+        "Sigma of the per-trial lognormal factor on "
+        "the bending stiffness (spread of forces grows with mu)",
+        ge=0.0,
+        le=2.0,
+    )
+    plate_friction: float = _f(
+        0.09, "1", "Object-plate Coulomb friction coefficient; paper", ge=0.0, le=2.0
+    )
+    object_mass_kg: float = _f(
+        0.08,
+        "kg",
+        "Mass of the cylinder (PLA print, r 20 mm, h 84 mm, partly filled)",
+        gt=0.0,
+        le=10.0,
+    )
+    slide_damping_N_s_per_mm: float = _f(
+        0.05,
+        "N s/mm",
+        "Viscous coefficient of the quasi-static slide: speed = excess force / damping",
+        gt=0.0,
+        le=100.0,
+    )
+    finger_object_mu_static: float = _f(
+        0.25,
+        "1",
+        "Effective static friction coefficient of "
+        "the finger wrap on the object (capstan law); Fig. 9",
+        ge=0.0,
+        le=5.0,
+    )
+    finger_object_mu_kinetic: float = _f(
+        0.2,
+        "1",
+        "Effective kinetic friction coefficient of the finger wrap on the object",
+        ge=0.0,
+        le=5.0,
+    )
+    tangential_stiffness_N_per_mm: float = _f(
+        0.05,
+        "N/mm",
+        "Stiffness of a sticking finger "
+        "contact along the object's motion (skin shear "
+        "and finger drag) before it slips",
+        ge=0.0,
+        le=100.0,
+    )
+    sensor_yaw_deg: float = _f(
+        180.0,
+        "deg",
+        "Rotation about Z from the rig frame to the "
+        "measurement frame of the load cell and the arm; 180: the paper's "
+        "frame, in which the arm's -Y pull draws the object out of the "
+        "grasp (+Y in the rig frame)",
+        ge=-360.0,
+        le=360.0,
+    )
 
     @model_validator(mode="before")
     @classmethod

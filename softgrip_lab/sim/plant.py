@@ -31,7 +31,8 @@ class ArxPlant:
     def step(self, duty_pct: float) -> float:
         """Advance one sample with ``duty_pct`` held over it; returns the new free bending."""
         u = effective_duty(duty_pct, self._dead_zone)
-        y_next = (-self._a1 * self._y - self._a2 * self._y_prev
-                  + self._b1 * u + self._b2 * self._u_prev)
+        y_next = (
+            -self._a1 * self._y - self._a2 * self._y_prev + self._b1 * u + self._b2 * self._u_prev
+        )
         self._y_prev, self._y, self._u_prev = self._y, y_next, u
         return y_next

@@ -25,12 +25,22 @@ from softgrip_lab.sim.render import RenderScene, render_frame
 class RecordedBending:
     """A bending sensor passed through unchanged, whose every reading is also filmed."""
 
-    def __init__(self, sensor: Any, world: Any, scene: RenderScene, rng: np.random.Generator,
-                 path: Path, fps: float) -> None:
+    def __init__(
+        self,
+        sensor: Any,
+        world: Any,
+        scene: RenderScene,
+        rng: np.random.Generator,
+        path: Path,
+        fps: float,
+    ) -> None:
         self._sensor, self._world, self._scene, self._rng = sensor, world, scene, rng
         self._video: cv2.VideoWriter | None = cv2.VideoWriter(
-            str(path), cv2.VideoWriter.fourcc(*"MJPG"), fps,
-            (scene.camera.width, scene.camera.height))
+            str(path),
+            cv2.VideoWriter.fourcc(*"MJPG"),
+            fps,
+            (scene.camera.width, scene.camera.height),
+        )
         if not self._video.isOpened():
             raise DeviceError(f"cannot record the rendered camera to {path}")
 
@@ -65,8 +75,10 @@ def recorded(sensor: Any, env: Any) -> RecordedBending:
     from softgrip_lab.sim.render import scene_from_params
 
     obj = env.scene
-    scene = scene_from_params(env.rig.sim, (obj.x_mm, obj.y_mm, obj.radius_mm)
-                              if obj.present else None)
+    scene = scene_from_params(
+        env.rig.sim, (obj.x_mm, obj.y_mm, obj.radius_mm) if obj.present else None
+    )
     rng = np.random.default_rng(np.random.SeedSequence([int(env.seed) % 2**63, _RECORD_SEED_TAG]))
-    return RecordedBending(sensor, env.world(), scene, rng, Path(env.record_dir) / "camera.avi",
-                           1.0 / env.rig.Ts_s)
+    return RecordedBending(
+        sensor, env.world(), scene, rng, Path(env.record_dir) / "camera.avi", 1.0 / env.rig.Ts_s
+    )

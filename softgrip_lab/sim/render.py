@@ -91,16 +91,21 @@ def fingers_from_params(params: SimParams) -> dict[str, RenderFinger]:
     out: dict[str, RenderFinger] = {}
     for name, p in params.fingers.items():
         s = tuple(p.marker_s0_mm + k * p.marker_spacing_mm for k in range(3))
-        out[name] = RenderFinger(FingerGeometry.from_params(name, p), s,  # type: ignore[arg-type]
-                                 DEFAULT_MARKER_BGR[name])
+        out[name] = RenderFinger(
+            FingerGeometry.from_params(name, p),
+            s,  # type: ignore[arg-type]
+            DEFAULT_MARKER_BGR[name],
+        )
     return out
 
 
-def scene_from_params(params: SimParams, cylinder_mm: tuple[float, float, float] | None = None,
-                      **overrides: object) -> RenderScene:
+def scene_from_params(
+    params: SimParams, cylinder_mm: tuple[float, float, float] | None = None, **overrides: object
+) -> RenderScene:
     """A scene with the twin's finger geometry, an optional cylinder and other overrides."""
-    return replace(RenderScene(fingers=fingers_from_params(params), cylinder_mm=cylinder_mm),
-                   **overrides)  # type: ignore[arg-type]
+    return replace(
+        RenderScene(fingers=fingers_from_params(params), cylinder_mm=cylinder_mm), **overrides
+    )  # type: ignore[arg-type]
 
 
 def finger_points_mm(finger: RenderFinger, y_deg: float, s_mm: np.ndarray) -> np.ndarray:
@@ -110,8 +115,11 @@ def finger_points_mm(finger: RenderFinger, y_deg: float, s_mm: np.ndarray) -> np
 
 def marker_pixels(y_deg: Mapping[str, float], scene: RenderScene) -> dict[str, np.ndarray]:
     """True marker centres (3, 2) in pixels per finger, base to tip: the renderer's ground truth."""
-    return {name: scene.camera.to_px(finger_points_mm(f, y_deg[name], np.array(f.marker_s_mm)))
-            for name, f in scene.fingers.items() if name in y_deg}
+    return {
+        name: scene.camera.to_px(finger_points_mm(f, y_deg[name], np.array(f.marker_s_mm)))
+        for name, f in scene.fingers.items()
+        if name in y_deg
+    }
 
 
 def _fixed(px: np.ndarray) -> np.ndarray:
@@ -128,15 +136,23 @@ def _draw_scene(y_deg: Mapping[str, float], scene: RenderScene) -> np.ndarray:
     if scene.cylinder_mm is not None:
         x, y, r = scene.cylinder_mm
         c = _fixed(cam.to_px(np.array([x, y])))
-        cv2.circle(img, (int(c[0]), int(c[1])), round(r * ppm * (1 << _SHIFT)),
-                   scene.cylinder_bgr, -1, cv2.LINE_AA, _SHIFT)
+        cv2.circle(
+            img,
+            (int(c[0]), int(c[1])),
+            round(r * ppm * (1 << _SHIFT)),
+            scene.cylinder_bgr,
+            -1,
+            cv2.LINE_AA,
+            _SHIFT,
+        )
     for name, f in scene.fingers.items():
         if name in y_deg:
             s = np.linspace(0.0, f.geometry.length_mm, _BODY_POINTS)
             line = _fixed(cam.to_px(finger_points_mm(f, y_deg[name], s)))
             width = max(1, round(2.0 * f.geometry.half_thickness_mm * ppm))
-            cv2.polylines(img, [line.reshape(-1, 1, 2)], False, scene.body_bgr, width,
-                          cv2.LINE_AA, _SHIFT)
+            cv2.polylines(
+                img, [line.reshape(-1, 1, 2)], False, scene.body_bgr, width, cv2.LINE_AA, _SHIFT
+            )
     radius = round(scene.marker_radius_mm * ppm * (1 << _SHIFT))
     for name, centres in marker_pixels(y_deg, scene).items():
         for c, bgr in zip(_fixed(centres), scene.fingers[name].marker_bgr):
@@ -167,8 +183,9 @@ def _sensor_noise(shape: tuple[int, ...], sigma: float, rng: np.random.Generator
     return noise
 
 
-def render_frame(y_deg: Mapping[str, float], scene: RenderScene,
-                 rng: np.random.Generator) -> np.ndarray:
+def render_frame(
+    y_deg: Mapping[str, float], scene: RenderScene, rng: np.random.Generator
+) -> np.ndarray:
     """A BGR uint8 frame (height, width, 3) of the fingers bent to ``y_deg`` (deg per finger).
 
     Fingers missing from ``y_deg`` are not drawn. Deterministic for a given ``rng`` state.

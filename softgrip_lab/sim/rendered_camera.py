@@ -6,6 +6,7 @@ the simulated loop carries the tracker's noise, blur and misses.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -29,16 +30,26 @@ _RENDER_SEED_TAG = 0x5EE1CA  # separates the rendered camera's noise stream from
 class RenderedBending:
     """BendingSensor of the twin seen through a rendered camera: render, then measure."""
 
-    def __init__(self, world: Any, scene: RenderScene, vision: VisionSettings,
-                 rng: np.random.Generator, record_to: Path | None = None,
-                 fps: float = 10.0) -> None:
+    def __init__(
+        self,
+        world: Any,
+        scene: RenderScene,
+        vision: VisionSettings,
+        rng: np.random.Generator,
+        record_to: Path | None = None,
+        fps: float = 10.0,
+    ) -> None:
         self._world, self.scene, self.vision, self._rng = world, scene, vision, rng
         self._cached: tuple[int, np.ndarray, FrameMeasurement] | None = None
         self._video: cv2.VideoWriter | None = None
         if record_to is not None:  # MJPG .avi: readable by cv2.VideoCapture everywhere
             cv2 = opencv()
-            self._video = cv2.VideoWriter(str(record_to), cv2.VideoWriter_fourcc(*"MJPG"), fps,
-                                          (scene.camera.width, scene.camera.height))
+            self._video = cv2.VideoWriter(
+                str(record_to),
+                cv2.VideoWriter_fourcc(*"MJPG"),
+                fps,
+                (scene.camera.width, scene.camera.height),
+            )
             if not self._video.isOpened():
                 raise DeviceError(f"cannot record the rendered camera to {record_to}")
 
@@ -83,11 +94,16 @@ def sim_camera_bending(spec: dict[str, Any], env: Any) -> RenderedBending:
 
     obj = env.scene
     cylinder = (obj.x_mm, obj.y_mm, obj.radius_mm) if obj.present else None
-    scene = scene_from_params(env.rig.sim, cylinder, noise_sigma=cfg.noise_sigma,
-                              blur_sigma_px=cfg.blur_sigma_px)
+    scene = scene_from_params(
+        env.rig.sim, cylinder, noise_sigma=cfg.noise_sigma, blur_sigma_px=cfg.blur_sigma_px
+    )
     seed = np.random.SeedSequence([int(env.seed) % 2**63, _RENDER_SEED_TAG])
     record = getattr(env, "record_dir", None)
-    return RenderedBending(env.world(), scene, cfg.vision, np.random.default_rng(seed),
-                           record_to=None if record is None else Path(record) / "camera.avi",
-                           fps=1.0 / env.rig.Ts_s)
-
+    return RenderedBending(
+        env.world(),
+        scene,
+        cfg.vision,
+        np.random.default_rng(seed),
+        record_to=None if record is None else Path(record) / "camera.avi",
+        fps=1.0 / env.rig.Ts_s,
+    )

@@ -6,9 +6,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from softgrip_lab.core.names import FingerName
 from softgrip_lab.sim.contact import ContactLaw, FingerContact, StickSlip, finger_contact
 from softgrip_lab.sim.geometry import FingerGeometry, Touch
-from softgrip_lab.core.names import FingerName
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.plant import ArxPlant
 from softgrip_lab.sim.substeps import Between
@@ -22,10 +22,18 @@ class SimFinger:
         self.params = p
         self.geometry = FingerGeometry.from_params(name, p)
         self.plant = ArxPlant(p)
-        self.law = ContactLaw(p.bending_stiffness_Nmm_per_deg * stiffness_factor, p.onset_gain,
-                              p.wrap_onset_deg, p.wrap_gain, p.onset_force_fraction)
-        self.friction = StickSlip(params.tangential_stiffness_N_per_mm,
-                                  params.finger_object_mu_static, params.finger_object_mu_kinetic)
+        self.law = ContactLaw(
+            p.bending_stiffness_Nmm_per_deg * stiffness_factor,
+            p.onset_gain,
+            p.wrap_onset_deg,
+            p.wrap_gain,
+            p.onset_force_fraction,
+        )
+        self.friction = StickSlip(
+            params.tangential_stiffness_N_per_mm,
+            params.finger_object_mu_static,
+            params.finger_object_mu_kinetic,
+        )
         self.contact = FingerContact(math.inf, 0.0, 0.0, (0.0, 0.0))
         self.touch: Touch | None = None
         """Where the finger would touch the object at its current position (geometry)."""
@@ -43,8 +51,7 @@ class SimFinger:
 
     def update_contact(self) -> None:
         """The contact law at the current free bending and touch (none once released)."""
-        self.contact = finger_contact(self.plant.y, None if self.released else self.touch,
-                                      self.law)
+        self.contact = finger_contact(self.plant.y, None if self.released else self.touch, self.law)
 
     def let_go(self) -> None:
         """The object has slid out of this finger's wrap."""

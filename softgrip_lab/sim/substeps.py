@@ -36,17 +36,20 @@ def samples_per_tick(rate_hz: float, Ts_s: float) -> int:
     """Load-cell samples per control sample; the rate must be a whole multiple of 1/Ts."""
     n = rate_hz * Ts_s
     if not (math.isfinite(n) and n >= 1.0 and abs(n - round(n)) < 1e-6 * max(1.0, n)):
-        raise ConfigError(f"devices.loadcell.rate_hz = {rate_hz:g} Hz gives {n:g} samples per "
-                          f"control period Ts_s = {Ts_s:g} s; it must be a whole multiple of "
-                          f"1/Ts = {1.0 / Ts_s:g} Hz")
+        raise ConfigError(
+            f"devices.loadcell.rate_hz = {rate_hz:g} Hz gives {n:g} samples per "
+            f"control period Ts_s = {Ts_s:g} s; it must be a whole multiple of "
+            f"1/Ts = {1.0 / Ts_s:g} Hz"
+        )
     return round(n)
 
 
 def checked_rate(rate: object) -> float:
     """A load-cell rate from a rig file: a number of Hz in (0, 100000]."""
     if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0 < rate <= 100_000:
-        raise ConfigError(f"devices.loadcell.rate_hz must be a number of Hz in (0, 100000], "
-                          f"not {rate!r}")
+        raise ConfigError(
+            f"devices.loadcell.rate_hz must be a number of Hz in (0, 100000], not {rate!r}"
+        )
     return float(rate)
 
 
@@ -78,11 +81,16 @@ def lerp_between(a: Touch | None, b: Touch | None, lam: float) -> Touch | Betwee
     nx = a.normal[0] + lam * (b.normal[0] - a.normal[0])
     ny = a.normal[1] + lam * (b.normal[1] - a.normal[1])
     norm = math.hypot(nx, ny) or 1.0
-    return Between(a.y_touch_deg + lam * (b.y_touch_deg - a.y_touch_deg),
-                   (a.point_mm[0] + lam * (b.point_mm[0] - a.point_mm[0]),
-                    a.point_mm[1] + lam * (b.point_mm[1] - a.point_mm[1])),
-                   (nx / norm, ny / norm), a.wrap_rad + lam * (b.wrap_rad - a.wrap_rad),
-                   a.lever_mm + lam * (b.lever_mm - a.lever_mm))
+    return Between(
+        a.y_touch_deg + lam * (b.y_touch_deg - a.y_touch_deg),
+        (
+            a.point_mm[0] + lam * (b.point_mm[0] - a.point_mm[0]),
+            a.point_mm[1] + lam * (b.point_mm[1] - a.point_mm[1]),
+        ),
+        (nx / norm, ny / norm),
+        a.wrap_rad + lam * (b.wrap_rad - a.wrap_rad),
+        a.lever_mm + lam * (b.lever_mm - a.lever_mm),
+    )
 
 
 def regime(law: ContactLaw, excess_deg: float) -> int:

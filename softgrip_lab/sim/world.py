@@ -40,17 +40,16 @@ from typing import Literal, cast
 
 import numpy as np
 
-from softgrip_lab.core.names import FINGERS
-from softgrip_lab.core.interfaces import Wrench
 from softgrip_lab.core.clock import RealTimeClock, SimClock
 from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.interfaces import Wrench
+from softgrip_lab.core.names import FINGERS, FingerName
 from softgrip_lab.sim.arm import ArmMotion, Vec3, yaw_rotation
 from softgrip_lab.sim.contact import plate_friction_N, slide_step
-from softgrip_lab.sim.soft_finger import SimFinger, grip_for
 from softgrip_lab.sim.force_stream import SampleFrame, TwinSamples
 from softgrip_lab.sim.geometry import Touch, touch
-from softgrip_lab.core.names import FingerName
 from softgrip_lab.sim.params import SimParams
+from softgrip_lab.sim.soft_finger import SimFinger, grip_for
 from softgrip_lab.sim.substeps import (
     Between,
     lerp_between,
@@ -132,8 +131,14 @@ class SimTruth:
 class SimWorld:
     """The simulated rig's physical state; device views read and command it."""
 
-    def __init__(self, params: SimParams, scene: Scene, Ts_s: float, seed: int,
-                 force_rate_hz: float = DEFAULT_FORCE_RATE_HZ) -> None:
+    def __init__(
+        self,
+        params: SimParams,
+        scene: Scene,
+        Ts_s: float,
+        seed: int,
+        force_rate_hz: float = DEFAULT_FORCE_RATE_HZ,
+    ) -> None:
         if not (math.isfinite(Ts_s) and Ts_s > 0.0):
             raise ConfigError(f"sample time must be > 0 s, got {Ts_s!r}")
         self.params, self.scene, self.Ts_s = params, scene, Ts_s
@@ -142,16 +147,18 @@ class SimWorld:
         self._q = substeps_per_sample(self.force_rate_hz)
         self._w = np.arange(1, self._n + 1) / self._n  # where each load-cell sample lies
         self._rng = np.random.default_rng(seed)
-        self._force_rng = np.random.default_rng(np.random.SeedSequence([int(seed),
-                                                                        FORCE_NOISE_TAG]))
+        self._force_rng = np.random.default_rng(
+            np.random.SeedSequence([int(seed), FORCE_NOISE_TAG])
+        )
         self._force_noise, self._force_used = np.empty(0), 0
         self._own_list: list[list[float]] = []  # drawn ahead: OWN_NOISE_BLOCK samples' worth
         self._own_used = 0
         factors = self._rng.lognormal(0.0, params.stiffness_jitter_sigma, size=len(FINGERS))
         # FINGERS is typed as plain names; its two are exactly FingerName's
-        self._fingers = {n: SimFinger(cast(FingerName, n), params, float(f))
-                         for n, f in zip(FINGERS, factors)}
-        self._duty: dict[str, float] = {n: 0.0 for n in FINGERS}
+        self._fingers = {
+            n: SimFinger(cast(FingerName, n), params, float(f)) for n, f in zip(FINGERS, factors)
+        }
+        self._duty: dict[str, float] = dict.fromkeys(FINGERS, 0.0)
         self._arm = ArmMotion()
         self._yaw = yaw_rotation(params.sensor_yaw_deg)
         c, s = self._yaw  # rig -> sensor: rotate by -yaw (row vectors times this)
@@ -161,8 +168,9 @@ class SimWorld:
         self._k = 0
         self._update_contacts()
         self._f_rig = self._finger_force()
-        self._frame = SampleFrame(self._n, Ts_s, params.force_noise_N, self._to_sensor,
-                                  scene.on_load_cell)
+        self._frame = SampleFrame(
+            self._n, Ts_s, params.force_noise_N, self._to_sensor, scene.on_load_cell
+        )
         self._blocks: deque[tuple[int, TwinSamples]] = deque(maxlen=64)
         self._emit(self._f_rig)
 
@@ -237,8 +245,9 @@ class SimWorld:
                 return True
         return False
 
-    def _substeps(self, y0: list[float], path: list[tuple[float, float]],
-                  ends: list[Touch | None]) -> np.ndarray:
+    def _substeps(
+        self, y0: list[float], path: list[tuple[float, float]], ends: list[Touch | None]
+    ) -> np.ndarray:
         """The sample in ``len(path)`` sub-steps; the net force at each load-cell sample.
 
         Each sub-step is :meth:`_coarse_step`'s contact law and :meth:`_update_friction`
@@ -276,10 +285,16 @@ class SimWorld:
             finger.update_contact()
         return out
 
-    def _substep_force(self, finger: SimFinger, t: Touch | Between | None,
-                       t_prev: Touch | Between | None,
-                       y: float, before: tuple[float, float], dx: float,
-                       dy: float) -> tuple[float, float] | None:
+    def _substep_force(
+        self,
+        finger: SimFinger,
+        t: Touch | Between | None,
+        t_prev: Touch | Between | None,
+        y: float,
+        before: tuple[float, float],
+        dx: float,
+        dy: float,
+    ) -> tuple[float, float] | None:
         """One finger over one sub-step (object moved by dx, dy from ``before``): its contact
         at free bending ``y``, grip, stick-slip and release; its force on the object."""
         if t is None or y <= t.y_touch_deg:
@@ -328,7 +343,10 @@ class SimWorld:
     def _object_at(self, arm: Vec3) -> tuple[float, float]:
         """Where the object on the arm is when the arm is at ``arm`` (mm, rig frame)."""
         c, s = self._yaw
-        return (self.scene.x_mm + c * arm[0] - s * arm[1], self.scene.y_mm + s * arm[0] + c * arm[1])
+        return (
+            self.scene.x_mm + c * arm[0] - s * arm[1],
+            self.scene.y_mm + s * arm[0] + c * arm[1],
+        )
 
     def _next_object_position(self) -> tuple[float, float]:
         """Where the object is at the end of this sample."""
@@ -337,8 +355,9 @@ class SimWorld:
         if self.scene.slides:
             p = self.params
             friction = plate_friction_N(p.plate_friction, p.object_mass_kg)
-            return slide_step(self._obj, self._finger_force(), friction,
-                              p.slide_damping_N_s_per_mm, self.Ts_s)
+            return slide_step(
+                self._obj, self._finger_force(), friction, p.slide_damping_N_s_per_mm, self.Ts_s
+            )
         return self._obj
 
     def _update_contacts(self) -> None:
@@ -347,14 +366,18 @@ class SimWorld:
         self._touched_at = self._obj
         for finger in self._fingers.values():
             if moved:
-                finger.touch = (touch(finger.geometry, self._obj[0], self._obj[1],
-                                      self.scene.radius_mm) if self.scene.present else None)
+                finger.touch = (
+                    touch(finger.geometry, self._obj[0], self._obj[1], self.scene.radius_mm)
+                    if self.scene.present
+                    else None
+                )
             if finger.released and finger.touch is None:
                 finger.released = False  # the object has left the finger's reach
             finger.update_contact()
 
-    def _update_friction(self, before: tuple[float, float],
-                         touched_before: list[Touch | None]) -> None:
+    def _update_friction(
+        self, before: tuple[float, float], touched_before: list[Touch | None]
+    ) -> None:
         """Wrap friction against arm-imposed motion (on the plate it is in the slide damping).
 
         A finger in contact grips the object when it first moves in it (from where it touched it
@@ -374,8 +397,9 @@ class SimWorld:
                     continue
                 finger.grip = grip_for(t0, before, (dx / step, dy / step))
             g = finger.grip
-            finger.friction.update(dx * g.axis[0] + dy * g.axis[1], finger.contact.normal_N,
-                                   g.wrap_rad)
+            finger.friction.update(
+                dx * g.axis[0] + dy * g.axis[1], finger.contact.normal_N, g.wrap_rad
+            )
             if g.travel_mm(self._obj) >= g.release_mm:
                 finger.let_go()
 
@@ -393,22 +417,23 @@ class SimWorld:
         zf = self._force_draws(3 * (n - 1)) if n > 1 else _NO_DRAWS
         f1 = self._f_rig
         df = (f1[0] - f0[0], f1[1] - f0[1])
-        nx, ny, nz = own[len(FINGERS):]
+        nx, ny, nz = own[len(FINGERS) :]
         ends = (self.t_s - self.Ts_s, f0[0], f0[1], df[0], df[1], nx, ny, nz)
         self._blocks.append((self._k, TwinSamples(self._frame, zf, ends, forces)))
         sigma = self.params.force_noise_N
         fx, fy = f1 if self.scene.on_load_cell else (0.0, 0.0)
         c, s = self._yaw  # rig -> sensor: rotate by -yaw
-        self._wrench = Wrench(c * fx + s * fy + sigma * nx, c * fy - s * fx + sigma * ny,
-                              sigma * nz, t_s=self.t_s)
+        self._wrench = Wrench(
+            c * fx + s * fy + sigma * nx, c * fy - s * fx + sigma * ny, sigma * nz, t_s=self.t_s
+        )
 
     def _force_draws(self, count: int) -> np.ndarray:
         """The next ``count`` numbers of the load cell's noise stream (a view, never reused)."""
         if self._force_used + count > len(self._force_noise):
             fresh = self._force_rng.standard_normal(max(FORCE_NOISE_BLOCK, count))
-            self._force_noise = np.concatenate([self._force_noise[self._force_used:], fresh])
+            self._force_noise = np.concatenate([self._force_noise[self._force_used :], fresh])
             self._force_used = 0
-        z = self._force_noise[self._force_used:self._force_used + count]
+        z = self._force_noise[self._force_used : self._force_used + count]
         self._force_used += count
         return z
 
@@ -459,17 +484,30 @@ class SimWorld:
     def truth(self) -> SimTruth:
         """Noise-free snapshot: object position, per-finger free/touch/seen bending and forces."""
         fingers = {
-            name: FingerTruth(f.plant.y, f.contact.y_touch_deg, f.contact.y_seen_deg,
-                              f.contact.normal_N, f.friction.force, f.force(),
-                              f.contact.in_contact, f.law.stiffness_Nmm_per_deg, f.released)
+            name: FingerTruth(
+                f.plant.y,
+                f.contact.y_touch_deg,
+                f.contact.y_seen_deg,
+                f.contact.normal_N,
+                f.friction.force,
+                f.force(),
+                f.contact.in_contact,
+                f.law.stiffness_Nmm_per_deg,
+                f.released,
+            )
             for name, f in self._fingers.items()
         }
-        return SimTruth(self.t_s, self._k, self._obj, self._arm.position(),
-                        self._finger_force(), fingers)
+        return SimTruth(
+            self.t_s, self._k, self._obj, self._arm.position(), self._finger_force(), fingers
+        )
 
 
 def build_sim_world(
-    params: SimParams, scene: Scene, Ts_s: float, seed: int, clock: SimClock | RealTimeClock,
+    params: SimParams,
+    scene: Scene,
+    Ts_s: float,
+    seed: int,
+    clock: SimClock | RealTimeClock,
     force_rate_hz: float = DEFAULT_FORCE_RATE_HZ,
 ) -> SimWorld:
     """Create a world and subscribe it to ``clock`` so it integrates as simulated time advances."""

@@ -15,8 +15,8 @@ from typing import Any, ClassVar, Literal, Protocol
 from pydantic import BaseModel, ConfigDict, Field
 
 from softgrip_lab.control.finger import FingerController
-from softgrip_lab.core.names import FINGERS
 from softgrip_lab.core.interfaces import Arm
+from softgrip_lab.core.names import FINGERS
 
 FingerSel = Literal["F1", "F2", "both"]
 StepRun = Generator[None, None, None]  # a generator: the engine closes an unfinished one

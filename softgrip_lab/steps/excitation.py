@@ -18,13 +18,19 @@ class PrbsStep(Step):
     kind: Literal["prbs"] = "prbs"
     finger: FingerSel = Field(description="Finger(s) to excite; each gets its own sequence.")
     levels_pct: list[Annotated[float, Field(ge=0, le=100)]] = Field(
-        default_factory=lambda: [30.0, 70.0], min_length=2, max_length=16,
+        default_factory=lambda: [30.0, 70.0],
+        min_length=2,
+        max_length=16,
         description="Duty levels (%) to switch between; keep them above the valve dead zone.",
         json_schema_extra={"unit": "%"},
     )
     bit_s: float = Field(
-        0.3, gt=0, le=60, description="How long each level is held (s); about the plant's time "
-        "constant excites it best.", json_schema_extra={"unit": "s"},
+        0.3,
+        gt=0,
+        le=60,
+        description="How long each level is held (s); about the plant's time "
+        "constant excites it best.",
+        json_schema_extra={"unit": "s"},
     )
     duration_s: float = Field(
         gt=0, le=3600, description="Length of the sequence (s).", json_schema_extra={"unit": "s"}

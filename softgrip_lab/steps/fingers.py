@@ -40,22 +40,30 @@ class RampStep(Step):
     kind: Literal["ramp"] = "ramp"
     finger: FingerSel = Field(description="Finger to drive: F1, F2 or both.")
     slope_deg_s: float = Field(
-        gt=0, le=20, description="Speed of the bending reference (deg/s); it rises, or falls "
+        gt=0,
+        le=20,
+        description="Speed of the bending reference (deg/s); it rises, or falls "
         "when to_deg lies below the start.",
         json_schema_extra={"unit": "deg/s"},
     )
     to_deg: float | None = Field(
-        None, ge=0, le=120, description="Bending at which the ramp stops and holds (deg); none: no end.",
+        None,
+        ge=0,
+        le=120,
+        description="Bending at which the ramp stops and holds (deg); none: no end.",
         json_schema_extra={"unit": "deg"},
     )
     from_deg: float | None = Field(
-        None, ge=0, le=120,
+        None,
+        ge=0,
+        le=120,
         description="Start of the ramp (deg); default: the live reference or the measured bending.",
         json_schema_extra={"unit": "deg"},
     )
     detect_contact: bool = Field(
-        True, description="Arm the contact detector while the ramp rises (a falling ramp never "
-        "detects contact)."
+        True,
+        description="Arm the contact detector while the ramp rises (a falling ramp never "
+        "detects contact).",
     )
     blocking: ClassVar[bool] = False
 
@@ -76,20 +84,30 @@ class TriangleStep(Step):
     kind: Literal["triangle"] = "triangle"
     finger: FingerSel = Field(description="Finger to drive: F1, F2 or both.")
     amplitude_deg: float = Field(
-        gt=0, le=100, description="Peak of the triangle above its base (deg).",
+        gt=0,
+        le=100,
+        description="Peak of the triangle above its base (deg).",
         json_schema_extra={"unit": "deg"},
     )
     period_s: float = Field(
-        gt=0, le=600, description="Duration of one up-and-down cycle (s).",
+        gt=0,
+        le=600,
+        description="Duration of one up-and-down cycle (s).",
         json_schema_extra={"unit": "s"},
     )
     cycles: int = Field(1, ge=1, le=1000, description="Number of cycles.")
     base_deg: float = Field(
-        0, ge=0, le=100, description="Bending at the bottom of the triangle (deg).",
+        0,
+        ge=0,
+        le=100,
+        description="Bending at the bottom of the triangle (deg).",
         json_schema_extra={"unit": "deg"},
     )
     delay_s: float = Field(
-        0, ge=0, le=600, description="Time shift of this finger's triangle from the step start (s).",
+        0,
+        ge=0,
+        le=600,
+        description="Time shift of this finger's triangle from the step start (s).",
         json_schema_extra={"unit": "s"},
     )
     wait: bool = Field(True, description="Block until the triangle has finished.")
@@ -112,11 +130,16 @@ class WaitForContactStep(Step):
     kind: Literal["wait_for_contact"] = "wait_for_contact"
     finger: FingerSel = Field(description="Finger(s) to wait for: F1, F2 or both.")
     timeout_s: float = Field(
-        gt=0, le=600, description="Fail the trial if contact is not detected within this (s).",
+        gt=0,
+        le=600,
+        description="Fail the trial if contact is not detected within this (s).",
         json_schema_extra={"unit": "s"},
     )
     then_mu: float = Field(
-        0, ge=0, le=MU_MAX, description="Force multiplier at contact: e_des = mu * e_tr.",
+        0,
+        ge=0,
+        le=MU_MAX,
+        description="Force multiplier at contact: e_des = mu * e_tr.",
     )
 
     def run(self, ctx: StepContext) -> StepRun:
@@ -134,7 +157,9 @@ class WaitForContactStep(Step):
                 )
             for f in fingers:
                 if ctx.finger(f).mode == "idle":
-                    raise TrialFailed(f"wait_for_contact: {f} has no reference (start a ramp first)")
+                    raise TrialFailed(
+                        f"wait_for_contact: {f} has no reference (start a ramp first)"
+                    )
             yield
 
 
@@ -146,7 +171,10 @@ class HoldStep(Step):
     finger: FingerSel = Field("both", description="Finger(s) to set: F1, F2 or both.")
     mu: float = Field(ge=0, le=MU_MAX, description="Force multiplier: e_des = mu * e_tr.")
     duration_s: float | None = Field(
-        None, ge=0, le=3600, description="Block this long (s); none: return at once.",
+        None,
+        ge=0,
+        le=3600,
+        description="Block this long (s); none: return at once.",
         json_schema_extra={"unit": "s"},
     )
     blocking: ClassVar[bool] = False

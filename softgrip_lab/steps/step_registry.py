@@ -40,7 +40,9 @@ def register_step(cls: S) -> S:
     """Class decorator: add a step kind to the registry (a kind can be registered only once)."""
     kind = kind_of(cls)
     if kind in _KINDS and _KINDS[kind] is not cls:
-        raise SglabError(f"step kind '{kind}' is registered twice ({_KINDS[kind].__name__}, {cls.__name__})")
+        raise SglabError(
+            f"step kind '{kind}' is registered twice ({_KINDS[kind].__name__}, {cls.__name__})"
+        )
     _KINDS[kind] = cls
     return cls
 
@@ -57,7 +59,9 @@ def _load_plugins() -> None:
         try:
             cls = ep.load()
         except Exception as exc:  # a broken plug-in must say which one, not crash the CLI
-            raise SglabError(f"step plug-in '{ep.name}' ({ep.value}) failed to load: {exc}") from exc
+            raise SglabError(
+                f"step plug-in '{ep.name}' ({ep.value}) failed to load: {exc}"
+            ) from exc
         register_step(cls)
 
 

@@ -39,9 +39,12 @@ class PromptStep(Step):
     kind: Literal["prompt"] = "prompt"
     message: str = Field(min_length=1, max_length=500, description="What the operator should do.")
     timeout_s: float | None = Field(
-        None, gt=0, le=86_400,
+        None,
+        gt=0,
+        le=86_400,
         description="Fail the trial (which vents) if the operator has not answered within this "
-        "(s); none: wait as long as it takes.", json_schema_extra={"unit": "s"},
+        "(s); none: wait as long as it takes.",
+        json_schema_extra={"unit": "s"},
     )
     blocking: ClassVar[bool] = False
 
@@ -53,8 +56,10 @@ class PromptStep(Step):
         t_end = math.inf if self.timeout_s is None else t0 + self.timeout_s - 1e-9
         while not answer.answered():
             if ctx.now >= t_end:
-                raise TrialFailed(f"prompt: no answer from the operator within timeout_s = "
-                                  f"{self.timeout_s:g} s to {self.message!r}")
+                raise TrialFailed(
+                    f"prompt: no answer from the operator within timeout_s = "
+                    f"{self.timeout_s:g} s to {self.message!r}"
+                )
             yield
         if ctx.now > t0:  # in simulation nothing waits, and the events stay as they were
             ctx.log("prompt_answered", waited_s=round(ctx.now - t0, 9))
@@ -66,18 +71,23 @@ class PullStep(Step):
 
     kind: Literal["pull"] = "pull"
     axis: Axis = Field(
-        "-Y", description="Direction of the move in the arm's frame (the paper's: -Y pulls the "
-        "object out past the fingertips; see docs/simulated-rig.md)."
+        "-Y",
+        description="Direction of the move in the arm's frame (the paper's: -Y pulls the "
+        "object out past the fingertips; see docs/simulated-rig.md).",
     )
     speed_mm_s: float = Field(
-        gt=0, le=100, description="Constant speed of the move (mm/s); the paper pulls at 50.",
+        gt=0,
+        le=100,
+        description="Constant speed of the move (mm/s); the paper pulls at 50.",
         json_schema_extra={"unit": "mm/s"},
     )
     distance_mm: float = Field(
         gt=0, le=300, description="Length of the move (mm).", json_schema_extra={"unit": "mm"}
     )
     timeout_s: float | None = Field(
-        None, gt=0, le=600,
+        None,
+        gt=0,
+        le=600,
         description="Fail if the move takes longer (s); default: twice its nominal duration + 1 s.",
         json_schema_extra={"unit": "s"},
     )

@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.devices.loadcell.streaming import GAMMA_RANGE
-from softgrip_lab.rig.fault_injection import FAULT_RESOLVERS, FaultTarget
 from softgrip_lab.rig.assembly import WORLD_HOOKS
+from softgrip_lab.rig.fault_injection import FAULT_RESOLVERS, FaultTarget
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.sim import fault_symptoms as sim_faults
 from softgrip_lab.sim.world import SimWorld
@@ -95,8 +95,12 @@ class HilBench:
         self._dir = Path(tempfile.mkdtemp(prefix="sglab-hil-"))
         # a stable name: a cable pulled and plugged back in keeps the port's address
         self.board = BoardEmulator.pty(self._dir / "valve-board", on_duty=self._duty)
-        self.ft = NetFTUdpEmulator(counts_per_force=COUNTS, counts_per_torque=COUNTS,
-                                   wrench_source=self._wrench, rate_hz=500.0)
+        self.ft = NetFTUdpEmulator(
+            counts_per_force=COUNTS,
+            counts_per_torque=COUNTS,
+            wrench_source=self._wrench,
+            rate_hz=500.0,
+        )
         WORLD_HOOKS.append(self.attach)
         FAULT_RESOLVERS.append(self.fault_target)
 
@@ -128,12 +132,22 @@ class HilBench:
         host, port = self.ft.address
         devices: dict[str, Any] = {
             "bending": {"driver": "sim"},
-            "valves": {"driver": "board", "port": self.board.url, "watchdog_ms": self.watchdog_ms,
-                       "timeout_ms": REPLY_TIMEOUT_MS},
-            "loadcell": {"driver": "netft_udp", "host": host, "port": port,
-                         "counts_per_force": COUNTS, "counts_per_torque": COUNTS,
-                         "max_age_s": 0.25, "range_N": list(GAMMA_RANGE[:3]),
-                         "range_Nm": list(GAMMA_RANGE[3:])},
+            "valves": {
+                "driver": "board",
+                "port": self.board.url,
+                "watchdog_ms": self.watchdog_ms,
+                "timeout_ms": REPLY_TIMEOUT_MS,
+            },
+            "loadcell": {
+                "driver": "netft_udp",
+                "host": host,
+                "port": port,
+                "counts_per_force": COUNTS,
+                "counts_per_torque": COUNTS,
+                "max_age_s": 0.25,
+                "range_N": list(GAMMA_RANGE[:3]),
+                "range_Nm": list(GAMMA_RANGE[3:]),
+            },
             "arm": {"driver": "stub"},
         }
         data = (base or RigFile()).model_dump()

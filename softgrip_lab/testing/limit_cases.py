@@ -39,8 +39,11 @@ class RecordingValves(SimValves):
     @property
     def vented_last(self) -> bool:
         """True when the last command was a vent that left every duty at 0."""
-        return bool(self.commands) and self.commands[-1][0] == "vent" and all(
-            d == 0.0 for d in self.commands[-1][1].values())
+        return (
+            bool(self.commands)
+            and self.commands[-1][0] == "vent"
+            and all(d == 0.0 for d in self.commands[-1][1].values())
+        )
 
 
 class HighBending(SimBending):
@@ -68,8 +71,7 @@ class RunawayArm(SimArm):
 
     def start_move(self, axis: str, speed_mm_s: float, distance_mm: float) -> None:
         """Start the move the arm makes instead of the one commanded."""
-        super().start_move(axis, speed_mm_s * self.speed_factor,
-                           distance_mm * self.distance_factor)
+        super().start_move(axis, speed_mm_s * self.speed_factor, distance_mm * self.distance_factor)
 
 
 def clear() -> None:
@@ -89,5 +91,6 @@ def _bending(spec: dict[str, Any], env: Any) -> HighBending:
 
 @register_driver("arm", "standin_runaway")
 def _arm(spec: dict[str, Any], env: Any) -> RunawayArm:
-    return RunawayArm(env.world(), float(spec.get("speed_factor", 1.0)),
-                      float(spec.get("distance_factor", 1.0)))
+    return RunawayArm(
+        env.world(), float(spec.get("speed_factor", 1.0)), float(spec.get("distance_factor", 1.0))
+    )

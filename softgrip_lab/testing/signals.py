@@ -25,8 +25,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.core import interrupts
+from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.sim.drivers import SimValves
 
 _ARMED: dict[str, Any] = {}
@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> None:
     """``PHASE SIGNAL N [--group] -- ARGS...``: arm, then run ``sglab ARGS``."""
     args = list(sys.argv[1:] if argv is None else argv)
     split = args.index("--")
-    head, rest = args[:split], args[split + 1:]
+    head, rest = args[:split], args[split + 1 :]
     arm(head[0], signal.Signals[head[1]], int(head[2]), group="--group" in head)
     sys.argv = ["sglab", *rest]
     from softgrip_lab.cli import main as sglab_main

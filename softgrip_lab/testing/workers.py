@@ -53,13 +53,17 @@ class KillEveryWorker:
         self.finished.append(done)
         if not self.killed:
             deadline = time.monotonic() + self.wait_s
-            while self.stalled is not None and not self.stalled.exists() \
-                    and time.monotonic() < deadline:
+            while (
+                self.stalled is not None
+                and not self.stalled.exists()
+                and time.monotonic() < deadline
+            ):
                 time.sleep(0.01)
             for child in multiprocessing.active_children():
                 assert child.pid is not None  # an active child has been started
                 self.killed.append(child.pid)
                 os.kill(child.pid, signal.SIGKILL)
+
 
 @dataclass(frozen=True)
 class StallsMidTrial:
@@ -82,8 +86,9 @@ class StallsMidTrial:
         writer._write = _stalling(writer._write, self.rows, self.limit_s, self.flag)
 
 
-def _stalling(write: Callable[[str], int], rows: int, limit_s: float,
-              flag: str | None) -> Callable[[str], int]:
+def _stalling(
+    write: Callable[[str], int], rows: int, limit_s: float, flag: str | None
+) -> Callable[[str], int]:
     left = [rows]
 
     def write_then_stall(text: str) -> int:
@@ -108,8 +113,10 @@ def long_trials(holds: list[int]) -> str:
     """A sweep over ``hold_s`` whose trials wait 8 x ``hold_s`` s: at 3600, 8 h of simulated
     time (half a minute or more of CPU), still running whenever a test or a bench acts."""
     steps = '  - {kind: wait, duration_s: "${hold_s}"}\n' * 8
-    return (f"name: long_trials\nparameters: {{hold_s: 1}}\nsweep:\n  grid: {{hold_s: {holds}}}\n"
-            f"steps:\n{steps}")
+    return (
+        f"name: long_trials\nparameters: {{hold_s: 1}}\nsweep:\n  grid: {{hold_s: {holds}}}\n"
+        f"steps:\n{steps}"
+    )
 
 
 def descendants(pid: int) -> set[int]:

@@ -13,11 +13,11 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.protocol.loader import LoadedProtocol
 from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.protocol.vary import TAIL, Target, Vary, find_target
+from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.sim.params import SimFingerParams, SimParams
 
 _VERB = {"add": "added to", "scale": "times"}
@@ -52,13 +52,16 @@ def _with_sim(sim: SimParams, updates: Mapping[tuple[str, ...], float]) -> SimPa
     for finger in {k[2] for k in updates if len(k) == 4}:
         mine = {k[3]: v for k, v in updates.items() if len(k) == 4 and k[2] == finger}
         fingers[finger] = SimFingerParams.model_validate(  # type: ignore[index]
-            {**sim.fingers[finger].model_dump(), **mine})  # type: ignore[index]
-    return SimParams.model_validate({**sim.model_dump(exclude={"fingers"}), **top,
-                                     "fingers": fingers})
+            {**sim.fingers[finger].model_dump(), **mine}
+        )  # type: ignore[index]
+    return SimParams.model_validate(
+        {**sim.model_dump(exclude={"fingers"}), **top, "fingers": fingers}
+    )
 
 
-def apply_variation(rig: RigFile, protocol: ProtocolBase,
-                    varied: Mapping[str, float]) -> tuple[RigFile, ProtocolBase]:
+def apply_variation(
+    rig: RigFile, protocol: ProtocolBase, varied: Mapping[str, float]
+) -> tuple[RigFile, ProtocolBase]:
     """Copies of ``rig`` and ``protocol`` (resolved at the trial's sweep point) with one trial's
     draws (:attr:`TrialPoint.varied`) set; the inputs are not changed. Values beyond a field's
     limits (at most 1e-6 of the draws of an accepted distribution) are clipped to the limit."""
@@ -85,7 +88,9 @@ def apply_variation(rig: RigFile, protocol: ProtocolBase,
             new = type(spec).model_validate({**spec.model_dump(), **obj})  # type: ignore[union-attr]
             protocol = protocol.model_copy(update={"object": new})
     except ValidationError as exc:  # clipping keeps fields valid; a cross-field rule may not
-        raise ConfigError(f"vary: the drawn values {dict(varied)} make an invalid rig: {exc}") from exc
+        raise ConfigError(
+            f"vary: the drawn values {dict(varied)} make an invalid rig: {exc}"
+        ) from exc
     return rig, protocol
 
 
@@ -115,14 +120,18 @@ def _relative_problem(name: str, dist: Any, base: float, target: Target, where: 
     unit = "" if target.unit == "1" else f" {target.unit}"
     bounds = _limits_in_draw_space(dist.apply, base, target)
     if bounds is None:
-        return (f"vary.parameters.{name}: apply: scale on {where}'s {target.path} = 0 gives 0 "
-                "every time; use apply: add or set")
+        return (
+            f"vary.parameters.{name}: apply: scale on {where}'s {target.path} = 0 gives 0 "
+            "every time; use apply: add or set"
+        )
     beyond = 1.0 - dist.mass(*bounds)
     if beyond <= TAIL:
         return None
-    return (f"vary.parameters.{name}: {100 * beyond:.3g} % of the draws of {dist} "
-            f"{_VERB[dist.apply]} {where}'s {target.path} = {base:g}{unit} fall outside its "
-            f"limits {target.low:g}..{target.high:g}{unit}; narrow or truncate the distribution")
+    return (
+        f"vary.parameters.{name}: {100 * beyond:.3g} % of the draws of {dist} "
+        f"{_VERB[dist.apply]} {where}'s {target.path} = {base:g}{unit} fall outside its "
+        f"limits {target.low:g}..{target.high:g}{unit}; narrow or truncate the distribution"
+    )
 
 
 def _has_twin(rig: RigFile) -> bool:
@@ -137,8 +146,12 @@ def variation_problems(rig: RigFile, loaded: LoadedProtocol) -> list[str]:
     if vary is None:
         return []
     if not _has_twin(rig):
-        return [(f"vary: draws parameters of the digital twin, but rig '{rig.name}' has no "
-                 "simulated device (driver: sim); run the robustness study on a simulated rig")]
+        return [
+            (
+                f"vary: draws parameters of the digital twin, but rig '{rig.name}' has no "
+                "simulated device (driver: sim); run the robustness study on a simulated rig"
+            )
+        ]
     found: list[str] = []
     relative = {n: d for n, d in vary.parameters.items() if d.apply != "set"}
     objects = loaded.variants(("object",)) if relative else ()

@@ -17,18 +17,23 @@ import numpy as np
 
 from softgrip_lab.control.finger import FingerController, FingerOutput
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
-from softgrip_lab.core.names import FINGERS
+from softgrip_lab.core.errors import (
+    DeviceError,
+    LimitExceeded,
+    RunInterrupted,
+    TrialFailed,
+    VentFailed,
+)
 from softgrip_lab.core.interfaces import Arm
 from softgrip_lab.core.interrupts import deferred_signals
-from softgrip_lab.rig.hard_limits import DropoutCounter, LimitChecker, effective_limits
-from softgrip_lab.trial.operator import Operator, OperatorAnswer
-from softgrip_lab.rig.assembly import Reading, Rig
-from softgrip_lab.core.names import FINGERS as FINGER_NAMES
-from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.trial.rt import collect_in_slack, quiet_gc
-from softgrip_lab.core.errors import DeviceError, LimitExceeded, RunInterrupted, TrialFailed, VentFailed
+from softgrip_lab.core.names import FINGERS
 from softgrip_lab.protocol.models import ProtocolBase
+from softgrip_lab.rig.assembly import Reading, Rig
+from softgrip_lab.rig.hard_limits import DropoutCounter, LimitChecker, effective_limits
+from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.steps.base import StepRun
+from softgrip_lab.trial.operator import Operator, OperatorAnswer
+from softgrip_lab.trial.rt import collect_in_slack, quiet_gc
 
 
 def gains_for(rig: RigFile, protocol: ProtocolBase) -> ControllerGains:
@@ -43,7 +48,7 @@ def gains_for(rig: RigFile, protocol: ProtocolBase) -> ControllerGains:
 
 def finger_settings(rig: RigFile, protocol: ProtocolBase) -> dict[str, FingerSettings]:
     """Per-finger settings: the rig's, replaced by the protocol's where it gives them."""
-    return {f: protocol.fingers.get(f, rig.fingers[f]) for f in FINGER_NAMES}
+    return {f: protocol.fingers.get(f, own) for f, own in rig.fingers.items()}
 
 
 @dataclass
@@ -56,8 +61,14 @@ class TickTiming:
         """Lateness (ms: median, p99, max), overruns (ticks later than 10 % of Ts) and missed
         deadlines (ticks that woke a whole period or more late)."""
         if not self.lateness_s:
-            return {"max_lateness_ms": 0.0, "p99_lateness_ms": 0.0, "median_lateness_ms": 0.0,
-                    "overruns": 0, "missed_deadlines": 0, "ticks": 0}
+            return {
+                "max_lateness_ms": 0.0,
+                "p99_lateness_ms": 0.0,
+                "median_lateness_ms": 0.0,
+                "overruns": 0,
+                "missed_deadlines": 0,
+                "ticks": 0,
+            }
         arr = np.asarray(self.lateness_s)
         return {
             "max_lateness_ms": float(arr.max() * 1e3),
@@ -72,8 +83,13 @@ class TickTiming:
 class TrialContext:
     """The :class:`~softgrip_lab.steps.base.StepContext` of a running trial."""
 
-    def __init__(self, rig: Rig, fingers: dict[str, FingerController],
-                 log: Callable[..., None], operator: Operator | None) -> None:
+    def __init__(
+        self,
+        rig: Rig,
+        fingers: dict[str, FingerController],
+        log: Callable[..., None],
+        operator: Operator | None,
+    ) -> None:
         self.simulated = rig.config.simulated
         self.Ts_s = rig.config.Ts_s
         self._rig = rig
@@ -141,8 +157,9 @@ class StepRunner:
             except (TrialFailed, DeviceError):
                 raise
             except Exception as exc:  # a bug in a step fails its trial, located, not the sweep
-                raise TrialFailed(f"steps[{self.index}] ({step.kind}): "
-                                  f"{type(exc).__name__}: {exc}") from exc
+                raise TrialFailed(
+                    f"steps[{self.index}] ({step.kind}): {type(exc).__name__}: {exc}"
+                ) from exc
         return True
 
     def close(self) -> None:
@@ -151,15 +168,24 @@ class StepRunner:
             self._gen.close()
 
 
-def sample_row(t: float, step: int, outs: Sequence[FingerOutput], m: Reading,
-               obj0: tuple[float, float]) -> list[Any]:
+def sample_row(
+    t: float, step: int, outs: Sequence[FingerOutput], m: Reading, obj0: tuple[float, float]
+) -> list[Any]:
     """One samples.csv row in :data:`~softgrip_lab.core.columns.SAMPLE_COLUMNS` order."""
     row: list[Any] = [t, step]
     for o in outs:
         row += [o.ref_deg, o.y_deg, o.error_deg, o.duty_pct, o.mode, int(o.contact)]
     w, (ox, oy) = m.wrench, m.obj_mm
-    row += [w.fx, w.fy, w.fz, math.hypot(w.fx, w.fy), m.arm_mm[1], ox, oy,
-            math.hypot(ox - obj0[0], oy - obj0[1])]
+    row += [
+        w.fx,
+        w.fy,
+        w.fz,
+        math.hypot(w.fx, w.fy),
+        m.arm_mm[1],
+        ox,
+        oy,
+        math.hypot(ox - obj0[0], oy - obj0[1]),
+    ]
     return row
 
 
@@ -185,7 +211,7 @@ class TickLoop:
         self.ctx = TrialContext(rig, self.fingers, writer.event, operator)
         self.steps = StepRunner(protocol.steps, self.ctx)  # type: ignore[attr-defined]
         self.timing = TickTiming()
-        self._modes = {f: "idle" for f in FINGERS}
+        self._modes = dict.fromkeys(FINGERS, "idle")
         self._obj0 = (math.nan, math.nan)
         self.dropouts = DropoutCounter(rig.config.limits.max_dropout_ticks)
         self.limits = LimitChecker(effective_limits(rig.config.limits, protocol))
@@ -196,8 +222,14 @@ class TickLoop:
         for f, o in zip(FINGERS, outs):
             if o.contact_now:
                 c = self.fingers[f]
-                self.ctx.log("contact", finger=f, y_con_deg=c.y_con, d_con_pct=c.d_con,
-                             e_des_deg=c.e_des_deg, mu=c.mu)
+                self.ctx.log(
+                    "contact",
+                    finger=f,
+                    y_con_deg=c.y_con,
+                    d_con_pct=c.d_con,
+                    e_des_deg=c.e_des_deg,
+                    mu=c.mu,
+                )
             if o.mode != self._modes[f]:
                 self.ctx.log("mode", finger=f, **{"from": self._modes[f], "to": o.mode})
                 self._modes[f] = o.mode
@@ -210,8 +242,10 @@ class TickLoop:
         self.ctx.reading = m
         if k == 0:
             self._obj0 = m.obj_mm
-        outs = [self.fingers[f].update(None if math.isnan(m.bending[f]) else m.bending[f], t)
-                for f in FINGERS]
+        outs = [
+            self.fingers[f].update(None if math.isnan(m.bending[f]) else m.bending[f], t)
+            for f in FINGERS
+        ]
         duties = {f: o.duty_pct for f, o in zip(FINGERS, outs)}
         self.limits.check_duties(t, duties)
         self.rig.write(duties)
@@ -247,8 +281,9 @@ class TickLoop:
         return k * Ts
 
 
-def run_trial(rig: Rig, protocol: ProtocolBase, writer: Any,
-              operator: Operator | None = None) -> TrialOutcome:
+def run_trial(
+    rig: Rig, protocol: ProtocolBase, writer: Any, operator: Operator | None = None
+) -> TrialOutcome:
     """Run one trial to its end; failures are recorded, interrupts and vent failures re-raised
     after venting."""
     loop = TickLoop(rig, protocol, writer, operator)
@@ -277,8 +312,9 @@ def run_trial(rig: Rig, protocol: ProtocolBase, writer: Any,
             if cleanup_error is not None:  # keep what ended the trial: a vent failure may follow
                 reason = str(cleanup_error) if reason is None else f"{reason}; then {cleanup_error}"
                 status = "aborted"
-            writer.event("trial_end", loop.ctx.t, status=status, reason=reason,
-                         dropouts=loop.dropouts.total)
+            writer.event(
+                "trial_end", loop.ctx.t, status=status, reason=reason, dropouts=loop.dropouts.total
+            )
     if isinstance(cleanup_error, VentFailed):
         raise cleanup_error
     return TrialOutcome(status, reason, loop.ctx.t, loop.timing.stats(rig.config.Ts_s))

@@ -16,9 +16,9 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import IO
 
-from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.core.errors import ConfigError, TrialFailed
 from softgrip_lab.protocol.loader import LoadedProtocol
+from softgrip_lab.rig.rigfile import RigFile
 
 Operator = Callable[[str], None]
 
@@ -33,8 +33,9 @@ class OperatorAnswer:
             self._done.set()
             return
         # a daemon: a prompt left unanswered (timeout, Ctrl-C) must not keep the process alive
-        threading.Thread(target=self._ask, args=(operator, message), name="sglab-operator",
-                         daemon=True).start()
+        threading.Thread(
+            target=self._ask, args=(operator, message), name="sglab-operator", daemon=True
+        ).start()
 
     def _ask(self, operator: Operator, message: str) -> None:
         try:
@@ -57,15 +58,19 @@ def require_operator(loaded: LoadedProtocol, rig: RigFile, operator: Operator | 
     """Refuse, before anything moves, prompt steps on a real rig with no operator to answer."""
     if rig.simulated or operator is not None:
         return
-    where = [f"steps[{i}]" for i, s in enumerate(loaded.model.steps)  # type: ignore[attr-defined]
-             if s.kind == "prompt"]
+    where = [
+        f"steps[{i}]"
+        for i, s in enumerate(loaded.model.steps)  # type: ignore[attr-defined]
+        if s.kind == "prompt"
+    ]
     if where:
         raise ConfigError(
             f"{loaded.path}: {', '.join(where)} (prompt) wait{'s' if len(where) == 1 else ''} for "
             f"the operator, and rig "
             f"'{rig.name}' runs on hardware (clock: realtime), but there is no operator to answer: "
             "run it with sglab run on an open stdin (a terminal or a pipe), or pass "
-            "run_protocol(..., operator=...) (e.g. softgrip_lab.trial.operator.TerminalOperator())")
+            "run_protocol(..., operator=...) (e.g. softgrip_lab.trial.operator.TerminalOperator())"
+        )
 
 
 class TerminalOperator:

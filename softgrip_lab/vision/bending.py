@@ -25,8 +25,9 @@ Point = tuple[float, float]
 _COLLINEAR_REL = 1e-12  # |cross| below this fraction of the squared extent: collinear
 
 
-def circle_through(p1: Sequence[float], p2: Sequence[float],
-                   p3: Sequence[float]) -> tuple[Point, float] | None:
+def circle_through(
+    p1: Sequence[float], p2: Sequence[float], p3: Sequence[float]
+) -> tuple[Point, float] | None:
     """Centre and radius of the circle through three points; None when they are collinear."""
     ax, ay = float(p1[0]), float(p1[1])
     # relative to p1, so far-from-origin pixel coordinates do not cost precision
@@ -94,8 +95,9 @@ def _in_roi(blob: Blob, roi: tuple[int, int, int, int] | None) -> bool:
     return u0 <= blob.u < u1 and v0 <= blob.v < v1
 
 
-def _count_problem(name: str, color: str, need: int, seen: ColorBlobs,
-                   roi: tuple[int, int, int, int] | None) -> str | None:
+def _count_problem(
+    name: str, color: str, need: int, seen: ColorBlobs, roi: tuple[int, int, int, int] | None
+) -> str | None:
     """Why ``seen`` does not hold exactly ``need`` markers of ``color``; None when it does."""
     found = [b for b in seen.blobs if _in_roi(b, roi)]
     if len(found) == need:
@@ -104,12 +106,14 @@ def _count_problem(name: str, color: str, need: int, seen: ColorBlobs,
     rejected = [r for r in seen.rejected if _in_roi(r.blob, roi)]
     if rejected:
         msg += "; rejected: " + "; ".join(
-            f"blob at ({r.blob.u:.0f}, {r.blob.v:.0f}) {r.why}" for r in rejected[:3])
+            f"blob at ({r.blob.u:.0f}, {r.blob.v:.0f}) {r.why}" for r in rejected[:3]
+        )
     return msg
 
 
-def _order_problem(blobs_by_color: Mapping[str, ColorBlobs], cfg: FingerMarkers, name: str,
-                   points: list[Point]) -> list[str]:
+def _order_problem(
+    blobs_by_color: Mapping[str, ColorBlobs], cfg: FingerMarkers, name: str, points: list[Point]
+) -> list[str]:
     """Why the middle marker is not between the outer two; none when it is (or has no own color)."""
     base, middle, tip = cfg.colors
     if middle in (base, tip):
@@ -124,8 +128,9 @@ def _order_problem(blobs_by_color: Mapping[str, ColorBlobs], cfg: FingerMarkers,
     return [f"{name}: {why}"]
 
 
-def measure_finger(blobs_by_color: Mapping[str, ColorBlobs], finger_cfg: FingerMarkers,
-                   name: str = "finger") -> FingerMeasurement:
+def measure_finger(
+    blobs_by_color: Mapping[str, ColorBlobs], finger_cfg: FingerMarkers, name: str = "finger"
+) -> FingerMeasurement:
     """The finger's y from its pattern's markers; None and a reason unless exactly those seen."""
     problems, points = [], []
     for color, need in finger_cfg.counts().items():
@@ -148,5 +153,6 @@ def measure_frame(frame_bgr: np.ndarray, settings: VisionSettings) -> FrameMeasu
     """Detect every color once and measure every finger of ``settings`` in a BGR frame."""
     blobs = detect_all(frame_bgr, settings)
     fingers: dict[str, FingerMeasurement] = {
-        name: measure_finger(blobs, cfg, name) for name, cfg in settings.fingers.items()}
+        name: measure_finger(blobs, cfg, name) for name, cfg in settings.fingers.items()
+    }
     return FrameMeasurement(fingers, blobs)

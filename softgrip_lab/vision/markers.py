@@ -108,8 +108,10 @@ def _why_not(blob: Blob, settings: VisionSettings) -> str | None:
     if blob.area > settings.max_area_px:
         return f"area {blob.area:.0f} px^2 > max_area_px {settings.max_area_px:g}"
     if blob.circularity < settings.min_circularity:
-        return (f"circularity {blob.circularity:.2f} < min_circularity "
-                f"{settings.min_circularity:g} (touching markers?)")
+        return (
+            f"circularity {blob.circularity:.2f} < min_circularity "
+            f"{settings.min_circularity:g} (touching markers?)"
+        )
     return None
 
 
@@ -123,14 +125,14 @@ def _ordered_rejects(rejected: list[Rejected]) -> tuple[Rejected, ...]:
     return tuple(sorted(rejected, key=lambda r: (r.blob.v, r.blob.u)))
 
 
-def blobs_in_mask(mask: np.ndarray, settings: VisionSettings,
-                  offset: tuple[int, int] = (0, 0)) -> ColorBlobs:
+def blobs_in_mask(
+    mask: np.ndarray, settings: VisionSettings, offset: tuple[int, int] = (0, 0)
+) -> ColorBlobs:
     """Classify the external contours of a 0/255 mask into markers and rejected blobs.
 
     ``offset`` (u, v) is added to the centroids: the mask's origin in the full frame.
     """
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE,
-                                   offset=offset)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE, offset=offset)
     noise = _NOISE_FRACTION * settings.min_area_px
     good: list[Blob] = []
     bad: list[Rejected] = []
@@ -149,8 +151,9 @@ def blobs_in_mask(mask: np.ndarray, settings: VisionSettings,
 def check_frame(frame_bgr: np.ndarray) -> None:
     """Raise ValueError unless the frame is a BGR uint8 image (h, w, 3)."""
     if frame_bgr.dtype != np.uint8 or frame_bgr.ndim != 3 or frame_bgr.shape[2] != 3:
-        raise ValueError(f"expected a BGR uint8 frame (h, w, 3), got {frame_bgr.dtype} "
-                         f"{frame_bgr.shape}")
+        raise ValueError(
+            f"expected a BGR uint8 frame (h, w, 3), got {frame_bgr.dtype} {frame_bgr.shape}"
+        )
 
 
 def to_hsv(frame_bgr: np.ndarray) -> np.ndarray:
@@ -190,8 +193,9 @@ def merge_windows(windows: list[Window]) -> list[Window]:
     return windows
 
 
-def candidate_windows(frame_bgr: np.ndarray, settings: VisionSettings,
-                      colors: list[str]) -> list[Window]:
+def candidate_windows(
+    frame_bgr: np.ndarray, settings: VisionSettings, colors: list[str]
+) -> list[Window]:
     """Full-resolution windows (u0, v0, u1, v1) around every region some color could claim.
 
     Found at half resolution; each window is padded so that the full-resolution blob, its
@@ -209,14 +213,20 @@ def candidate_windows(frame_bgr: np.ndarray, settings: VisionSettings,
         x, y, cw, ch = cv2.boundingRect(c)
         if cw * ch * sx * sy < _NOISE_FRACTION * settings.min_area_px:
             continue  # smaller than the noise floor even if every pixel of its box were set
-        windows.append((max(0, int(x * sx) - pad), max(0, int(y * sy) - pad),
-                        min(w, math.ceil((x + cw) * sx) + pad),
-                        min(h, math.ceil((y + ch) * sy) + pad)))
+        windows.append(
+            (
+                max(0, int(x * sx) - pad),
+                max(0, int(y * sy) - pad),
+                min(w, math.ceil((x + cw) * sx) + pad),
+                min(h, math.ceil((y + ch) * sy) + pad),
+            )
+        )
     return merge_windows(windows)
 
 
-def detect_markers(frame_bgr: np.ndarray, color: MarkerColor,
-                   settings: VisionSettings) -> list[Blob]:
+def detect_markers(
+    frame_bgr: np.ndarray, color: MarkerColor, settings: VisionSettings
+) -> list[Blob]:
     """The plausible markers of one color in a BGR frame (full-frame reference path)."""
     return list(blobs_in_mask(color_mask(to_hsv(frame_bgr), color, settings), settings).blobs)
 
@@ -229,8 +239,10 @@ def used_colors(settings: VisionSettings) -> list[str]:
 def detect_all_full(frame_bgr: np.ndarray, settings: VisionSettings) -> dict[str, ColorBlobs]:
     """Every used color detected over the whole frame: the reference for :func:`detect_all`."""
     hsv = to_hsv(frame_bgr)
-    return {c: blobs_in_mask(color_mask(hsv, settings.colors[c], settings), settings)
-            for c in used_colors(settings)}
+    return {
+        c: blobs_in_mask(color_mask(hsv, settings.colors[c], settings), settings)
+        for c in used_colors(settings)
+    }
 
 
 def detect_all(frame_bgr: np.ndarray, settings: VisionSettings) -> dict[str, ColorBlobs]:

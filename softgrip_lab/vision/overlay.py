@@ -40,7 +40,7 @@ def _label(m: FingerMeasurement) -> str:
         return f"{m.finger}: y = {m.y_deg:.2f} deg"
     reason = m.reason or "no value"
     if reason.startswith(f"{m.finger}: "):
-        reason = reason[len(m.finger) + 2:]
+        reason = reason[len(m.finger) + 2 :]
     return f"{m.finger}: -- {reason}"[:_MAX_REASON_CHARS]
 
 
@@ -49,8 +49,9 @@ def draw_overlay(frame: np.ndarray, measurement: FrameMeasurement) -> np.ndarray
     img = frame.copy()
     for seen in measurement.blobs.values():
         for r in seen.rejected:
-            cv2.drawMarker(img, _pt(r.blob.centroid), _REJECTED, cv2.MARKER_TILTED_CROSS, 12, 1,
-                           cv2.LINE_AA)
+            cv2.drawMarker(
+                img, _pt(r.blob.centroid), _REJECTED, cv2.MARKER_TILTED_CROSS, 12, 1, cv2.LINE_AA
+            )
     for i, m in enumerate(measurement.fingers.values()):
         _draw_finger(img, m)
         _text(img, _label(m), (8, 20 + 20 * i), _GOOD if m.y_deg is not None else _BAD)
@@ -60,6 +61,7 @@ def draw_overlay(frame: np.ndarray, measurement: FrameMeasurement) -> np.ndarray
 def _text(img: np.ndarray, text: str, org: tuple[int, int], color: Bgr) -> None:
     """One line of text on a dark box, readable on any background."""
     (w, h), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, _TEXT_SCALE, 1)
-    cv2.rectangle(img, (org[0] - 3, org[1] - h - 4), (org[0] + w + 3, org[1] + base + 1),
-                  (0, 0, 0), -1)
+    cv2.rectangle(
+        img, (org[0] - 3, org[1] - h - 4), (org[0] + w + 3, org[1] + base + 1), (0, 0, 0), -1
+    )
     cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, _TEXT_SCALE, color, 1, cv2.LINE_AA)

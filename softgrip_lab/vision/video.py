@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from softgrip_lab.core.names import FINGERS
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.core.extras import optional_module
+from softgrip_lab.core.names import FINGERS
 from softgrip_lab.vision.config import VisionSettings
 
 if TYPE_CHECKING:
@@ -68,8 +68,9 @@ class OverlaySink:
         if self._writer is None:
             fourcc = "mp4v" if self.out.suffix.lower() == ".mp4" else "MJPG"
             h, w = frame.shape[:2]
-            self._writer = cv2.VideoWriter(str(self.out), cv2.VideoWriter_fourcc(*fourcc),
-                                           self.fps, (w, h))
+            self._writer = cv2.VideoWriter(
+                str(self.out), cv2.VideoWriter_fourcc(*fourcc), self.fps, (w, h)
+            )
         self._writer.write(frame)
 
     def close(self) -> None:
@@ -86,8 +87,9 @@ def _row(index: int, t_s: float, m: FrameMeasurement) -> list[object]:
     return row
 
 
-def measure_video(video: Path, settings: VisionSettings, out_csv: Path | None,
-                  overlay: Path | None, fps: float) -> tuple[int, dict[str, int]]:
+def measure_video(
+    video: Path, settings: VisionSettings, out_csv: Path | None, overlay: Path | None, fps: float
+) -> tuple[int, dict[str, int]]:
     """Measure every frame; write the CSV (and the overlay). Returns (frames, misses per finger)."""
     opencv()  # before any file is opened
     from softgrip_lab.vision.bending import measure_frame
@@ -98,8 +100,9 @@ def measure_video(video: Path, settings: VisionSettings, out_csv: Path | None,
     handle = out_csv.open("w", newline="", encoding="utf-8") if out_csv else None
     writer = csv.writer(handle) if handle else None
     if writer:
-        writer.writerow(["frame", "t_s", *(f"{f}_y_deg" for f in FINGERS),
-                         *(f"{f}_reason" for f in FINGERS)])
+        writer.writerow(
+            ["frame", "t_s", *(f"{f}_y_deg" for f in FINGERS), *(f"{f}_reason" for f in FINGERS)]
+        )
     n = 0
     try:
         for n, frame in enumerate(frames(video), start=1):

@@ -38,8 +38,7 @@ LOAD_RIG = "softgrip_lab.rig.rigfile.load_rig"
 # command line (RUN_DIR stands for an existing folder) -> where it first calls the library
 COMMANDS: dict[str, tuple[list[str], str]] = {
     "run": (["run", str(PROTOCOL), "--out", "RUN_DIR/run", "-q", "--no-report"], LOAD_RIG),
-    "run --resume": (["run", "--resume", "RUN_DIR", "-q"],
-                     "softgrip_lab.run.resume.plan_resume"),
+    "run --resume": (["run", "--resume", "RUN_DIR", "-q"], "softgrip_lab.run.resume.plan_resume"),
     "plan": (["plan", str(PROTOCOL)], LOAD_RIG),
     "report": (["report", "RUN_DIR"], "softgrip_lab.report.rebuild.rebuild_reports"),
     "identify": (["identify", "RUN_DIR"], "softgrip_lab.report.identification.identify_run"),
@@ -82,7 +81,8 @@ def _invoke(args: list[str], run_dir: Path) -> tuple[int, str, str]:
 @pytest.mark.parametrize("kind", list(ERRORS))
 @pytest.mark.parametrize("name", list(COMMANDS))
 def test_each_command_exits_with_the_code_of_its_error(
-        name: str, kind: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    name: str, kind: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     args, target = COMMANDS[name]
     error, expected = ERRORS[kind]
 
@@ -98,7 +98,8 @@ def test_each_command_exits_with_the_code_of_its_error(
 
 @pytest.mark.parametrize("name", list(COMMANDS))
 def test_a_bug_is_one_line_with_a_crash_log_and_exit_1(
-        name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     args, target = COMMANDS[name]
 
     def broken(*_args: object, **_kwargs: object) -> None:
@@ -112,24 +113,35 @@ def test_a_bug_is_one_line_with_a_crash_log_and_exit_1(
     assert stderr.startswith("sglab: internal error: ZeroDivisionError: a bug (a bug in sglab")
 
 
-@pytest.mark.parametrize(("args", "expected", "says"), [
-    (["run"], 2, "sglab: sglab run: give a PROTOCOL file, or --resume RUN_DIR"),
-    (["run", str(PROTOCOL), "--retry-failed"], 2, "--retry-failed redoes the failed trials"),
-    (["run", str(PROTOCOL), "--set", "nope=1", "--out", "RUN_DIR/r"], 2, "nope"),
-    (["run", "--resume", "RUN_DIR", "--seed", "0"], 2, "drop --seed"),
-    (["run", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
-    (["plan", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
-    (["validate", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
-    (["design", "--out", str(PROTOCOL)], 2, "is a file"),
-    (["design", "--rig", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
-    (["vision", "measure", "RUN_DIR/v.avi", "--rig", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
-    (["vision", "snapshot", "--rig", str(SIM_RIG), "--out", "RUN_DIR/s.png"], 2,
-     "not a camera"),
-    (["report", "RUN_DIR/none"], 2, "does not exist"),
-    (["run", "--workers", "0", str(PROTOCOL)], 2, "--workers"),
-])
-def test_real_invalid_input_exits_2(args: list[str], expected: int, says: str,
-                                    tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("args", "expected", "says"),
+    [
+        (["run"], 2, "sglab: sglab run: give a PROTOCOL file, or --resume RUN_DIR"),
+        (["run", str(PROTOCOL), "--retry-failed"], 2, "--retry-failed redoes the failed trials"),
+        (["run", str(PROTOCOL), "--set", "nope=1", "--out", "RUN_DIR/r"], 2, "nope"),
+        (["run", "--resume", "RUN_DIR", "--seed", "0"], 2, "drop --seed"),
+        (["run", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
+        (["plan", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
+        (["validate", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
+        (["design", "--out", str(PROTOCOL)], 2, "is a file"),
+        (["design", "--rig", "RUN_DIR/missing.yaml"], 2, "missing.yaml"),
+        (
+            ["vision", "measure", "RUN_DIR/v.avi", "--rig", "RUN_DIR/missing.yaml"],
+            2,
+            "missing.yaml",
+        ),
+        (
+            ["vision", "snapshot", "--rig", str(SIM_RIG), "--out", "RUN_DIR/s.png"],
+            2,
+            "not a camera",
+        ),
+        (["report", "RUN_DIR/none"], 2, "does not exist"),
+        (["run", "--workers", "0", str(PROTOCOL)], 2, "--workers"),
+    ],
+)
+def test_real_invalid_input_exits_2(
+    args: list[str], expected: int, says: str, tmp_path: Path
+) -> None:
     code, stdout, stderr = _invoke(args, tmp_path)
     assert code == expected, stderr
     assert says in stdout + stderr  # validate's located problems go to stdout
@@ -137,7 +149,8 @@ def test_real_invalid_input_exits_2(args: list[str], expected: int, says: str,
 
 
 def test_an_interrupted_run_prints_its_directory_last(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     def interrupted(*_args: object, **_kwargs: object) -> None:
         raise RunInterrupted("interrupted by the operator (SIGTERM)", tmp_path, "SIGTERM")
 
@@ -145,8 +158,7 @@ def test_an_interrupted_run_prints_its_directory_last(
     code, stdout, stderr = _invoke(["run", str(PROTOCOL)], tmp_path)
     assert code == 130
     assert stdout.splitlines()[-1] == str(tmp_path)
-    assert stderr == ("sglab: run aborted: interrupted by the operator (SIGTERM); "
-                      "valves vented\n")
+    assert stderr == ("sglab: run aborted: interrupted by the operator (SIGTERM); valves vented\n")
 
 
 def _codes(text: str) -> dict[int, str]:
@@ -165,6 +177,14 @@ def test_the_exit_codes_are_documented_once_and_the_same_in_help_and_readme() ->
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     section = readme.split("## Exit codes", 1)[1].split("\n## ", 1)[0]
     assert _codes(section) == epilog
-    for cls, code in ((SglabError, 2), (ValidationFailed, 2), (ConfigError, 2), (TrialFailed, 1),
-                      (DeviceError, 1), (DiskFull, 1), (VentFailed, 3), (RunInterrupted, 130)):
+    for cls, code in (
+        (SglabError, 2),
+        (ValidationFailed, 2),
+        (ConfigError, 2),
+        (TrialFailed, 1),
+        (DeviceError, 1),
+        (DiskFull, 1),
+        (VentFailed, 3),
+        (RunInterrupted, 130),
+    ):
         assert cls.exit_code == code, cls

@@ -65,9 +65,14 @@ def test_prbs_multilevel_uses_every_level_and_truncates() -> None:
     assert set(np.unique(u)) == {20.0, 40.0, 60.0, 80.0}
 
 
-@pytest.mark.parametrize("kwargs", [{"n": 10, "bit_samples": 0, "levels": (0, 1)},
-                                    {"n": 10, "bit_samples": 2, "levels": (5,)},
-                                    {"n": -1, "bit_samples": 2, "levels": (0, 1)}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"n": 10, "bit_samples": 0, "levels": (0, 1)},
+        {"n": 10, "bit_samples": 2, "levels": (5,)},
+        {"n": -1, "bit_samples": 2, "levels": (0, 1)},
+    ],
+)
 def test_prbs_rejects_bad_arguments(kwargs: dict) -> None:
     with pytest.raises(ValueError):
         prbs(seed=0, **kwargs)
@@ -212,8 +217,9 @@ def test_simulate_is_a_free_run_from_rest() -> None:
 def test_simulate_from_measured_initial_conditions() -> None:
     u = _duty(300)
     y = PAPER.simulate(u)
-    np.testing.assert_allclose(PAPER.simulate(u[150:], y_init=y[150:152]),
-                               y[150:], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        PAPER.simulate(u[150:], y_init=y[150:152]), y[150:], rtol=0, atol=1e-12
+    )
     wrong = PAPER.simulate(u[150:])  # from rest it differs at first, then forgets
     assert abs(wrong[2] - y[152]) > 1.0 and abs(wrong[-1] - y[-1]) < 1e-6
 

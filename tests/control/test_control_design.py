@@ -11,6 +11,7 @@ from scipy import signal
 
 from softgrip_lab.control import PAPER_A, PAPER_B, ControllerGains
 from softgrip_lab.control.arx import ArxModel
+from softgrip_lab.control.finger import force_controller, tracking_controller
 from softgrip_lab.control.gain_design import (
     classify,
     closed_loop_poles,
@@ -27,7 +28,6 @@ from softgrip_lab.control.gain_design import (
     step_response,
     tracking_threshold,
 )
-from softgrip_lab.control.finger import force_controller, tracking_controller
 
 GAINS = ControllerGains()
 TS = 0.1
@@ -91,16 +91,18 @@ def test_open_loop_plant_numbers() -> None:
 
 def test_force_loop_poles() -> None:
     poles = closed_loop_poles(PAPER_A, PAPER_B, GAINS)["force"]
-    np.testing.assert_allclose(_sorted(poles), _sorted(np.roots(_force_char(GAINS.K_f))),
-                               atol=1e-10)
+    np.testing.assert_allclose(
+        _sorted(poles), _sorted(np.roots(_force_char(GAINS.K_f))), atol=1e-10
+    )
     paper = [0.0977, 0.8296 - 0.1524j, 0.8296 + 0.1524j]
     np.testing.assert_allclose(_sorted(poles), _sorted(np.array(paper)), atol=5e-5)
 
 
 def test_tracking_loop_poles() -> None:
     poles = closed_loop_poles(PAPER_A, PAPER_B, GAINS)["tracking"]
-    np.testing.assert_allclose(_sorted(poles), _sorted(np.roots(_tracking_char(GAINS.K_t))),
-                               atol=1e-10)
+    np.testing.assert_allclose(
+        _sorted(poles), _sorted(np.roots(_tracking_char(GAINS.K_t))), atol=1e-10
+    )
     paper = [0.017, 0.8994 - 0.077j, 0.8994 + 0.077j, 0.9497]
     np.testing.assert_allclose(_sorted(poles), _sorted(np.array(paper)), atol=5e-4)
 
@@ -116,8 +118,9 @@ def test_numpy_closed_loop_poles_are_python_controls_feedback_poles() -> None:
 def test_batched_pole_magnitudes_are_the_scalar_ones() -> None:
     num, den = open_loops(PAPER_A, PAPER_B, GAINS)["tracking"]
     ks = np.logspace(-4, 2, 300)
-    np.testing.assert_allclose(max_abs_poles(num, den, ks),
-                               [max_abs_pole(num, den, k) for k in ks], rtol=1e-9)
+    np.testing.assert_allclose(
+        max_abs_poles(num, den, ks), [max_abs_pole(num, den, k) for k in ks], rtol=1e-9
+    )
     # where the leading coefficient cancels a pole has gone to infinity, as in max_abs_pole
     assert max_abs_poles([-1.0, 0.0], [1.0, -0.5], np.array([0.5, 1.0]))[1] == math.inf
 
@@ -208,14 +211,21 @@ def test_design_check_flags_a_marginal_tracking_gain() -> None:
 
 def test_classify_thresholds() -> None:
     assert [classify(m) for m in (0.5, 0.98, 0.981, 0.9999, 1.0, 1.2)] == [
-        "stable", "stable", "marginal", "marginal", "unstable", "unstable"]
+        "stable",
+        "stable",
+        "marginal",
+        "marginal",
+        "unstable",
+        "unstable",
+    ]
 
 
 def test_design_check_of_an_identified_model_uses_its_polynomials() -> None:
     model = ArxModel.from_polynomials([1.0, -0.8, 0.05], [0.05, 0.3], Ts_s=0.05)
     check = design_check(model, GAINS)
-    char = np.polyadd(np.polymul([1.0, -1.0], model.den), GAINS.K_f * np.polymul(
-        [1.0, -GAINS.z_f], model.num))
+    char = np.polyadd(
+        np.polymul([1.0, -1.0], model.den), GAINS.K_f * np.polymul([1.0, -GAINS.z_f], model.num)
+    )
     np.testing.assert_allclose(_sorted(check.force.poles), _sorted(np.roots(char)), atol=1e-10)
 
 
@@ -239,11 +249,13 @@ def test_root_locus_matches_python_control_and_is_continuous() -> None:
 
 
 def test_root_locus_chosen_gain_and_explicit_grid() -> None:
-    data = root_locus_data(open_loops(PAPER_A, PAPER_B, GAINS)["force"],
-                           gain_grid(1e-3, 10.0, 100), refine=False)
+    data = root_locus_data(
+        open_loops(PAPER_A, PAPER_B, GAINS)["force"], gain_grid(1e-3, 10.0, 100), refine=False
+    )
     assert data.branches.shape == (101, 3)
-    np.testing.assert_allclose(_sorted(data.poles_at(GAINS.K_f)),
-                               _sorted(np.roots(_force_char(GAINS.K_f))), atol=1e-12)
+    np.testing.assert_allclose(
+        _sorted(data.poles_at(GAINS.K_f)), _sorted(np.roots(_force_char(GAINS.K_f))), atol=1e-12
+    )
     np.testing.assert_allclose(np.sort(data.zeros.real), [-8.839, 0.44], atol=5e-4)
 
 
@@ -280,22 +292,28 @@ def _twin_plant(finger: str) -> tuple[list[float], list[float]]:
     return [1.0, p.a1, p.a2], [p.b1, p.b2]
 
 
-def _ct_max_abs(a: list[float], b: list[float], ctrl_num: list[float], ctrl_den: list[float],
-                k: float) -> float:
+def _ct_max_abs(
+    a: list[float], b: list[float], ctrl_num: list[float], ctrl_den: list[float], k: float
+) -> float:
     """Largest pole magnitude of python-control's feedback(K C G, 1): independent of ours."""
     loop = ct.tf([k * c for c in ctrl_num], ctrl_den, TS) * ct.tf(b, a, TS)
     return float(np.max(np.abs(ct.poles(ct.feedback(loop, 1)))))
 
 
-@pytest.mark.parametrize(("finger", "k_t_max", "k_f_max"), [("F1", 0.338, 1.92), ("F2", 0.290, 2.60)])
-def test_each_fingers_stable_ranges_against_python_control(finger: str, k_t_max: float,
-                                                          k_f_max: float) -> None:
+@pytest.mark.parametrize(
+    ("finger", "k_t_max", "k_f_max"), [("F1", 0.338, 1.92), ("F2", 0.290, 2.60)]
+)
+def test_each_fingers_stable_ranges_against_python_control(
+    finger: str, k_t_max: float, k_f_max: float
+) -> None:
     """The twin's F2 (slow pole 0.85) goes unstable above K_t ~ 0.29, F1 above 0.338."""
     a, b = _twin_plant(finger)
     model = ArxModel.from_polynomials(a, b, Ts_s=TS, dead_zone_pct=20.0)
     check = design_check(model, GAINS)
-    loops = ((check.tracking, [1.0, -GAINS.z_t], [1.0, -2.0, 1.0], k_t_max),
-             (check.force, [1.0, -GAINS.z_f], [1.0, -1.0], k_f_max))
+    loops = (
+        (check.tracking, [1.0, -GAINS.z_t], [1.0, -2.0, 1.0], k_t_max),
+        (check.force, [1.0, -GAINS.z_f], [1.0, -1.0], k_f_max),
+    )
     for loop, c_num, c_den, expected in loops:
         k_min, k_max = loop.stable_range
         assert k_min == 0.0 and k_max == pytest.approx(expected, abs=0.005)
@@ -303,8 +321,10 @@ def test_each_fingers_stable_ranges_against_python_control(finger: str, k_t_max:
         assert _ct_max_abs(a, b, c_num, c_den, k_max * (1 + 1e-4)) > 1.0
         # and by brute force on numpy roots of the characteristic polynomial written out here
         ks = np.linspace(k_max * 0.99, k_max * 1.01, 2001)
-        radii = [np.max(np.abs(np.roots(np.polyadd(np.polymul(c_den, a),
-                                                   k * np.polymul(c_num, b))))) for k in ks]
+        radii = [
+            np.max(np.abs(np.roots(np.polyadd(np.polymul(c_den, a), k * np.polymul(c_num, b)))))
+            for k in ks
+        ]
         assert ks[np.argmax(np.array(radii) >= 1.0)] == pytest.approx(k_max, rel=2e-5)
 
 
@@ -315,7 +335,9 @@ def test_the_twins_f2_at_k_t_031_is_unstable_and_f1_marginal() -> None:
     assert f1.tracking.status == "marginal" and f2.tracking.status == "unstable"
     a, b = _twin_plant("F2")
     assert f2.tracking.max_abs_pole == pytest.approx(
-        _ct_max_abs(a, b, [1.0, -GAINS.z_t], [1.0, -2.0, 1.0], 0.31), rel=1e-9)
+        _ct_max_abs(a, b, [1.0, -GAINS.z_t], [1.0, -2.0, 1.0], 0.31), rel=1e-9
+    )
     assert f2.tracking.message == (
         f"tracking loop (D_t, K_t = 0.31): unstable, largest pole magnitude "
-        f"{f2.tracking.max_abs_pole:#.4g}; stable for 0 < K_t < 0.290")
+        f"{f2.tracking.max_abs_pole:#.4g}; stable for 0 < K_t < 0.290"
+    )

@@ -50,8 +50,10 @@ def test_ramp_that_never_reaches_its_end_is_refused(start: float, slope: float, 
         Ramp(start_deg=start, slope_deg_s=slope, to_deg=to)
 
 
-@pytest.mark.parametrize(("start", "to", "slope"), [(40.0, 20.0, -8.0), (20.0, 40.0, 8.0),
-                                                   (20.0, None, 8.0), (30.0, 30.0, 8.0)])
+@pytest.mark.parametrize(
+    ("start", "to", "slope"),
+    [(40.0, 20.0, -8.0), (20.0, 40.0, 8.0), (20.0, None, 8.0), (30.0, 30.0, 8.0)],
+)
 def test_a_ramp_toward_its_target_takes_the_slope_sign_from_it(start, to, slope) -> None:
     r = Ramp.toward(start, 8.0, 1.0, to)
     assert r.slope_deg_s == slope

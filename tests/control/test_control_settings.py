@@ -72,5 +72,6 @@ def test_a_protocol_zero_at_one_is_a_located_error() -> None:
     text = "name: z\ncontroller: {z_f: 1}\nsteps:\n  - {kind: wait, duration_s: 1}\n"
     with pytest.raises(ValidationFailed) as info:
         load_protocol_text(text, "z.yaml")
-    assert [str(p) for p in info.value.problems] == ["z.yaml:2:19: controller: z_f = 1 must be "
-                                                    "below 1"]
+    assert [str(p) for p in info.value.problems] == [
+        "z.yaml:2:19: controller: z_f = 1 must be below 1"
+    ]

@@ -26,14 +26,21 @@ def _imported_by(*args: str) -> tuple[int, str, list[str]]:
         f"heavy = sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))\n"
         "print(json.dumps([r.exit_code, r.output, heavy]))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True, text=True,
-                         capture_output=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=ROOT,
+        check=True,
+        text=True,
+        capture_output=True,
+        timeout=120,
+    )
     code_, output, heavy = json.loads(out.stdout.splitlines()[-1])
     return code_, output, heavy
 
 
-@pytest.mark.parametrize("protocol", ["protocols/pullout_sweep.yaml",
-                                      "protocols/pullout_robustness.yaml"])
+@pytest.mark.parametrize(
+    "protocol", ["protocols/pullout_sweep.yaml", "protocols/pullout_robustness.yaml"]
+)
 def test_validate_imports_no_control_scipy_matplotlib_pandas_or_opencv(protocol: str) -> None:
     code, output, heavy = _imported_by("validate", protocol)
     assert code == 0, output
@@ -43,8 +50,9 @@ def test_validate_imports_no_control_scipy_matplotlib_pandas_or_opencv(protocol:
 def test_the_design_gate_still_runs_in_validate_without_them(tmp_path: Path) -> None:
     path = tmp_path / "greedy.yaml"
     path.write_text(UNSTABLE)
-    code, output, heavy = _imported_by("validate", str(path), "--rig",
-                                       str(ROOT / "protocols" / "rigs" / "sim.yaml"))
+    code, output, heavy = _imported_by(
+        "validate", str(path), "--rig", str(ROOT / "protocols" / "rigs" / "sim.yaml")
+    )
     assert code == 2
     assert f"{path}:3:8: F2 tracking loop (D_t, K_t = 0.31): unstable" in output
     assert heavy == []
@@ -68,8 +76,10 @@ def test_a_camera_driver_without_opencv_gives_the_install_hint() -> None:
         "except ConfigError as exc:\n"
         "    print(exc)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, text=True, capture_output=True,
-                         timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, text=True, capture_output=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == ("devices.bending: the camera drivers need OpenCV: "
-                                  "pip install 'softgrip-lab[lab]'")
+    assert out.stdout.strip() == (
+        "devices.bending: the camera drivers need OpenCV: pip install 'softgrip-lab[lab]'"
+    )

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from softgrip_lab.data import FLUSH_INTERVAL_S, RunWriter, writer
 from softgrip_lab.core.columns import FORCE_COLUMNS, SAMPLE_COLUMNS
+from softgrip_lab.data import FLUSH_INTERVAL_S, RunWriter, writer
 from softgrip_lab.data.forces_csv import as_stored, format_block
 from softgrip_lab.data.measures import evaluate_measures
 from softgrip_lab.data.reader import load_run, read_csv_tolerant

@@ -15,8 +15,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from softgrip_lab.data import RunWriter, load_run
 from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.data import RunWriter, load_run
 
 COLUMNS = ["t_s", "step", "F1_y_deg", "F1_mode", "F1_contact", "n", "note"]
 

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from softgrip_lab.data import make_run_dir
 from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.data import make_run_dir
 
 NOW = datetime(2024, 5, 1, 12, 34, 56, 789000, tzinfo=UTC)
 

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.data import writer
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
-from softgrip_lab.core.errors import ConfigError
 
 FORK = mp.get_context("fork")
 TIMEOUT_S = 60  # only a deadlock would wait this long
@@ -41,8 +41,10 @@ def test_two_runs_into_one_out_both_past_the_check_only_one_claims_it(tmp_path: 
     out = tmp_path / "run"
     out.mkdir()
     barrier, results = FORK.Barrier(2), FORK.Queue()
-    procs = [FORK.Process(target=_claim_after_the_check, args=(str(out), barrier, results))
-             for _ in range(2)]
+    procs = [
+        FORK.Process(target=_claim_after_the_check, args=(str(out), barrier, results))
+        for _ in range(2)
+    ]
     for p in procs:
         p.start()
     outcomes = sorted(results.get(timeout=TIMEOUT_S) for _ in procs)
@@ -63,7 +65,8 @@ def _hold(run: str, locked, done) -> None:  # noqa: ANN001 - mp events
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
 def test_a_second_writer_is_refused_naming_the_first_and_kill_9_frees_the_lock(
-        tmp_path: Path) -> None:
+    tmp_path: Path,
+) -> None:
     locked, done = FORK.Event(), FORK.Event()
     holder = FORK.Process(target=_hold, args=(str(tmp_path), locked, done))
     holder.start()
@@ -73,7 +76,8 @@ def test_a_second_writer_is_refused_naming_the_first_and_kill_9_frees_the_lock(
         with pytest.raises(ConfigError) as info:
             RunLock.acquire(tmp_path)
         assert str(info.value).startswith(
-            f"run directory {tmp_path} is in use by process {holder.pid}")
+            f"run directory {tmp_path} is in use by process {holder.pid}"
+        )
     finally:
         os.kill(holder.pid, signal.SIGKILL)  # no release: the kernel drops the lock
         holder.join(TIMEOUT_S)

@@ -18,14 +18,16 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from softgrip_lab.rig.assembly import SupervisedArm
 from softgrip_lab.core.errors import ConfigError, DeviceError
+from softgrip_lab.rig.assembly import SupervisedArm
 from softgrip_lab.steps.timing import PullStep
 from softgrip_lab.testing.franky_standin import Fault, make_franky
 
 HOST = "172.16.0.2"
-REFLEX = ('libfranka: Move command aborted: motion aborted by reflex! ["cartesian_reflex"]\n'
-          "control_command_success_rate: 0.99 packets lost in a row in the last sample: 0")
+REFLEX = (
+    'libfranka: Move command aborted: motion aborted by reflex! ["cartesian_reflex"]\n'
+    "control_command_success_rate: 0.99 packets lost in a row in the last sample: 0"
+)
 
 
 @pytest.fixture
@@ -90,8 +92,12 @@ def test_the_pull_cruises_at_the_commanded_speed(franky) -> None:
     arm.start_move("-Y", 50.0, 120.0)
     rows = []
     while arm.is_moving():  # the arm's own velocity, every control step
-        rows.append((franky.standin.clock.now(),
-                     robot.current_cartesian_state.velocity.end_effector_twist.linear[1]))
+        rows.append(
+            (
+                franky.standin.clock.now(),
+                robot.current_cartesian_state.velocity.end_effector_twist.linear[1],
+            )
+        )
         franky.standin.clock.advance(0.001)
     t, v = np.array(rows).T * [[1.0], [1000.0]]
     assert scipy.integrate.trapezoid(v, t) == pytest.approx(-120.0, rel=1e-3)
@@ -102,15 +108,26 @@ def test_the_pull_cruises_at_the_commanded_speed(franky) -> None:
 
 def test_a_pull_faster_than_the_arm_may_go_is_refused_before_it_moves(franky) -> None:
     arm = _arm(dynamics_factor=0.1)
-    with pytest.raises(ConfigError, match=r"arm: speed_mm_s = 200 mm/s exceeds the limit of "
-                                          r"170 mm/s \(translation velocity limit 1.7 m/s x "
-                                          r"dynamics_factor 0.1\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"arm: speed_mm_s = 200 mm/s exceeds the limit of "
+        r"170 mm/s \(translation velocity limit 1.7 m/s x "
+        r"dynamics_factor 0.1\)",
+    ):
         arm.start_move("-Y", 200.0, 10.0)
     assert not franky.standin.robots[-1].moves
 
 
-@pytest.mark.parametrize("axis, vector", [("+X", (1, 0, 0)), ("-X", (-1, 0, 0)), ("+Y", (0, 1, 0)),
-                                          ("+Z", (0, 0, 1)), ("-Z", (0, 0, -1))])
+@pytest.mark.parametrize(
+    "axis, vector",
+    [
+        ("+X", (1, 0, 0)),
+        ("-X", (-1, 0, 0)),
+        ("+Y", (0, 1, 0)),
+        ("+Z", (0, 0, 1)),
+        ("-Z", (0, 0, -1)),
+    ],
+)
 def test_each_axis_moves_in_the_base_frame(franky, axis, vector) -> None:
     arm = _arm()
     arm.start_move(axis, 20.0, 10.0)
@@ -123,8 +140,11 @@ def test_a_reflex_mid_move_is_the_arms_message_not_a_timeout(franky) -> None:
     robot = franky.standin.robots[-1]
     robot.faults.append(Fault(1.0, REFLEX))
     arm.start_move("-Y", 50.0, 120.0)
-    with pytest.raises(DeviceError, match=r"franka: the arm aborted the move: libfranka: Move "
-                                          r"command aborted: motion aborted by reflex") as err:
+    with pytest.raises(
+        DeviceError,
+        match=r"franka: the arm aborted the move: libfranka: Move "
+        r"command aborted: motion aborted by reflex",
+    ) as err:
         _run(arm, franky)
     assert isinstance(err.value.__cause__, franky.ControlException)
     assert franky.standin.clock.now() == pytest.approx(1.0, abs=0.011)  # seen at once
@@ -149,8 +169,11 @@ def test_a_reflex_fails_the_pull_step_with_its_message(franky) -> None:
     arm = _arm()
     franky.standin.robots[-1].faults.append(Fault(1.0, REFLEX))
     step = PullStep(kind="pull", axis="-Y", speed_mm_s=50.0, distance_mm=120.0)
-    with pytest.raises(DeviceError, match=r"devices.arm \(franky\) at t = 1.00 s: franka: the "
-                                          r"arm aborted the move: .*aborted by reflex"):
+    with pytest.raises(
+        DeviceError,
+        match=r"devices.arm \(franky\) at t = 1.00 s: franka: the "
+        r"arm aborted the move: .*aborted by reflex",
+    ):
         _pull(arm, franky, step)
 
 
@@ -174,9 +197,12 @@ def test_a_force_limit_reaction_mid_move_is_reported(franky) -> None:
     robot = franky.standin.robots[-1]
     robot.external_force = _resisting_after(franky, 40.0, 25.0)
     arm.start_move("-Y", 50.0, 120.0)
-    with pytest.raises(DeviceError, match=r"force-limit reaction: the force on the arm exceeded "
-                                          r"stop_force_N = 20 N; the arm stopped after 4\d\.\d "
-                                          r"of 120 mm"):
+    with pytest.raises(
+        DeviceError,
+        match=r"force-limit reaction: the force on the arm exceeded "
+        r"stop_force_N = 20 N; the arm stopped after 4\d\.\d "
+        r"of 120 mm",
+    ):
         _run(arm, franky)
     assert type(robot.moves[-1]).__name__ == "CartesianStopMotion"  # franky's reaction
     assert franky.standin.clock.now() < 1.0 and not robot.is_in_control
@@ -211,8 +237,11 @@ def test_a_reaction_whose_callback_never_comes_is_an_unexpected_stop(franky) -> 
     arm = _arm(stop_force_N=20, reaction_grace_s=0.0)
     franky.standin.robots[-1].external_force = _resisting_after(franky, 40.0, 25.0)
     step = PullStep(kind="pull", axis="-Y", speed_mm_s=50.0, distance_mm=120.0)
-    with pytest.raises(DeviceError, match=r"unexpected stop: the move ended after 4\d\.\d of "
-                                          r"120 mm without a stop command"):
+    with pytest.raises(
+        DeviceError,
+        match=r"unexpected stop: the move ended after 4\d\.\d of "
+        r"120 mm without a stop command",
+    ):
         _pull(arm, franky, step)
     assert franky.standin.clock.now() < 1.5  # not the step's timeout
 
@@ -288,8 +317,9 @@ def test_connection_failure_is_a_device_error(franky) -> None:
     from softgrip_lab.devices.franka import FrankyArm
 
     franky.standin.connect_error = "libfranka: Connection timeout"
-    with pytest.raises(DeviceError, match="franka at 10.0.0.9: cannot connect: libfranka: "
-                                          "Connection timeout"):
+    with pytest.raises(
+        DeviceError, match="franka at 10.0.0.9: cannot connect: libfranka: Connection timeout"
+    ):
         FrankyArm("10.0.0.9")
 
 

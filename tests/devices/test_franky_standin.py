@@ -29,8 +29,13 @@ def _sampled(robot, fr, motion, step_s=0.001):
     rows = []
     while robot.is_in_control:
         state = robot.current_cartesian_state
-        rows.append((fr.standin.clock.now(), state.pose.end_effector_pose.translation[1],
-                     state.velocity.end_effector_twist.linear[1]))
+        rows.append(
+            (
+                fr.standin.clock.now(),
+                state.pose.end_effector_pose.translation[1],
+                state.velocity.end_effector_twist.linear[1],
+            )
+        )
         fr.standin.clock.advance(step_s)
     return np.array(rows)
 
@@ -46,8 +51,11 @@ def test_a_velocity_motion_without_duration_stops_after_one_second(fr) -> None:
 def test_the_distance_is_speed_times_duration(fr, duration_ms, factor) -> None:
     robot = _robot(fr, factor)
     y0 = _y(robot)
-    rows = _sampled(robot, fr, fr.CartesianVelocityMotion(
-        fr.Twist([0.0, 0.05, 0.0]), duration=fr.Duration(duration_ms)))
+    rows = _sampled(
+        robot,
+        fr,
+        fr.CartesianVelocityMotion(fr.Twist([0.0, 0.05, 0.0]), duration=fr.Duration(duration_ms)),
+    )
     t, v = rows[:, 0], rows[:, 2]
     integrated = np.sum(np.diff(t) * (v[1:] + v[:-1]) / 2)  # not from the stand-in's positions
     assert integrated == pytest.approx(0.05 * duration_ms / 1000, rel=1e-3)
@@ -93,8 +101,9 @@ def test_control_types_and_motion_objects_are_checked(fr) -> None:
     robot = _robot(fr)
     motion = fr.CartesianVelocityMotion(fr.Twist([0.05, 0.0, 0.0]))
     with pytest.raises(TypeError):
-        motion.add_reaction(fr.Reaction(fr.Measure.FORCE_Z > 5.0,
-                                        fr.CartesianMotion(fr.Affine([0.0, 0.0, 0.01]))))
+        motion.add_reaction(
+            fr.Reaction(fr.Measure.FORCE_Z > 5.0, fr.CartesianMotion(fr.Affine([0.0, 0.0, 0.01])))
+        )
     robot.move(motion, asynchronous=True)
     with pytest.raises(fr.InvalidMotionTypeException):
         robot.move(fr.CartesianMotion(fr.Affine([0.0, 0.0, 0.01]), fr.ReferenceType.Relative))
@@ -107,8 +116,10 @@ def test_a_reaction_replaces_the_motion_and_calls_back(fr) -> None:
     robot.external_force = lambda p: (0.0, 0.0, 10.0 if fr.standin.clock.now() > 0.3 else 0.0)
     fired = []
     motion = fr.CartesianVelocityMotion(fr.Twist([0.05, 0.0, 0.0]), duration=fr.Duration(2000))
-    reaction = fr.Reaction((fr.Measure.FORCE_X ** 2 + fr.Measure.FORCE_Z ** 2) ** 0.5 > 5.0,
-                           fr.CartesianVelocityStopMotion())
+    reaction = fr.Reaction(
+        (fr.Measure.FORCE_X**2 + fr.Measure.FORCE_Z**2) ** 0.5 > 5.0,
+        fr.CartesianVelocityStopMotion(),
+    )
     reaction.register_callback(lambda state, rel, abs_: fired.append(rel.to_sec()))
     motion.add_reaction(reaction)
     robot.move(motion)
@@ -121,9 +132,15 @@ def test_a_reaction_replaces_the_motion_and_calls_back(fr) -> None:
 def test_a_relative_pose_motion_moves_in_the_flange_frame_under_the_velocity_limit(fr) -> None:
     robot = _robot(fr, factor=1.0)
     y0, v_max = _y(robot), robot.translation_velocity_limit.get()
-    rows = _sampled(robot, fr, fr.CartesianMotion(
-        fr.Affine([0.0, 0.1, 0.0]), fr.ReferenceType.Relative,
-        relative_dynamics_factor=fr.RelativeDynamicsFactor(0.05 / v_max, 0.1, 0.1)))
+    rows = _sampled(
+        robot,
+        fr,
+        fr.CartesianMotion(
+            fr.Affine([0.0, 0.1, 0.0]),
+            fr.ReferenceType.Relative,
+            relative_dynamics_factor=fr.RelativeDynamicsFactor(0.05 / v_max, 0.1, 0.1),
+        ),
+    )
     # Franka's home flange points down (180 deg about X): flange +Y is base -Y
     assert _y(robot) - y0 == pytest.approx(-0.1, abs=1e-9)
     assert rows[:, 2].min() == pytest.approx(-0.05)
@@ -133,25 +150,37 @@ def test_motion_callbacks_see_every_step_and_the_commanded_twist(fr) -> None:
     robot = _robot(fr)
     steps = []
     motion = fr.CartesianVelocityMotion(fr.Twist([0.0, -0.05, 0.0]), duration=fr.Duration(2400))
-    motion.register_callback(lambda state, dt, rel, abs_, signal: steps.append(
-        signal.O_dP_EE[1] * dt.to_sec()))
+    motion.register_callback(
+        lambda state, dt, rel, abs_, signal: steps.append(signal.O_dP_EE[1] * dt.to_sec())
+    )
     robot.move(motion)
     # franky 2.0.0 on franky-sim: -120.00 mm in 2488-2492 steps (bench/franky_sim_check.py)
     assert sum(steps) * 1e3 == pytest.approx(-120.0, abs=0.05) and 2480 <= len(steps) <= 2495
 
 
-@pytest.mark.parametrize("speed, distance, factor", [(0.05, 0.12, 0.1), (0.02, 0.03, 0.05),
-                                                     (0.1, 0.2, 1.0)])
+@pytest.mark.parametrize(
+    "speed, distance, factor", [(0.05, 0.12, 0.1), (0.02, 0.03, 0.05), (0.1, 0.2, 1.0)]
+)
 def test_an_absolute_pose_motion_cruises_at_its_velocity_factor_and_ends_on_target(
-        fr, speed, distance, factor) -> None:
+    fr, speed, distance, factor
+) -> None:
     robot = _robot(fr, factor)
     pose = robot.current_cartesian_state.pose.end_effector_pose
     goal = list(pose.translation)
     goal[1] -= distance
-    v_max, a_max = robot.translation_velocity_limit.get(), robot.translation_acceleration_limit.get()
-    rows = _sampled(robot, fr, fr.CartesianMotion(
-        fr.Affine(goal, pose.quaternion), fr.ReferenceType.Absolute,
-        relative_dynamics_factor=fr.RelativeDynamicsFactor(speed / (v_max * factor), 1.0, 1.0)))
+    v_max, a_max = (
+        robot.translation_velocity_limit.get(),
+        robot.translation_acceleration_limit.get(),
+    )
+    rows = _sampled(
+        robot,
+        fr,
+        fr.CartesianMotion(
+            fr.Affine(goal, pose.quaternion),
+            fr.ReferenceType.Absolute,
+            relative_dynamics_factor=fr.RelativeDynamicsFactor(speed / (v_max * factor), 1.0, 1.0),
+        ),
+    )
     t, v = rows[:, 0], rows[:, 2]
     integrated = np.sum(np.diff(t) * (v[1:] + v[:-1]) / 2)  # not from the stand-in's positions
     assert integrated == pytest.approx(-distance, rel=1e-3)
@@ -167,17 +196,22 @@ def test_an_absolute_pose_motion_cruises_at_its_velocity_factor_and_ends_on_targ
 def test_a_short_pose_motion_still_ends_on_target(fr) -> None:
     robot = _robot(fr)
     y0 = _y(robot)
-    robot.move(fr.CartesianMotion(fr.Affine([0.307, y0 - 0.001, 0.487], (1.0, 0.0, 0.0, 0.0)),
-                                  relative_dynamics_factor=fr.RelativeDynamicsFactor(0.6, 1, 1)))
+    robot.move(
+        fr.CartesianMotion(
+            fr.Affine([0.307, y0 - 0.001, 0.487], (1.0, 0.0, 0.0, 0.0)),
+            relative_dynamics_factor=fr.RelativeDynamicsFactor(0.6, 1, 1),
+        )
+    )
     assert _y(robot) - y0 == pytest.approx(-0.001, abs=1e-12)
 
 
 def test_a_cartesian_stop_motion_brakes_and_returns_to_where_it_took_over(fr) -> None:
     robot = _robot(fr)
     y0 = _y(robot)
-    motion = fr.CartesianMotion(fr.Affine([0.307, y0 - 0.12, 0.487], (1.0, 0.0, 0.0, 0.0)),
-                                relative_dynamics_factor=fr.RelativeDynamicsFactor(0.05 / 0.17,
-                                                                                   1, 1))
+    motion = fr.CartesianMotion(
+        fr.Affine([0.307, y0 - 0.12, 0.487], (1.0, 0.0, 0.0, 0.0)),
+        relative_dynamics_factor=fr.RelativeDynamicsFactor(0.05 / 0.17, 1, 1),
+    )
     robot.move(motion, asynchronous=True)
     fr.standin.clock.advance(1.0)
     y_stop = _y(robot)

@@ -6,10 +6,10 @@ import threading
 
 import pytest
 
-from softgrip_lab.core.interfaces import LoadCell
-from softgrip_lab.devices.loadcell.streaming import StreamingLoadCell
-from softgrip_lab.devices.loadcell.codec import describe_oem_status
 from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.core.interfaces import LoadCell
+from softgrip_lab.devices.loadcell.codec import describe_oem_status
+from softgrip_lab.devices.loadcell.streaming import StreamingLoadCell
 
 
 class ManualClock:

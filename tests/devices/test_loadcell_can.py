@@ -10,9 +10,9 @@ import can
 import numpy as np
 import pytest
 
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.devices.loadcell.netcanoem import NetCanOem
 from softgrip_lab.devices.loadcell.netft_can import NetFTCan
-from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
@@ -58,10 +58,22 @@ def bus(channel: str) -> Iterator[can.BusABC]:
 @pytest.fixture
 def netft(bus: can.BusABC, channel: str) -> Iterator[tuple[NetFTCan, NetFTCanEmulator]]:
     load = list(LOAD)
-    emu = NetFTCanEmulator(bus, base_id=0x120, counts_per_force=1000, counts_per_torque=2000,
-                           wrench_source=lambda: load)
-    cell = NetFTCan(channel, "virtual", base_id=0x120, counts_per_force=1000,
-                    counts_per_torque=2000, rate_hz=500, max_age_s=0.1)
+    emu = NetFTCanEmulator(
+        bus,
+        base_id=0x120,
+        counts_per_force=1000,
+        counts_per_torque=2000,
+        wrench_source=lambda: load,
+    )
+    cell = NetFTCan(
+        channel,
+        "virtual",
+        base_id=0x120,
+        counts_per_force=1000,
+        counts_per_torque=2000,
+        rate_hz=500,
+        max_age_s=0.1,
+    )
     yield cell, emu
     cell.close()
     emu.close()
@@ -100,8 +112,9 @@ def test_netft_stale_after_silence(netft: tuple[NetFTCan, NetFTCanEmulator]) -> 
     emu.silent = True
     exc = raises_soon(cell, "stale; limit 100 ms")
     assert str(exc).startswith("load cell: no data for ")
-    assert f"from the Net F/T at CAN base ID 0x120 on virtual:{cell.channel.split(':')[1]}" \
-        in str(exc)  # which sensor, on which channel
+    assert f"from the Net F/T at CAN base ID 0x120 on virtual:{cell.channel.split(':')[1]}" in str(
+        exc
+    )  # which sensor, on which channel
 
 
 def test_netft_hands_every_sample_it_received(netft: tuple[NetFTCan, NetFTCanEmulator]) -> None:
@@ -132,12 +145,15 @@ def test_netft_error_frame_reported(netft: tuple[NetFTCan, NetFTCanEmulator]) ->
 
 
 def test_netft_short_frame_rejected_reader_goes_on(
-        netft: tuple[NetFTCan, NetFTCanEmulator]) -> None:
+    netft: tuple[NetFTCan, NetFTCanEmulator],
+) -> None:
     cell, emu = netft
     emu.short_frame_next()
     wait_until(lambda: cell.stats.rejected >= 2)  # the short base+5, then its orphan base+6
-    assert "7 data bytes" in cell.stats.last_rejected or "without its base+5" in \
-        cell.stats.last_rejected
+    assert (
+        "7 data bytes" in cell.stats.last_rejected
+        or "without its base+5" in cell.stats.last_rejected
+    )
     before = cell.stats.samples
     wait_until(lambda: cell.stats.samples > before + 3)
     assert as6(cell) == approx6(LOAD)
@@ -146,8 +162,14 @@ def test_netft_short_frame_rejected_reader_goes_on(
 def test_netft_no_answer_times_out(channel: str, bus: can.BusABC) -> None:
     t0 = time.monotonic()
     with pytest.raises(DeviceError, match=r"no short data .* base ID 0x120 .* within 0.2 s"):
-        NetFTCan(channel, "virtual", base_id=0x120, counts_per_force=1, counts_per_torque=1,
-                 startup_timeout_s=0.2)
+        NetFTCan(
+            channel,
+            "virtual",
+            base_id=0x120,
+            counts_per_force=1,
+            counts_per_torque=1,
+            startup_timeout_s=0.2,
+        )
     assert time.monotonic() - t0 < 2.0
 
 
@@ -176,10 +198,10 @@ def test_close_stops_reader_and_shuts_bus(netft: tuple[NetFTCan, NetFTCanEmulato
 @pytest.fixture
 def oem(bus: can.BusABC, channel: str) -> Iterator[tuple[NetCanOem, NetCanOemEmulator]]:
     load = list(LOAD)
-    emu = NetCanOemEmulator(bus, base_id=0x0A, counts_per_force=1000, counts_per_torque=2000,
-                            wrench_source=lambda: load)
-    cell = NetCanOem(channel, "virtual", base_id=0x0A, calibration=3, rate_hz=500,
-                     max_age_s=0.1)
+    emu = NetCanOemEmulator(
+        bus, base_id=0x0A, counts_per_force=1000, counts_per_torque=2000, wrench_source=lambda: load
+    )
+    cell = NetCanOem(channel, "virtual", base_id=0x0A, calibration=3, rate_hz=500, max_age_s=0.1)
     yield cell, emu
     cell.close()
     emu.close()
@@ -229,7 +251,9 @@ def test_oem_short_frame_rejected(oem: tuple[NetCanOem, NetCanOemEmulator]) -> N
 
 
 def test_oem_missing_board(channel: str, bus: can.BusABC) -> None:
-    with pytest.raises(DeviceError, match="did not answer matrix row 0 \\(opcode 2\\) within 100 ms"):
+    with pytest.raises(
+        DeviceError, match="did not answer matrix row 0 \\(opcode 2\\) within 100 ms"
+    ):
         NetCanOem(channel, "virtual", base_id=0x0B)
 
 

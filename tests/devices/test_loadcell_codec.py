@@ -132,8 +132,11 @@ def test_oem_counts_per_unit() -> None:
 
 def test_oem_row_and_gauge_encoding_match_layout() -> None:
     parts = codec.encode_oem_row([1.0, -2.0, 0.5, 0.0, 4.0, -0.25])
-    assert parts == (struct.pack(">ff", 1.0, -2.0), struct.pack(">ff", 0.5, 0.0),
-                     struct.pack(">ff", 4.0, -0.25))
+    assert parts == (
+        struct.pack(">ff", 1.0, -2.0),
+        struct.pack(">ff", 0.5, 0.0),
+        struct.pack(">ff", 4.0, -0.25),
+    )
     a, b = codec.encode_oem_gauges(0, [0, 1, 2, 3, 4, 5])
     assert a == struct.pack(">Hhhh", 0, 0, 2, 4) and b == struct.pack(">hhh", 1, 3, 5)
 

@@ -13,9 +13,9 @@ import can
 import pytest
 
 import softgrip_lab.devices.loadcell  # noqa: F401  (registers the drivers)
-from softgrip_lab.devices.loadcell import factories
-from softgrip_lab.devices.driver_registry import drivers
 from softgrip_lab.core.errors import ConfigError, DeviceError
+from softgrip_lab.devices.driver_registry import drivers
+from softgrip_lab.devices.loadcell import factories
 from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
 from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
 
@@ -44,8 +44,14 @@ def udp_box() -> Iterator[NetFTUdpEmulator]:
 
 def udp_spec(emu: NetFTUdpEmulator, **extra: Any) -> dict[str, Any]:
     host, port = emu.address
-    return {"driver": "netft_udp", "host": host, "port": port, "counts_per_force": 1e6,
-            "counts_per_torque": 1e6, **extra}
+    return {
+        "driver": "netft_udp",
+        "host": host,
+        "port": port,
+        "counts_per_force": 1e6,
+        "counts_per_torque": 1e6,
+        **extra,
+    }
 
 
 def test_registered() -> None:
@@ -54,8 +60,11 @@ def test_registered() -> None:
 
 
 def test_unknown_setting_suggests() -> None:
-    with pytest.raises(ConfigError, match=r"\(netft_udp\): unknown setting 'counts_per_forse'; "
-                                          r"did you mean 'counts_per_force'\?"):
+    with pytest.raises(
+        ConfigError,
+        match=r"\(netft_udp\): unknown setting 'counts_per_forse'; "
+        r"did you mean 'counts_per_force'\?",
+    ):
         factories.make_netft_udp({"driver": "netft_udp", "host": "x", "counts_per_forse": 1}, None)
 
 
@@ -64,16 +73,24 @@ def test_required_setting() -> None:
         factories.make_netcanoem({"driver": "netcanoem", "base_id": 1}, None)
 
 
-@pytest.mark.parametrize(("key", "value", "match"), [
-    ("counts_per_force", 0, "'counts_per_force' must be a number > 0"),
-    ("port", 70000, "'port' must be an integer in 1..65535"),
-    ("range_N", [1, 2], "'range_N' must be a number > 0 or a list of three"),
-    ("bias_on_start", "yes", "'bias_on_start' must be true or false"),
-    ("host", "", "'host' must be a non-empty string"),
-])
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("counts_per_force", 0, "'counts_per_force' must be a number > 0"),
+        ("port", 70000, "'port' must be an integer in 1..65535"),
+        ("range_N", [1, 2], "'range_N' must be a number > 0 or a list of three"),
+        ("bias_on_start", "yes", "'bias_on_start' must be true or false"),
+        ("host", "", "'host' must be a non-empty string"),
+    ],
+)
 def test_bad_values(key: str, value: Any, match: str) -> None:
-    spec = {"driver": "netft_udp", "host": "127.0.0.1", "counts_per_force": 1,
-            "counts_per_torque": 1, key: value}
+    spec = {
+        "driver": "netft_udp",
+        "host": "127.0.0.1",
+        "counts_per_force": 1,
+        "counts_per_torque": 1,
+        key: value,
+    }
     with pytest.raises(ConfigError, match=match):
         factories.make_netft_udp(spec, None)
 
@@ -88,8 +105,7 @@ def test_udp_from_spec_uses_engine_clock(udp_box: NetFTUdpEmulator) -> None:
 
 
 def test_bias_on_start_and_overload_range(udp_box: NetFTUdpEmulator) -> None:
-    cell = factories.make_netft_udp(udp_spec(udp_box, bias_on_start=True, range_N=[1, 1, 2]),
-                                    None)
+    cell = factories.make_netft_udp(udp_spec(udp_box, bias_on_start=True, range_N=[1, 1, 2]), None)
     try:
         assert (0x0042, 0) in udp_box.commands
         deadline = time.monotonic() + 3.0
@@ -117,10 +133,20 @@ def test_can_drivers_from_spec() -> None:
     netft = NetFTCanEmulator(buses[0], base_id=0x40, wrench_source=lambda: LOAD)
     oem = NetCanOemEmulator(buses[1], base_id=0x05, wrench_source=lambda: LOAD)
     common = {"channel": channel, "interface": "virtual"}
-    a = factories.make_netft_can({"driver": "netft_can", "base_id": "0x40", "counts_per_force": 1000,
-                                  "counts_per_torque": 1000, **common}, None)
-    b = factories.make_netcanoem({"driver": "netcanoem", "base_id": 5, "bias_on_start": True,
-                                  "bias_samples": 8, **common}, None)
+    a = factories.make_netft_can(
+        {
+            "driver": "netft_can",
+            "base_id": "0x40",
+            "counts_per_force": 1000,
+            "counts_per_torque": 1000,
+            **common,
+        },
+        None,
+    )
+    b = factories.make_netcanoem(
+        {"driver": "netcanoem", "base_id": 5, "bias_on_start": True, "bias_samples": 8, **common},
+        None,
+    )
     try:
         assert a.read_wrench().fy == pytest.approx(-2.25, abs=2e-3)
         assert abs(b.read_wrench().fy) < 2e-3
@@ -137,5 +163,13 @@ def test_missing_python_can_is_config_error(monkeypatch: pytest.MonkeyPatch) -> 
             monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "can", None)
     with pytest.raises(ConfigError, match=r"needs python-can: pip install 'softgrip-lab\[lab\]'"):
-        factories.make_netft_can({"driver": "netft_can", "channel": "x", "base_id": 1,
-                                  "counts_per_force": 1, "counts_per_torque": 1}, None)
+        factories.make_netft_can(
+            {
+                "driver": "netft_can",
+                "channel": "x",
+                "base_id": 1,
+                "counts_per_force": 1,
+                "counts_per_torque": 1,
+            },
+            None,
+        )

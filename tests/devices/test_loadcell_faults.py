@@ -10,9 +10,9 @@ from typing import Any
 
 import pytest
 
-from softgrip_lab.devices.loadcell.streaming import GAMMA_RANGE
-from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
 from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
+from softgrip_lab.devices.loadcell.streaming import GAMMA_RANGE
 from softgrip_lab.sim.drivers import SimLoadCell
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.world import Scene, SimWorld
@@ -53,8 +53,9 @@ def recovers(read: Callable[[], Any], timeout_s: float = 3.0) -> None:
 @pytest.fixture
 def box() -> Iterator[tuple[NetFTUdp, NetFTUdpEmulator]]:
     emu = NetFTUdpEmulator(counts_per_force=1e6, counts_per_torque=1e6, wrench_source=lambda: LOAD)
-    cell = NetFTUdp(*emu.address, counts_per_force=1e6, counts_per_torque=1e6, max_age_s=0.1,
-                    ranges=GAMMA_RANGE)
+    cell = NetFTUdp(
+        *emu.address, counts_per_force=1e6, counts_per_torque=1e6, max_age_s=0.1, ranges=GAMMA_RANGE
+    )
     yield cell, emu
     cell.close()
     emu.close()
@@ -68,7 +69,10 @@ def test_malformed_packets_go_stale_and_the_message_says_why(box) -> None:
     cell, emu = box
     NetFTFaults(emu).start_fault("error_frame", None)
     text = error_soon(cell.read_wrench, "stale")
-    assert "frame(s) rejected since the last sample (last: RDT packet of 35 bytes (expected 36))" in text
+    assert (
+        "frame(s) rejected since the last sample (last: RDT packet of 35 bytes (expected 36))"
+        in text
+    )
     NetFTFaults(emu).end_fault("error_frame")
     recovers(cell.read_wrench)
     assert cell.read_wrench().fx == pytest.approx(LOAD[0], abs=1e-5)
@@ -105,7 +109,9 @@ def test_the_twin_goes_stale_after_max_age() -> None:
     twin.start_fault("timeout", None)
     twin.read_wrench()  # the sample of this very tick is still fresh
     world.step()
-    with pytest.raises(DeviceError, match=r"^load cell: no data for 100 ms \(stale; limit 50 ms\)$"):
+    with pytest.raises(
+        DeviceError, match=r"^load cell: no data for 100 ms \(stale; limit 50 ms\)$"
+    ):
         twin.read_wrench()
     twin.end_fault("timeout")
     twin.read_wrench()
@@ -133,8 +139,15 @@ def test_can_error_frames_read_the_same_on_the_twin(bus, channel) -> None:
     from softgrip_lab.testing.loadcell.emulators_can import NetFTCanEmulator
 
     with NetFTCanEmulator(bus, base_id=0x120, wrench_source=lambda: LOAD) as emu:
-        cell = NetFTCan(channel, "virtual", base_id=0x120, counts_per_force=1000,
-                        counts_per_torque=1000, rate_hz=500, max_age_s=0.1)
+        cell = NetFTCan(
+            channel,
+            "virtual",
+            base_id=0x120,
+            counts_per_force=1000,
+            counts_per_torque=1000,
+            rate_hz=500,
+            max_age_s=0.1,
+        )
         try:
             emu.send_error_frame()
             driver = error_soon(cell.read_wrench, "CAN error frame")
@@ -154,21 +167,43 @@ def test_can_boards_overload_with_an_extra_load(board: str, bus, channel) -> Non
     from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
 
     if board == "netft_can":
-        emu: Any = NetFTCanEmulator(bus, base_id=0x120, counts_per_force=100,
-                                    counts_per_torque=100, wrench_source=lambda: LOAD)
-        cell: Any = NetFTCan(channel, "virtual", base_id=0x120, counts_per_force=100,
-                             counts_per_torque=100, rate_hz=500, max_age_s=0.1, ranges=GAMMA_RANGE)
+        emu: Any = NetFTCanEmulator(
+            bus,
+            base_id=0x120,
+            counts_per_force=100,
+            counts_per_torque=100,
+            wrench_source=lambda: LOAD,
+        )
+        cell: Any = NetFTCan(
+            channel,
+            "virtual",
+            base_id=0x120,
+            counts_per_force=100,
+            counts_per_torque=100,
+            rate_hz=500,
+            max_age_s=0.1,
+            ranges=GAMMA_RANGE,
+        )
     else:
         # 100 counts per unit: 150 N stays inside the board's 16-bit gauges
-        emu = NetCanOemEmulator(bus, base_id=0x0A, counts_per_force=100, counts_per_torque=100,
-                                gauge_offset=(0,) * 6, wrench_source=lambda: LOAD)
-        cell = NetCanOem(channel, "virtual", base_id=0x0A, rate_hz=500, max_age_s=0.1,
-                         ranges=GAMMA_RANGE)
+        emu = NetCanOemEmulator(
+            bus,
+            base_id=0x0A,
+            counts_per_force=100,
+            counts_per_torque=100,
+            gauge_offset=(0,) * 6,
+            wrench_source=lambda: LOAD,
+        )
+        cell = NetCanOem(
+            channel, "virtual", base_id=0x0A, rate_hz=500, max_age_s=0.1, ranges=GAMMA_RANGE
+        )
     try:
         recovers(cell.read_wrench)
         emu.extra_load = OVERLOAD
         text = error_soon(cell.read_wrench, "overload")
-        assert text.startswith("load cell overload: fz = 15") and text.endswith("beyond the rated +/-100 N")
+        assert text.startswith("load cell overload: fz = 15") and text.endswith(
+            "beyond the rated +/-100 N"
+        )
         emu.extra_load = (0.0,) * 6
         recovers(cell.read_wrench)
     finally:

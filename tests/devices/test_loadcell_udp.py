@@ -11,8 +11,8 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
-from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
 from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
 from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
@@ -95,11 +95,17 @@ def test_stale_when_box_goes_silent(box: tuple[NetFTUdp, NetFTUdpEmulator]) -> N
 def test_every_received_sample_is_handed_on_with_its_trial_time() -> None:
     """drain_samples: every RDT record, timed on the trial clock (here one that reads 100 s
     behind the monotonic clock)."""
-    emu = NetFTUdpEmulator(counts_per_force=1e6, counts_per_torque=1e6,
-                           wrench_source=lambda: LOAD, rate_hz=1000.0)
+    emu = NetFTUdpEmulator(
+        counts_per_force=1e6, counts_per_torque=1e6, wrench_source=lambda: LOAD, rate_hz=1000.0
+    )
     host, port = emu.address
-    cell = NetFTUdp(host, port, counts_per_force=1e6, counts_per_torque=1e6,
-                    trial_clock=lambda: time.monotonic() - 100.0)
+    cell = NetFTUdp(
+        host,
+        port,
+        counts_per_force=1e6,
+        counts_per_torque=1e6,
+        trial_clock=lambda: time.monotonic() - 100.0,
+    )
     try:
         cell.drain_samples()
         before, t0 = cell.stats.samples, time.monotonic()
@@ -121,20 +127,34 @@ def test_a_stream_that_died_during_setup_is_stale_at_trial_start() -> None:
     from softgrip_lab.rig.assembly import build_rig
     from softgrip_lab.rig.rigfile import RigFile
 
-    emu = NetFTUdpEmulator(counts_per_force=1e6, counts_per_torque=1e6,
-                           wrench_source=lambda: LOAD)
+    emu = NetFTUdpEmulator(counts_per_force=1e6, counts_per_torque=1e6, wrench_source=lambda: LOAD)
     host, port = emu.address
-    rig = RigFile.model_validate({"clock": "realtime", "devices": {
-        "loadcell": {"driver": "netft_udp", "host": host, "port": port, "max_age_s": 0.05,
-                     "counts_per_force": 1e6, "counts_per_torque": 1e6}}})
+    rig = RigFile.model_validate(
+        {
+            "clock": "realtime",
+            "devices": {
+                "loadcell": {
+                    "driver": "netft_udp",
+                    "host": host,
+                    "port": port,
+                    "max_age_s": 0.05,
+                    "counts_per_force": 1e6,
+                    "counts_per_torque": 1e6,
+                }
+            },
+        }
+    )
     built = build_rig(rig, None, 0)
     try:
         time.sleep(0.3)  # setup goes on: the clock counts from the rig's assembly...
         emu.silent = True  # ...and the stream dies during it
         time.sleep(0.4)
         built.clock.start()  # trial time 0
-        with pytest.raises(DeviceError, match=rf"stale; limit 50 ms\) from the Net F/T at "
-                           rf"{host}:{port}"):
+        with pytest.raises(
+            DeviceError,
+            match=rf"stale; limit 50 ms\) from the Net F/T at "
+            rf"{host}:{port}",
+        ):
             built.read()
     finally:
         built.close()
@@ -156,7 +176,8 @@ def test_status_fault(box: tuple[NetFTUdp, NetFTUdpEmulator]) -> None:
 
 @pytest.mark.parametrize("length", [35, 37, 8])
 def test_wrong_length_packet_rejected_and_counted(
-        box: tuple[NetFTUdp, NetFTUdpEmulator], length: int) -> None:
+    box: tuple[NetFTUdp, NetFTUdpEmulator], length: int
+) -> None:
     cell, emu = box
     emu.corrupt_next(length)
     wait_until(lambda: cell.stats.rejected == 1)
@@ -182,10 +203,12 @@ def test_no_box_times_out() -> None:
     probe.bind(("127.0.0.1", 0))
     port = probe.getsockname()[1]
     probe.close()  # nothing listens there now
-    with pytest.raises(DeviceError, match=rf"no RDT data from the Net F/T at 127.0.0.1:{port} "
-                                          r"within 0.3 s"):
-        NetFTUdp("127.0.0.1", port, counts_per_force=1, counts_per_torque=1,
-                 startup_timeout_s=0.3)
+    with pytest.raises(
+        DeviceError,
+        match=rf"no RDT data from the Net F/T at 127.0.0.1:{port} "
+        r"within 0.3 s",
+    ):
+        NetFTUdp("127.0.0.1", port, counts_per_force=1, counts_per_torque=1, startup_timeout_s=0.3)
 
 
 def test_bad_host_is_device_error() -> None:
@@ -216,8 +239,9 @@ def _connect(fake: socket.socket) -> tuple[NetFTUdp, tuple[str, int]]:
 
     server = threading.Thread(target=serve)
     server.start()
-    cell = NetFTUdp(*fake.getsockname(), counts_per_force=1000, counts_per_torque=100,
-                    max_age_s=1.0)
+    cell = NetFTUdp(
+        *fake.getsockname(), counts_per_force=1000, counts_per_torque=100, max_age_s=1.0
+    )
     server.join()
     assert result["request"] == bytes.fromhex("1234 0002 00000000")
     return cell, result["peer"]  # type: ignore[return-value]

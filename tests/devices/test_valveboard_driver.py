@@ -20,9 +20,9 @@ import pytest
 
 serial = pytest.importorskip("serial", reason="the valve board driver needs pyserial")
 
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.devices.valveboard.driver import ValveBoard
 from softgrip_lab.devices.valveboard.protocol import frame
-from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.testing.valveboard.emulator import BoardEmulator
 
 REPO = Path(__file__).resolve().parents[2]
@@ -103,7 +103,11 @@ def test_status_reports_duties_watchdog_and_firmware(emulator, board):
     board.set_duty({"F1": 20.0})
     st = board.status()
     assert (st.duty, st.watchdog, st.watchdog_ms, st.firmware) == (
-        {"F1": 20.0, "F2": 0.0}, "armed", 300, "1.0")
+        {"F1": 20.0, "F2": 0.0},
+        "armed",
+        300,
+        "1.0",
+    )
     assert (board.firmware, board.board_channels) == ("1.0", ("F1", "F2"))
 
 
@@ -223,8 +227,11 @@ def test_the_ready_wait_honours_a_slow_boot(make_emulator, open_board):
 
 def test_no_ready_line_times_out_with_a_clear_message(emulator, open_board):
     emulator.set_ready_delay(math.inf)
-    with pytest.raises(DeviceError, match=r"no READY line within 0\.3 s of opening the port "
-                                          r"and no answer to a status query"):
+    with pytest.raises(
+        DeviceError,
+        match=r"no READY line within 0\.3 s of opening the port "
+        r"and no answer to a status query",
+    ):
         open_board(emulator.url, ready_timeout_s=0.3, timeout_s=0.05)
 
 
@@ -400,11 +407,19 @@ time.sleep(120)
 def test_a_killed_host_leaves_the_board_to_its_watchdog(emulator):
     path = os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])
     env = {**os.environ, "PYTHONPATH": path}
-    proc = subprocess.Popen([sys.executable, "-c", CHILD, emulator.url], cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CHILD, emulator.url],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     try:
-        wait_for(lambda: emulator.duties()["F1"] == 40.0 or proc.poll() is not None, 30.0,
-                 "the host process to inflate F1")
+        wait_for(
+            lambda: emulator.duties()["F1"] == 40.0 or proc.poll() is not None,
+            30.0,
+            "the host process to inflate F1",
+        )
         assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)

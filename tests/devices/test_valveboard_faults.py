@@ -11,8 +11,8 @@ import pytest
 
 pytest.importorskip("serial", reason="the valve board driver needs pyserial")
 
-from softgrip_lab.devices.valveboard.driver import ValveBoard
 from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.devices.valveboard.driver import ValveBoard
 from softgrip_lab.sim.drivers import SimValves
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.world import Scene, SimWorld
@@ -78,7 +78,8 @@ def test_trip_watchdog_leaves_a_vented_board_alone(emulator, board) -> None:
 
 @pytest.mark.parametrize("fault", ["timeout", "corrupt_reply"])
 def test_lost_replies_the_board_still_obeys_and_the_twin_says_the_same(
-        fault: str, emulator, board) -> None:
+    fault: str, emulator, board
+) -> None:
     target = BoardFaults(emulator)
     board.pause_heartbeat()  # so that the vent, not a heartbeat, meets the fault first
     board.set_duty(OPEN)
@@ -116,5 +117,8 @@ def test_a_pulled_cable_plugged_back_keeps_the_port_name(emulator, board) -> Non
     sim.start_fault("disconnect", None)
     with pytest.raises(DeviceError) as sim_info:
         sim.set_duty(OPEN)
-    for words in ("link lost during D", "vent attempt failed; the board's watchdog vents within 300 ms"):
+    for words in (
+        "link lost during D",
+        "vent attempt failed; the board's watchdog vents within 300 ms",
+    ):
         assert words in _words(str(info.value)) and words in _words(str(sim_info.value))

@@ -109,9 +109,25 @@ def _compile(out: Path, sanitize: bool) -> subprocess.CompletedProcess:
     (out / "stub" / "Arduino.h").write_text(STUB)
     (out / "harness.cpp").write_text(HARNESS)
     flags = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all"] if sanitize else []
-    cmd = [CXX, "-std=gnu++11", "-O1", "-g", "-Wall", "-Wextra", "-Werror", *flags,
-           f"-I{out / 'stub'}", "-x", "c++", str(SKETCH), "-x", "c++", str(out / "harness.cpp"),
-           "-o", str(out / "valve_board")]
+    cmd = [
+        CXX,
+        "-std=gnu++11",
+        "-O1",
+        "-g",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        *flags,
+        f"-I{out / 'stub'}",
+        "-x",
+        "c++",
+        str(SKETCH),
+        "-x",
+        "c++",
+        str(out / "harness.cpp"),
+        "-o",
+        str(out / "valve_board"),
+    ]
     return subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=180)
 
 
@@ -131,8 +147,13 @@ def firmware(tmp_path_factory) -> Path:
 def run_script(firmware: Path, ops: list[tuple[str, bytes | int]]) -> list[bytes]:
     """The firmware's output after boot and after each op."""
     lines = [f"x {arg.hex()}" if kind == "x" else f"{kind} {arg}" for kind, arg in ops]
-    proc = subprocess.run([str(firmware)], check=False, input=("\n".join(lines) + "\n").encode(),
-                          capture_output=True, timeout=120)
+    proc = subprocess.run(
+        [str(firmware)],
+        check=False,
+        input=("\n".join(lines) + "\n").encode(),
+        capture_output=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr.decode(errors="replace")
     chunks = proc.stdout.split(b"#\n")
     assert chunks[-1] == b""
@@ -157,11 +178,19 @@ def reference(ops: list[tuple[str, bytes | int]]) -> list[bytes]:
 
 def test_boot_line_and_basic_session_match_the_python_firmware(firmware):
     ops: list[tuple[str, bytes | int]] = [
-        ("x", encode_command("W", 1, ["ms=300"])), ("x", encode_command("V", 2)),
-        ("x", encode_duty(3, {"F1": 35.5, "F2": 0.0})), ("x", encode_command("S", 4)),
-        ("t", 250), ("x", encode_command("H", 5)), ("t", 250), ("x", encode_command("S", 6)),
-        ("t", 350), ("x", encode_command("S", 7)), ("x", encode_duty(8, {"F1": 1.0})),
-        ("x", encode_command("V", 9)), ("x", encode_duty(10, {"F2": 100.0})),
+        ("x", encode_command("W", 1, ["ms=300"])),
+        ("x", encode_command("V", 2)),
+        ("x", encode_duty(3, {"F1": 35.5, "F2": 0.0})),
+        ("x", encode_command("S", 4)),
+        ("t", 250),
+        ("x", encode_command("H", 5)),
+        ("t", 250),
+        ("x", encode_command("S", 6)),
+        ("t", 350),
+        ("x", encode_command("S", 7)),
+        ("x", encode_duty(8, {"F1": 1.0})),
+        ("x", encode_command("V", 9)),
+        ("x", encode_duty(10, {"F2": 100.0})),
     ]
     got = run_script(firmware, ops)
     assert got == reference(ops)
@@ -222,8 +251,11 @@ def test_fuzzed_traffic_gets_the_same_replies_as_the_python_firmware(firmware):
 def test_bytes_split_across_reads_and_overlong_lines(firmware):
     line = encode_duty(4, {"F1": 12.3})
     ops: list[tuple[str, bytes | int]] = [
-        ("x", line[:5]), ("x", line[5:]), ("x", b"V 5 " + b"z" * 300 + b"\n"),
-        ("x", b"\r\n\n"), ("x", encode_command("S", 6)),
+        ("x", line[:5]),
+        ("x", line[5:]),
+        ("x", b"V 5 " + b"z" * 300 + b"\n"),
+        ("x", b"\r\n\n"),
+        ("x", encode_command("S", 6)),
     ]
     got = run_script(firmware, ops)
     assert got == reference(ops)
@@ -233,8 +265,10 @@ def test_bytes_split_across_reads_and_overlong_lines(firmware):
 def test_software_pwm_runs_at_40_hz_with_the_commanded_duty(firmware):
     ops: list[tuple[str, bytes | int]] = [
         ("x", encode_command("W", 1, ["ms=5000"])),  # a long window without commands
-        ("x", encode_duty(2, {"F1": 35.5, "F2": 80.0})), ("p", 1000),
-        ("x", encode_duty(3, {"F1": 100.0, "F2": 0.0})), ("p", 200),
+        ("x", encode_duty(2, {"F1": 35.5, "F2": 80.0})),
+        ("p", 1000),
+        ("x", encode_duty(3, {"F1": 100.0, "F2": 0.0})),
+        ("p", 200),
     ]
     got = run_script(firmware, ops)
     first = dict(item.split("=") for item in got[3].decode().split()[1:])
@@ -249,7 +283,10 @@ def test_software_pwm_runs_at_40_hz_with_the_commanded_duty(firmware):
 
 def test_the_watchdog_closes_the_valve_pins(firmware):
     ops: list[tuple[str, bytes | int]] = [
-        ("x", encode_duty(1, {"F1": 50.0})), ("p", 290), ("p", 100), ("p", 100),
+        ("x", encode_duty(1, {"F1": 50.0})),
+        ("p", 290),
+        ("p", 100),
+        ("p", 100),
     ]
     got = run_script(firmware, ops)
     assert " 5=0.5" in got[2].decode()

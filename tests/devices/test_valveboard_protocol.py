@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.devices.valveboard.protocol import (
     CommandRejected,
     CrcMismatch,
@@ -24,20 +25,22 @@ from softgrip_lab.devices.valveboard.protocol import (
     parse_status,
     unframe,
 )
-from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.testing.valveboard.board import BoardLogic
 
 # --- CRC-8/SMBus -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(("data", "crc"), [
-    (b"123456789", 0xF4),  # the catalogue's check value for CRC-8/SMBUS
-    (b"", 0x00),
-    (b"\x00", 0x00),
-    (b"\x01", 0x07),  # one bit in: the polynomial itself
-    (b"\x80", 0x89),
-    (b"\xff", 0xF3),
-])
+@pytest.mark.parametrize(
+    ("data", "crc"),
+    [
+        (b"123456789", 0xF4),  # the catalogue's check value for CRC-8/SMBUS
+        (b"", 0x00),
+        (b"\x00", 0x00),
+        (b"\x01", 0x07),  # one bit in: the polynomial itself
+        (b"\x80", 0x89),
+        (b"\xff", 0xF3),
+    ],
+)
 def test_crc8_known_vectors(data, crc):
     assert crc8(data) == crc
 
@@ -113,8 +116,9 @@ def test_replies_round_trip():
     assert (anon.seq, anon.reason) == (None, "overflow")
 
 
-@pytest.mark.parametrize("body", ["OK", "OK x", "OK 70000", "ERR 5", "ERR 5 crc extra", "NOPE 1",
-                                  "OK 5 novalue"])
+@pytest.mark.parametrize(
+    "body", ["OK", "OK x", "OK 70000", "ERR 5", "ERR 5 crc extra", "NOPE 1", "OK 5 novalue"]
+)
 def test_malformed_replies(body):
     with pytest.raises(MalformedLine):
         parse_reply(body)
@@ -134,16 +138,23 @@ def test_status_reply_names_its_duties():
     reply = parse_reply("OK 3 duty=35.5,0.0 wd=armed watchdog_ms=300 fw=1.0 channels=F1,F2 new=1")
     st = parse_status(reply)
     assert (st.duty, st.watchdog, st.watchdog_ms, st.firmware) == (
-        {"F1": 35.5, "F2": 0.0}, "armed", 300, "1.0")
+        {"F1": 35.5, "F2": 0.0},
+        "armed",
+        300,
+        "1.0",
+    )
 
 
-@pytest.mark.parametrize("fields", [
-    "duty=1.0,2.0 wd=idle watchdog_ms=300 fw=1.0 channels=F1",
-    "duty=1.0,2.0 wd=idle watchdog_ms=300 fw=1.0 channels=F1,F1",
-    "duty=1.0 wd=asleep watchdog_ms=300 fw=1.0 channels=F1",
-    "duty=1.0 wd=idle fw=1.0 channels=F1",
-    "duty=x wd=idle watchdog_ms=300 fw=1.0 channels=F1",
-])
+@pytest.mark.parametrize(
+    "fields",
+    [
+        "duty=1.0,2.0 wd=idle watchdog_ms=300 fw=1.0 channels=F1",
+        "duty=1.0,2.0 wd=idle watchdog_ms=300 fw=1.0 channels=F1,F1",
+        "duty=1.0 wd=asleep watchdog_ms=300 fw=1.0 channels=F1",
+        "duty=1.0 wd=idle fw=1.0 channels=F1",
+        "duty=x wd=idle watchdog_ms=300 fw=1.0 channels=F1",
+    ],
+)
 def test_inconsistent_status_replies_are_malformed(fields):
     with pytest.raises(MalformedLine):
         parse_status(parse_reply(f"OK 3 {fields}"))
@@ -152,26 +163,29 @@ def test_inconsistent_status_replies_are_malformed(fields):
 # --- board side: parse errors and their reasons ----------------------------------------------
 
 
-@pytest.mark.parametrize(("line", "reason", "seq"), [
-    (b"D 17 F1=35.5 *00", "crc", 17),
-    (b"D 17 F1=35.5", "syntax", 17),
-    (frame("X 3").strip(), "syntax", 3),
-    (frame("DV 3").strip(), "syntax", 3),
-    (frame("D x").strip(), "syntax", None),
-    (frame("D 65536 F1=1").strip(), "syntax", None),
-    (frame("D 4").strip(), "syntax", 4),
-    (frame("D 4 F1").strip(), "syntax", 4),
-    (frame("D 4 =3").strip(), "syntax", 4),
-    (frame("D 4 F1=1.25").strip(), "syntax", 4),
-    (frame("D 4 F1=-1").strip(), "syntax", 4),
-    (frame("D 4 F1=1000").strip(), "syntax", 4),
-    (frame("D 4 F1=1 F1=2").strip(), "syntax", 4),
-    (frame("D 4  F1=1").strip(), "syntax", 4),
-    (frame("V 4 now").strip(), "syntax", 4),
-    (frame("W 4 s=300").strip(), "syntax", 4),
-    (frame("W 4 ms=300 ms=300").strip(), "syntax", 4),
-    (b"V 4 " + b"x" * 60 + b" *00", "overflow", None),
-])
+@pytest.mark.parametrize(
+    ("line", "reason", "seq"),
+    [
+        (b"D 17 F1=35.5 *00", "crc", 17),
+        (b"D 17 F1=35.5", "syntax", 17),
+        (frame("X 3").strip(), "syntax", 3),
+        (frame("DV 3").strip(), "syntax", 3),
+        (frame("D x").strip(), "syntax", None),
+        (frame("D 65536 F1=1").strip(), "syntax", None),
+        (frame("D 4").strip(), "syntax", 4),
+        (frame("D 4 F1").strip(), "syntax", 4),
+        (frame("D 4 =3").strip(), "syntax", 4),
+        (frame("D 4 F1=1.25").strip(), "syntax", 4),
+        (frame("D 4 F1=-1").strip(), "syntax", 4),
+        (frame("D 4 F1=1000").strip(), "syntax", 4),
+        (frame("D 4 F1=1 F1=2").strip(), "syntax", 4),
+        (frame("D 4  F1=1").strip(), "syntax", 4),
+        (frame("V 4 now").strip(), "syntax", 4),
+        (frame("W 4 s=300").strip(), "syntax", 4),
+        (frame("W 4 ms=300 ms=300").strip(), "syntax", 4),
+        (b"V 4 " + b"x" * 60 + b" *00", "overflow", None),
+    ],
+)
 def test_bad_commands_are_rejected_with_a_reason(line, reason, seq):
     with pytest.raises(CommandRejected) as info:
         parse_command(line)
@@ -192,7 +206,8 @@ def test_duty_status_and_vent():
     assert _ask(board, encode_duty(1, {"F1": 35.5})) == "OK 1"
     assert board.duties() == {"F1": 35.5, "F2": 0.0}
     assert _ask(board, encode_command("S", 2)) == (
-        "OK 2 duty=35.5,0.0 wd=armed watchdog_ms=300 fw=1.0 channels=F1,F2")
+        "OK 2 duty=35.5,0.0 wd=armed watchdog_ms=300 fw=1.0 channels=F1,F2"
+    )
     assert _ask(board, encode_command("V", 3)) == "OK 3"
     assert (board.duties(), board.watchdog) == ({"F1": 0.0, "F2": 0.0}, "idle")
 

@@ -10,8 +10,11 @@ import pytest
 
 def _run_files(run: Path) -> dict[str, bytes]:
     """Every trial file and summary.csv of a run directory, by path relative to it."""
-    out = {p.relative_to(run).as_posix(): p.read_bytes() for p in (run / "trials").rglob("*")
-           if p.is_file()}
+    out = {
+        p.relative_to(run).as_posix(): p.read_bytes()
+        for p in (run / "trials").rglob("*")
+        if p.is_file()
+    }
     out["summary.csv"] = (run / "summary.csv").read_bytes()
     return out
 

@@ -11,11 +11,11 @@ import yaml
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.run.rehearsal import plan_protocol
-from softgrip_lab.rig.rigfile import load_rig
-from softgrip_lab.run.runner import run_protocol
 from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol
+from softgrip_lab.rig.rigfile import load_rig
+from softgrip_lab.run.rehearsal import plan_protocol
+from softgrip_lab.run.runner import run_protocol
 
 ROOT = Path(__file__).resolve().parents[2]
 SIM_RIG = ROOT / "protocols" / "rigs" / "sim.yaml"
@@ -74,11 +74,16 @@ def test_arx_measure_outputs_against_python_control(identified) -> None:
     text = (ROOT / "protocols" / "calibration" / "identify.yaml").read_text().split("measures:")[0]
     text += "measures:\n" + "".join(
         f"  {o}: {{identify: arx, finger: F1, output: {o}, {window}}}\n"
-        for o in ("a1", "a2", "b1", "b2", "dc_gain", "max_pole"))
+        for o in ("a1", "a2", "b1", "b2", "dc_gain", "max_pole")
+    )
     protocol = load_protocol_text(text).resolve()
     trial = run.dir / "trials" / "000"
-    m = evaluate_measures(protocol.measures, read_csv_tolerant(trial / "samples.csv"),
-                          read_jsonl_tolerant(trial / "events.jsonl"), protocol.steps)
+    m = evaluate_measures(
+        protocol.measures,
+        read_csv_tolerant(trial / "samples.csv"),
+        read_jsonl_tolerant(trial / "events.jsonl"),
+        protocol.steps,
+    )
     g = control.tf([m["b1"], m["b2"]], [1.0, m["a1"], m["a2"]], 0.1)
     assert m["dc_gain"] == pytest.approx(float(control.dcgain(g)), rel=1e-9)
     assert m["max_pole"] == pytest.approx(float(np.max(np.abs(control.poles(g)))), rel=1e-9)
@@ -93,8 +98,9 @@ def test_thresholds_and_the_calibration_file_round_trip(identified, run_sglab, t
     data = yaml.safe_load(cal.read_text())
     assert set(data["model"]) == set(data["fingers"]) == {"F1", "F2"}  # both runs merged
     for f in ("F1", "F2"):  # the measure and the calibration compute the same percentile
-        assert data["fingers"][f]["e_tr_deg"] == pytest.approx(tri.summary[f"{f}_error_p80_deg"][0],
-                                                               rel=0.05)
+        assert data["fingers"][f]["e_tr_deg"] == pytest.approx(
+            tri.summary[f"{f}_error_p80_deg"][0], rel=0.05
+        )
     rig = tmp_path / "rig.yaml"
     rig.write_text(SIM_RIG.read_text() + "calibration: calibration.yaml\n")
     loaded = load_rig(rig)[0]
@@ -121,8 +127,10 @@ def test_unstable_gains_are_refused_where_the_protocol_sets_them(tmp_path, run_s
     path.write_text(UNSTABLE)
     result = run_sglab("validate", str(path), cwd=tmp_path)
     assert result.returncode == 2
-    assert (f"{path}:3:8: F1 force loop (D_f, K_f = 2.5): unstable, largest pole magnitude 1.09; "
-            "stable for 0 < K_f < 1.92") in result.stdout
+    assert (
+        f"{path}:3:8: F1 force loop (D_f, K_f = 2.5): unstable, largest pole magnitude 1.09; "
+        "stable for 0 < K_f < 1.92"
+    ) in result.stdout
     ran = run_sglab("run", str(path), "--out", str(tmp_path / "run"), cwd=tmp_path)
     assert ran.returncode == 2 and "unstable" in ran.stderr
     assert not (tmp_path / "run").exists()
@@ -144,7 +152,12 @@ def test_design_command_prints_the_papers_numbers(run_sglab, tmp_path) -> None:
     assert (tmp_path / "d" / "F1_root_locus_force.png").stat().st_size > 5000
     bad = tmp_path / "bad.yaml"
     bad.write_text("controller: {K_t: 0.5}\n")
-    assert run_sglab("design", "--rig", str(bad), "--out", str(tmp_path / "e"), cwd=tmp_path).returncode == 1
+    assert (
+        run_sglab(
+            "design", "--rig", str(bad), "--out", str(tmp_path / "e"), cwd=tmp_path
+        ).returncode
+        == 1
+    )
 
 
 def test_run_protocol_raises_for_unstable_gains(tmp_path) -> None:
@@ -198,8 +211,10 @@ def test_design_prints_f2s_own_poles_and_exits_1_when_it_is_unstable(tmp_path) -
     assert F2_UNSTABLE in out and "F2 stable for 0 < K_t < 0.2898 and 0 < K_f < 2.601" in out
     # F2's closed-loop poles are the roots of its own characteristic polynomial, written out here
     p = load_rig(SIM_RIG)[0].sim.fingers["F2"]
-    char = np.polyadd(np.polymul([1.0, -2.0, 1.0], [1.0, p.a1, p.a2]),
-                      0.31 * np.polymul([1.0, -0.97], [p.b1, p.b2]))
+    char = np.polyadd(
+        np.polymul([1.0, -2.0, 1.0], [1.0, p.a1, p.a2]),
+        0.31 * np.polymul([1.0, -0.97], [p.b1, p.b2]),
+    )
     line = out[f2:].split("closed-loop poles: ")[1].splitlines()[0]
     printed = np.sort_complex(np.array([complex(v) for v in line.split(", ")]))
     np.testing.assert_allclose(printed, np.sort_complex(np.roots(char)), atol=1e-4)
@@ -226,8 +241,7 @@ def test_design_figures_name_the_finger_and_rig_per_rig_file(tmp_path, monkeypat
         folders.append(Path(result.output.splitlines()[-1]))
     assert folders[0] != folders[1] and all(f.parts[:2] == ("reports", "design") for f in folders)
     for folder in folders:
-        assert {p.name for p in folder.iterdir()} >= {"F1_root_locus_force.png",
-                                                       "F2_responses.pdf"}
+        assert {p.name for p in folder.iterdir()} >= {"F1_root_locus_force.png", "F2_responses.pdf"}
     assert sum(t.startswith("F2, rig sim (") for t in titles) == 8  # 2 figures x 2 formats x 2
     assert any(t.startswith("F1, rig sim (") and "root locus" in t for t in titles)
 
@@ -252,18 +266,22 @@ def test_a_model_identified_at_another_ts_is_refused_where_it_is_stated(tmp_path
         load_rig(rig)
     line = SIM_RIG.read_text().count("\n") + 6
     assert str(exc.value).startswith(f"{rig}:{line}:")
-    assert "F1's model (model.F1) was identified at Ts_s = 0.01 s but the rig runs at " \
-           "Ts_s = 0.1 s" in str(exc.value)
-    result = CliRunner().invoke(cli, ["validate", str(ROOT / "protocols" / "light_touch.yaml"),
-                                      "--rig", str(rig)])
+    assert (
+        "F1's model (model.F1) was identified at Ts_s = 0.01 s but the rig runs at "
+        "Ts_s = 0.1 s" in str(exc.value)
+    )
+    result = CliRunner().invoke(
+        cli, ["validate", str(ROOT / "protocols" / "light_touch.yaml"), "--rig", str(rig)]
+    )
     assert result.exit_code == 2 and f"{rig}:{line}:" in result.output
     assert load_rig(_rig_with(tmp_path, "ok.yaml", MODEL_AT.format(ts=0.1)))[0].plant_model("F1")
 
 
-def test_validate_prints_a_bad_rigs_problems_once_and_counts_the_protocols_alone(
-        tmp_path) -> None:
+def test_validate_prints_a_bad_rigs_problems_once_and_counts_the_protocols_alone(tmp_path) -> None:
     rig = _rig_with(tmp_path, "rig.yaml", MODEL_AT.format(ts=0.01))
-    protocols = [str(ROOT / "protocols" / name) for name in ("light_touch.yaml", "tracking_validation.yaml")]
+    protocols = [
+        str(ROOT / "protocols" / name) for name in ("light_touch.yaml", "tracking_validation.yaml")
+    ]
     result = CliRunner().invoke(cli, ["validate", *protocols, "--rig", str(rig)])
     assert result.exit_code == 2
     assert result.output.count("was identified at Ts_s = 0.01 s") == 1, result.output
@@ -292,13 +310,19 @@ def test_a_hardware_rig_at_another_ts_needs_its_own_model(tmp_path) -> None:
     rig.write_text(example.replace("Ts_s: 0.1 ", "Ts_s: 0.05", 1))
     with pytest.raises(ValidationFailed) as exc:
         load_rig(rig)
-    lines = [i + 1 for i, ln in enumerate(example.splitlines()) if ln.strip().startswith("Ts_s: 0.1")]
+    lines = [
+        i + 1 for i, ln in enumerate(example.splitlines()) if ln.strip().startswith("Ts_s: 0.1")
+    ]
     assert [p.line for p in exc.value.problems] == lines[1:]  # model.F1.Ts_s, model.F2.Ts_s
     lab = load_rig(ROOT / "protocols" / "rigs" / "lab.example.yaml")[0]
     for f in ("F1", "F2"):  # the example states each finger's model
         m = lab.plant_model(f)
-        assert (m.a, m.b, m.dead_zone_pct, m.Ts_s) == ([1.0, -0.7655, 0.03624], [0.04074, 0.3601],
-                                                       20.0, 0.1)
+        assert (m.a, m.b, m.dead_zone_pct, m.Ts_s) == (
+            [1.0, -0.7655, 0.03624],
+            [0.04074, 0.3601],
+            20.0,
+            0.1,
+        )
 
 
 def test_on_a_hardware_rig_the_checks_do_not_use_the_twins_plant() -> None:

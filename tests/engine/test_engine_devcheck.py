@@ -38,7 +38,8 @@ def test_a_franky_arm_is_opened_and_read_on_the_standin(monkeypatch) -> None:
     fr.standin.connect_error = "libfranka: Connection timeout"
     arm = {c.role: c for c in check_devices(rig)}["arm"]
     assert not arm.ok and arm.detail == (
-        "franka at 172.16.0.2: cannot connect: libfranka: Connection timeout")
+        "franka at 172.16.0.2: cannot connect: libfranka: Connection timeout"
+    )
 
 
 def test_cli_exit_code_and_table(tmp_path, run_sglab, repo) -> None:
@@ -47,5 +48,7 @@ def test_cli_exit_code_and_table(tmp_path, run_sglab, repo) -> None:
     result = run_sglab("devices", "check", "--rig", str(bad), cwd=tmp_path)
     assert result.returncode == 1
     assert "FAILED" in result.stdout and "softgrip-lab[franka]" in result.stdout
-    ok = run_sglab("devices", "check", "--rig", str(repo / "protocols" / "rigs" / "sim.yaml"), cwd=tmp_path)
+    ok = run_sglab(
+        "devices", "check", "--rig", str(repo / "protocols" / "rigs" / "sim.yaml"), cwd=tmp_path
+    )
     assert ok.returncode == 0 and ok.stdout.count(" ok ") == 4

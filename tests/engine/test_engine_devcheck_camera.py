@@ -12,13 +12,16 @@ cv2 = pytest.importorskip("cv2", reason="the camera driver needs OpenCV (the [la
 
 
 def _camera_rig(source: str, max_age_s: float) -> str:
-    return ("name: cam\ndevices:\n  bending:\n    driver: camera\n"
-            f"    camera: {{source: '{source}', max_age_s: {max_age_s}}}\n")
+    return (
+        "name: cam\ndevices:\n  bending:\n    driver: camera\n"
+        f"    camera: {{source: '{source}', max_age_s: {max_age_s}}}\n"
+    )
 
 
 def _bending_check(rig_text: str):
-    return next(c for c in check_devices(load_rig_text(rig_text, "cam.yaml"))
-                if c.role == "bending")
+    return next(
+        c for c in check_devices(load_rig_text(rig_text, "cam.yaml")) if c.role == "bending"
+    )
 
 
 def _write_avi(path, frames) -> None:

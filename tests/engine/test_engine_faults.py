@@ -19,13 +19,13 @@ from typing import Any
 import pandas as pd
 import pytest
 
+from softgrip_lab.core.errors import ConfigError, ValidationFailed, VentFailed
 from softgrip_lab.devices.driver_registry import register_driver
-from softgrip_lab.rig.fault_schedule import FAULT_KINDS, parse_fault_spec, with_faults
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.assembly import WORLD_HOOKS, build_rig
+from softgrip_lab.rig.fault_schedule import FAULT_KINDS, parse_fault_spec, with_faults
 from softgrip_lab.rig.rigfile import RigFile, load_rig_text
 from softgrip_lab.run.runner import Run, run_loaded
-from softgrip_lab.core.errors import ConfigError, ValidationFailed, VentFailed
-from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.sim.world import SimWorld
 
 TS = 0.1
@@ -52,22 +52,35 @@ class Expect:
 
 
 EXPECT = {
-    ("camera", "markers_lost"): Expect(2.0, "F1: no bending measurement for 11 consecutive ticks", 2.0),
-    ("camera", "frames_stalled"): Expect(2.3, "F1: no bending measurement for 11 consecutive ticks", 2.3),
+    ("camera", "markers_lost"): Expect(
+        2.0, "F1: no bending measurement for 11 consecutive ticks", 2.0
+    ),
+    ("camera", "frames_stalled"): Expect(
+        2.3, "F1: no bending measurement for 11 consecutive ticks", 2.3
+    ),
     ("valves", "disconnect"): Expect(1.0, "link lost during D", 0.9, vent_confirmed=False),
-    ("valves", "timeout"): Expect(1.0, "no reply to D within 50 ms (4 tries)", 0.9, vent_confirmed=False),
-    ("valves", "corrupt_reply"): Expect(1.0, "no valid reply to D in 4 tries", 0.9, vent_confirmed=False),
+    ("valves", "timeout"): Expect(
+        1.0, "no reply to D within 50 ms (4 tries)", 0.9, vent_confirmed=False
+    ),
+    ("valves", "corrupt_reply"): Expect(
+        1.0, "no valid reply to D in 4 tries", 0.9, vent_confirmed=False
+    ),
     ("valves", "watchdog_trip"): Expect(1.0, "the board's watchdog tripped", 0.9),
     ("loadcell", "timeout"): Expect(1.1, "load cell: no data for 100 ms (stale; limit 50 ms)", 1.0),
     ("loadcell", "error_frame"): Expect(1.0, "load cell: 1 CAN error frame(s)", 0.9),
     ("loadcell", "status_fault"): Expect(1.0, "load cell status 0x80000000", 0.9),
     ("loadcell", "overload"): Expect(1.0, "load cell overload: fz = 1", 0.9),
     ("arm", "fault"): Expect(1.0, "the arm stopped on a fault (reflex) and refuses moves", 1.0),
-    ("arm", "unexpected_stop"): Expect(1.0, "unexpected stop: the move ended after 50.0 of 150 mm", 1.0),
+    ("arm", "unexpected_stop"): Expect(
+        1.0, "unexpected stop: the move ended after 50.0 of 150 mm", 1.0
+    ),
 }
 KINDS = [pytest.param(d, f, id=f"{d}-{f}") for d, kinds in FAULT_KINDS.items() for f in kinds]
-LABEL = {"valves": "devices.valves (sim)", "loadcell": "devices.loadcell (sim)",
-         "arm": "devices.arm (stub)"}
+LABEL = {
+    "valves": "devices.valves (sim)",
+    "loadcell": "devices.loadcell (sim)",
+    "arm": "devices.arm (stub)",
+}
 
 
 def test_every_fault_kind_has_an_expectation() -> None:
@@ -89,8 +102,9 @@ def _events(trial_dir: Path) -> list[dict[str, Any]]:
 
 def _run(tmp_path: Path, device: str, fault: str, policy: str) -> Run:
     rig = with_faults(RigFile(), [f"{device}:{fault}@{AT_S}"])
-    return run_loaded(load_protocol_text(PROTOCOL.format(policy=policy)), rig, "sim",
-                      tmp_path / "run", seed=0)
+    return run_loaded(
+        load_protocol_text(PROTOCOL.format(policy=policy)), rig, "sim", tmp_path / "run", seed=0
+    )
 
 
 def _check_trial(trial_dir: Path, world: SimWorld, device: str, fault: str) -> None:
@@ -98,7 +112,12 @@ def _check_trial(trial_dir: Path, world: SimWorld, device: str, fault: str) -> N
     exp = EXPECT[(device, fault)]
     events = _events(trial_dir)
     start = next(e for e in events if e["event"] == "fault")
-    assert (start["t_s"], start["device"], start["fault"], start["state"]) == (AT_S, device, fault, "start")
+    assert (start["t_s"], start["device"], start["fault"], start["state"]) == (
+        AT_S,
+        device,
+        fault,
+        "start",
+    )
     end = events[-1]
     assert end["event"] == "trial_end" and end["status"] == "aborted"
     assert end["t_s"] == pytest.approx(exp.seen_s)
@@ -129,7 +148,10 @@ def test_fault(device: str, fault: str, tmp_path: Path, worlds: list[SimWorld]) 
         assert manifest["status"] == "failed" and "VentFailed" in manifest["reason"]
         assert not (tmp_path / "run" / "trials" / "001").exists()  # stopped whatever the policy
         _check_trial(tmp_path / "run" / "trials" / "000", worlds[0], device, fault)
-        assert "; then venting the valves failed" in _events(tmp_path / "run" / "trials" / "000")[-1]["reason"]
+        assert (
+            "; then venting the valves failed"
+            in _events(tmp_path / "run" / "trials" / "000")[-1]["reason"]
+        )
         return
     run = _run(tmp_path, device, fault, "continue")
     assert list(run.summary["status"]) == ["aborted"] * 3
@@ -157,14 +179,18 @@ def test_on_failure_stop(device: str, fault: str, tmp_path: Path) -> None:
 
 def test_markers_lost_of_one_finger_holds_its_duty_and_spares_the_other(tmp_path: Path) -> None:
     rig = with_faults(RigFile(), ["camera:markers_lost@1,finger=F2,duration=0.5"])
-    run = run_loaded(load_protocol_text(PROTOCOL.format(policy="continue")), rig, "sim",
-                     tmp_path / "run", seed=0)
+    run = run_loaded(
+        load_protocol_text(PROTOCOL.format(policy="continue")), rig, "sim", tmp_path / "run", seed=0
+    )
     assert list(run.summary["status"]) == ["completed"] * 3  # 5 ticks < max_dropout_ticks
     samples = pd.read_csv(run.dir / "trials" / "000" / "samples.csv")
     gap = samples[(samples["t_s"] >= 0.95) & (samples["t_s"] < 1.45)]
     assert len(gap) == 5 and gap["F2_y_deg"].isna().all() and gap["F1_y_deg"].notna().all()
     ends = [e for e in _events(run.dir / "trials" / "000") if e["event"] == "fault"]
-    assert [(e["t_s"], e["state"], e["finger"]) for e in ends] == [(1.0, "start", "F2"), (1.5, "end", "F2")]
+    assert [(e["t_s"], e["state"], e["finger"]) for e in ends] == [
+        (1.0, "start", "F2"),
+        (1.5, "end", "F2"),
+    ]
     assert _events(run.dir / "trials" / "000")[-1]["dropouts"] == {"F2": 5}
 
 
@@ -186,7 +212,11 @@ def test_a_fault_names_its_trials(tmp_path: Path) -> None:
     opened = {t: build_rig(rig, None, seed=0, trial=t) for t in (None, 0, 1, 3)}
     try:
         assert {t: r.faults is not None for t, r in opened.items()} == {
-            None: False, 0: False, 1: True, 3: True}
+            None: False,
+            0: False,
+            1: True,
+            3: True,
+        }
     finally:
         for r in opened.values():
             r.close()
@@ -216,56 +246,80 @@ def _plain(spec: dict[str, Any], env: Any) -> PlainValves:
 
 
 def test_a_device_that_cannot_take_the_fault_is_refused_and_nothing_stays_open() -> None:
-    rig = load_rig_text("devices: {valves: {driver: test_plain}}\n"
-                        "faults: [{device: valves, fault: timeout, at_s: 1}]\n", "lab.yaml")
+    rig = load_rig_text(
+        "devices: {valves: {driver: test_plain}}\n"
+        "faults: [{device: valves, fault: timeout, at_s: 1}]\n",
+        "lab.yaml",
+    )
     PlainValves.closed = 0
-    with pytest.raises(ConfigError, match=re.escape(
+    with pytest.raises(
+        ConfigError,
+        match=re.escape(
             "faults[0] (valves: timeout): devices.valves (driver 'test_plain') cannot take "
-            "injected faults")):
+            "injected faults"
+        ),
+    ):
         build_rig(rig, None, seed=0)
     assert PlainValves.closed == 1
 
 
 def test_rig_file_faults_are_validated_with_positions() -> None:
-    text = ("faults:\n"
-            "  - {device: loadcel, fault: timeout, at_s: 1}\n"
-            "  - {device: valves, fault: disconect, at_s: 1}\n"
-            "  - {device: camera, fault: frames_stalled, at_s: 2, finger: F1}\n"
-            "  - {device: arm, fault: fault, at_s: -2}\n")
+    text = (
+        "faults:\n"
+        "  - {device: loadcel, fault: timeout, at_s: 1}\n"
+        "  - {device: valves, fault: disconect, at_s: 1}\n"
+        "  - {device: camera, fault: frames_stalled, at_s: 2, finger: F1}\n"
+        "  - {device: arm, fault: fault, at_s: -2}\n"
+    )
     with pytest.raises(ValidationFailed) as info:
         load_rig_text(text, "lab.yaml")
     assert str(info.value).splitlines() == [
         "lab.yaml:2:14: faults[0]: unknown device 'loadcel'; did you mean 'loadcell'?",
-        ("lab.yaml:3:29: faults[1] (valves): fault 'disconect' is not one of disconnect, "
-         "timeout, corrupt_reply, watchdog_trip; did you mean 'disconnect'?"),
-        ("lab.yaml:4:5: faults[2] (camera): finger applies to markers_lost only (a stalled "
-         "frame stalls both fingers)"),
+        (
+            "lab.yaml:3:29: faults[1] (valves): fault 'disconect' is not one of disconnect, "
+            "timeout, corrupt_reply, watchdog_trip; did you mean 'disconnect'?"
+        ),
+        (
+            "lab.yaml:4:5: faults[2] (camera): finger applies to markers_lost only (a stalled "
+            "frame stalls both fingers)"
+        ),
         "lab.yaml:5:39: faults[3] (arm): at_s = -2 is below the minimum of 0 s",
     ]
 
 
-@pytest.mark.parametrize(("spec", "expected"), [
-    ("loadcell:status_fault@2.5", {"device": "loadcell", "fault": "status_fault", "at_s": 2.5}),
-    ("valves:disconnect@1.0,trials=3", {"device": "valves", "at_s": 1.0, "trials": [3]}),
-    ("camera:markers_lost@0,finger=F2,duration=0.5,trials=0-2+5",
-     {"finger": "F2", "duration_s": 0.5, "trials": [0, 1, 2, 5]}),
-])
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [
+        ("loadcell:status_fault@2.5", {"device": "loadcell", "fault": "status_fault", "at_s": 2.5}),
+        ("valves:disconnect@1.0,trials=3", {"device": "valves", "at_s": 1.0, "trials": [3]}),
+        (
+            "camera:markers_lost@0,finger=F2,duration=0.5,trials=0-2+5",
+            {"finger": "F2", "duration_s": 0.5, "trials": [0, 1, 2, 5]},
+        ),
+    ],
+)
 def test_fault_specs_parse_into_the_rig_file_models(spec: str, expected: dict[str, Any]) -> None:
     dumped = parse_fault_spec(spec).model_dump()
     assert {k: dumped[k] for k in expected} == expected
 
 
-@pytest.mark.parametrize(("spec", "message"), [
-    ("loadcel:timeout@1", "--fault 'loadcel:timeout@1': unknown device 'loadcel'; did you mean 'loadcell'?"),
-    ("valves:disconect@1", "unknown valves fault 'disconect'; did you mean 'disconnect'?"),
-    ("valves:timeout", "expected DEVICE:FAULT@AT_S"),
-    ("valves:timeout@soon", "at_s = 'soon' is not a number of seconds"),
-    ("valves:timeout@-1", "at_s = -1 is below the minimum of 0 s"),
-    ("valves:timeout@1,duration=0", "duration_s = 0 must be above 0 s"),
-    ("valves:timeout@1,duraton=2", "unknown option 'duraton=2'; did you mean 'duration'?"),
-    ("valves:timeout@1,trials=x", "trials = 'x': expected N, N+M or N-M"),
-    ("camera:frames_stalled@1,finger=F1", "finger applies to markers_lost only"),
-])
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        (
+            "loadcel:timeout@1",
+            "--fault 'loadcel:timeout@1': unknown device 'loadcel'; did you mean 'loadcell'?",
+        ),
+        ("valves:disconect@1", "unknown valves fault 'disconect'; did you mean 'disconnect'?"),
+        ("valves:timeout", "expected DEVICE:FAULT@AT_S"),
+        ("valves:timeout@soon", "at_s = 'soon' is not a number of seconds"),
+        ("valves:timeout@-1", "at_s = -1 is below the minimum of 0 s"),
+        ("valves:timeout@1,duration=0", "duration_s = 0 must be above 0 s"),
+        ("valves:timeout@1,duraton=2", "unknown option 'duraton=2'; did you mean 'duration'?"),
+        ("valves:timeout@1,trials=x", "trials = 'x': expected N, N+M or N-M"),
+        ("camera:frames_stalled@1,finger=F1", "finger applies to markers_lost only"),
+    ],
+)
 def test_bad_fault_specs_are_located_config_errors(spec: str, message: str) -> None:
     with pytest.raises(ConfigError, match=re.escape(message)):
         parse_fault_spec(spec)
@@ -289,13 +343,22 @@ HIL_EXPECT = {  # the real driver's words, and whether the host's vent is confir
     ("valves", "disconnect"): ("link lost during", False),
     ("valves", "timeout"): ("no reply to D", False),
     ("valves", "corrupt_reply"): ("no valid reply to D", False),
-    ("valves", "watchdog_trip"): (f"the board's watchdog tripped (no command for {HIL_WATCHDOG_MS} ms)", True),
+    ("valves", "watchdog_trip"): (
+        f"the board's watchdog tripped (no command for {HIL_WATCHDOG_MS} ms)",
+        True,
+    ),
     ("loadcell", "timeout"): ("load cell: no data for", True),
-    ("loadcell", "error_frame"): ("rejected since the last sample (last: RDT packet of 35 bytes", True),
+    ("loadcell", "error_frame"): (
+        "rejected since the last sample (last: RDT packet of 35 bytes",
+        True,
+    ),
     ("loadcell", "status_fault"): ("load cell status 0x80000000", True),
     ("loadcell", "overload"): ("beyond the rated +/-100 N", True),
 }
-HIL_LABEL = {"valves": "devices.valves (board) at t = ", "loadcell": "devices.loadcell (netft_udp) at t = "}
+HIL_LABEL = {
+    "valves": "devices.valves (board) at t = ",
+    "loadcell": "devices.loadcell (netft_udp) at t = ",
+}
 
 
 @pytest.fixture
@@ -320,8 +383,9 @@ def _wait_vented(bench: Any, timeout_s: float = 10.0) -> None:
         time.sleep(0.02)
 
 
-def _run_to_the_fault(bench: Any, device: str, fault: str, folder: Path,
-                      attempts: int = 3) -> tuple[Any, Path, VentFailed | None]:
+def _run_to_the_fault(
+    bench: Any, device: str, fault: str, folder: Path, attempts: int = 3
+) -> tuple[Any, Path, VentFailed | None]:
     """Run the faulty protocol until the fault was injected: a trial that a host stall ended
     before HIL_AT_S (the scenario never happened) is run again, on a fresh bench."""
     from softgrip_lab.testing.hil import HilBench
@@ -341,7 +405,9 @@ def _run_to_the_fault(bench: Any, device: str, fault: str, folder: Path,
     pytest.fail(f"the fault was never injected in {attempts} runs: {events[-1]}")
 
 
-@pytest.mark.parametrize(("device", "fault"), [pytest.param(d, f, id=f"{d}-{f}") for d, f in HIL_EXPECT])
+@pytest.mark.parametrize(
+    ("device", "fault"), [pytest.param(d, f, id=f"{d}-{f}") for d, f in HIL_EXPECT]
+)
 def test_fault_on_hil(device: str, fault: str, bench: Any, tmp_path: Path) -> None:
     """On hardware the default policy stops the sweep at the first aborted trial."""
     text, confirmed = HIL_EXPECT[(device, fault)]
@@ -352,8 +418,15 @@ def test_fault_on_hil(device: str, fault: str, bench: Any, tmp_path: Path) -> No
         used.close()  # a fresh bench of a second run (the fixture closes its own, once)
 
 
-def _check_fault_on_hil(bench: Any, device: str, fault: str, run_dir: Path,
-                        raised: VentFailed | None, text: str, confirmed: bool) -> None:
+def _check_fault_on_hil(
+    bench: Any,
+    device: str,
+    fault: str,
+    run_dir: Path,
+    raised: VentFailed | None,
+    text: str,
+    confirmed: bool,
+) -> None:
     manifest = json.loads((run_dir / "manifest.json").read_text())
     if confirmed:
         assert raised is None and manifest["status"] == "failed", manifest["reason"]
@@ -380,11 +453,12 @@ def _check_fault_on_hil(bench: Any, device: str, fault: str, run_dir: Path,
     # vented in the tick the fault was seen: no duty command after the fault, then V
     assert len(duties) == rows + (device == "valves")
     last_d = max(i for i, (letter, _) in enumerate(commands) if letter == "D")
-    assert next(letter for letter, _ in commands[last_d + 1:] if letter != "H") == "V"
+    assert next(letter for letter, _ in commands[last_d + 1 :] if letter != "H") == "V"
 
 
 def test_on_hil_the_sweep_goes_on_with_continue_and_each_trial_meets_the_fault(
-        bench: Any, tmp_path: Path) -> None:
+    bench: Any, tmp_path: Path
+) -> None:
     rig = with_faults(bench.rig(), ["valves:watchdog_trip@0.5"])
     text = HIL_PROTOCOL.replace("name: hil_faulty", "name: hil_faulty\non_failure: continue")
     run = run_loaded(load_protocol_text(text), rig, "hil", tmp_path / "run", seed=0)
@@ -415,27 +489,39 @@ def sglab_run() -> Iterator[Any]:
 
 
 def test_cli_fault_aborts_the_trial_and_exits_1(sglab_run: Any, tmp_path: Path) -> None:
-    result = sglab_run(LIGHT_TOUCH, "--fault", "loadcell:status_fault@2.5", "--out", tmp_path / "run",
-                       "--no-report")
+    result = sglab_run(
+        LIGHT_TOUCH,
+        "--fault",
+        "loadcell:status_fault@2.5",
+        "--out",
+        tmp_path / "run",
+        "--no-report",
+    )
     assert result.exit_code == 1, result.output
     assert result.stdout.splitlines()[-1] == str(tmp_path / "run")
-    assert ("trial 0 (no sweep): aborted: device error: devices.loadcell (sim) at t = 2.50 s: "
-            "load cell status 0x80000000") in result.stderr
+    assert (
+        "trial 0 (no sweep): aborted: device error: devices.loadcell (sim) at t = 2.50 s: "
+        "load cell status 0x80000000"
+    ) in result.stderr
     assert "Traceback" not in result.output
 
 
 def test_cli_vent_failure_is_loud_and_exits_3(sglab_run: Any, tmp_path: Path) -> None:
-    result = sglab_run(LIGHT_TOUCH, "--fault", "valves:timeout@1", "--out", tmp_path / "run",
-                       "--no-report")
+    result = sglab_run(
+        LIGHT_TOUCH, "--fault", "valves:timeout@1", "--out", tmp_path / "run", "--no-report"
+    )
     assert result.exit_code == 3
-    assert result.stderr.startswith("sglab: DANGER: venting the valves failed: valve board "
-                                    "(simulated): no reply to V within 50 ms (4 tries)")
+    assert result.stderr.startswith(
+        "sglab: DANGER: venting the valves failed: valve board "
+        "(simulated): no reply to V within 50 ms (4 tries)"
+    )
     assert "The fingers may still be pressurised: close the air supply." in result.stderr
 
 
 def test_cli_bad_fault_spec_exits_2_before_anything_runs(sglab_run: Any, tmp_path: Path) -> None:
     result = sglab_run(LIGHT_TOUCH, "--fault", "loadcel:timeout@1", "--out", tmp_path / "run")
     assert result.exit_code == 2
-    assert result.stderr == ("sglab: --fault 'loadcel:timeout@1': unknown device 'loadcel'; "
-                             "did you mean 'loadcell'?\n")
+    assert result.stderr == (
+        "sglab: --fault 'loadcel:timeout@1': unknown device 'loadcel'; did you mean 'loadcell'?\n"
+    )
     assert not (tmp_path / "run").exists()

@@ -11,11 +11,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from softgrip_lab.core.errors import VentFailed
+from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 from softgrip_lab.rig.assembly import WORLD_HOOKS
 from softgrip_lab.rig.rigfile import load_rig
 from softgrip_lab.run.runner import run_loaded
-from softgrip_lab.core.errors import VentFailed
-from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 from softgrip_lab.testing.hil import HilBench
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -42,8 +42,9 @@ def _contacts(run_dir: Path) -> dict[str, float]:
 def test_light_touch_on_real_drivers_matches_pure_simulation(bench, tmp_path) -> None:
     loaded = load_protocol(ROOT / "protocols" / "light_touch.yaml", FAST)
     # the operator confirms light_touch's prompt at once (a real rig needs someone to)
-    hil = run_loaded(loaded, bench.rig(SIM), "hil", tmp_path / "hil", seed=0,
-                     operator=lambda message: None)
+    hil = run_loaded(
+        loaded, bench.rig(SIM), "hil", tmp_path / "hil", seed=0, operator=lambda message: None
+    )
     sim = run_loaded(loaded, SIM, "sim", tmp_path / "sim", seed=0)
     assert hil.status == sim.status == "completed", hil.manifest["reason"]
     a, b = _contacts(hil.dir), _contacts(sim.dir)
@@ -99,9 +100,11 @@ def _run_to_the_pull(bench: HilBench, text: str, folder: Path, attempts: int = 3
 
 
 def test_a_dead_serial_link_aborts_vents_and_keeps_the_data(bench, tmp_path) -> None:
-    text = ("name: long_hold\nobject: {radius_mm: 20, x_mm: 0, y_mm: 150}\nsteps:\n"
-            "  - kind: ramp\n    finger: F1\n    slope_deg_s: 8\n"
-            "  - kind: wait\n    duration_s: 30\n")
+    text = (
+        "name: long_hold\nobject: {radius_mm: 20, x_mm: 0, y_mm: 150}\nsteps:\n"
+        "  - kind: ramp\n    finger: F1\n    slope_deg_s: 8\n"
+        "  - kind: wait\n    duration_s: 30\n"
+    )
     # the host cannot confirm a vent over a dead link: the run stops loudly (VentFailed), the
     # board's firmware watchdog vents the fingers
     run_dir = _run_to_the_pull(bench, text, tmp_path)

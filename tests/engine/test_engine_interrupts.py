@@ -19,10 +19,10 @@ from typing import Any
 import pytest
 
 from softgrip_lab.core import interrupts
+from softgrip_lab.core.errors import RunInterrupted, SglabError, VentFailed
 from softgrip_lab.core.interrupts import deferred_signals
 from softgrip_lab.rig.assembly import ACTIVE_RIGS, build_rig, close_open_rigs, emergency_vent
 from softgrip_lab.rig.rigfile import load_rig_text
-from softgrip_lab.core.errors import RunInterrupted, SglabError, VentFailed
 
 PROTOCOL = """
 name: two_trials
@@ -40,21 +40,45 @@ measures:
 HARNESS = "from softgrip_lab.testing.signals import main; main()"
 
 
-def sglab_at(tmp_path: Path, phase: str, sig: str, nth: int = 1,
-             extra: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, Path, Path]:
+def sglab_at(
+    tmp_path: Path, phase: str, sig: str, nth: int = 1, extra: tuple[str, ...] = ()
+) -> tuple[subprocess.CompletedProcess, Path, Path]:
     """Run the two-trial protocol with ``sig`` delivered the ``nth`` time ``phase`` is reached."""
     (tmp_path / "proto.yaml").write_text(PROTOCOL, encoding="utf-8")
     log = tmp_path / "valves.log"
     (tmp_path / "rig.yaml").write_text(
         f"name: logged\ndevices:\n  valves: {{driver: signal_valves, log: '{log}'}}\n",
-        encoding="utf-8")
+        encoding="utf-8",
+    )
     out = tmp_path / "run"
-    argv = [sys.executable, "-c", HARNESS, phase, sig, str(nth), "--", "run", "proto.yaml",
-            "--rig", "rig.yaml", "--out", str(out), "-q", *extra]
+    argv = [
+        sys.executable,
+        "-c",
+        HARNESS,
+        phase,
+        sig,
+        str(nth),
+        "--",
+        "run",
+        "proto.yaml",
+        "--rig",
+        "rig.yaml",
+        "--out",
+        str(out),
+        "-q",
+        *extra,
+    ]
     # SIGINT restored to its default whatever ran pytest (a shell without job control ignores it)
-    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=300,
-                          stdin=subprocess.DEVNULL, check=False,
-                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.run(
+        argv,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        stdin=subprocess.DEVNULL,
+        check=False,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     return proc, out, log
 
 
@@ -87,10 +111,10 @@ PHASES = [
 ]
 
 
-@pytest.mark.parametrize(("phase", "nth", "started", "report"), PHASES,
-                         ids=[p[0] for p in PHASES])
-def test_a_signal_at_every_phase_exits_130_aborted_and_vented(tmp_path, phase, nth, started,
-                                                               report) -> None:
+@pytest.mark.parametrize(("phase", "nth", "started", "report"), PHASES, ids=[p[0] for p in PHASES])
+def test_a_signal_at_every_phase_exits_130_aborted_and_vented(
+    tmp_path, phase, nth, started, report
+) -> None:
     sig = {"tick": "SIGTERM", "report": "SIGTERM", "trial": "SIGHUP"}.get(phase, "SIGINT")
     proc, out, log = sglab_at(tmp_path, phase, sig, nth, () if report else ("--no-report",))
     assert proc.returncode == 130, proc.stderr
@@ -115,7 +139,7 @@ def test_a_signal_inside_the_vent_waits_for_the_vent(tmp_path) -> None:
     commands = log.read_text(encoding="utf-8").splitlines()
     # the vent the signal arrived in went through, and no valve was commanded after it
     assert commands[commands.index("signal") + 1] == "vent"
-    assert "duty" not in commands[commands.index("signal"):]
+    assert "duty" not in commands[commands.index("signal") :]
     end = _events(out / "trials" / "000" / "events.jsonl")[-1]
     assert end["event"] == "trial_end" and end["status"] == "completed"  # it had ended
     assert not (out / "trials" / "001").exists()  # the interrupt was honoured after the vent
@@ -230,9 +254,12 @@ def test_a_rig_stays_on_the_emergency_list_until_its_vent_succeeds() -> None:
 
 def test_the_handler_comes_before_the_heavy_imports() -> None:
     # main() installs it first thing; what `sglab` imports before main() runs must stay light
-    code = ("import sys; from softgrip_lab import cli; "
-            "print(sorted(m for m in ('pandas', 'numpy', 'matplotlib', 'softgrip_lab.run.runner') "
-            "if m in sys.modules))")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=120, check=True)
+    code = (
+        "import sys; from softgrip_lab import cli; "
+        "print(sorted(m for m in ('pandas', 'numpy', 'matplotlib', 'softgrip_lab.run.runner') "
+        "if m in sys.modules))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
     assert proc.stdout.strip() == "[]"

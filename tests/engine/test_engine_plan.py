@@ -10,11 +10,11 @@ import pytest
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.run.rehearsal import plan_protocol, rehearsed_samples, twin_of
-from softgrip_lab.rig.rigfile import RigDevices, load_rig, load_rig_text
-from softgrip_lab.run.runner import run_protocol
 from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
+from softgrip_lab.rig.rigfile import RigDevices, load_rig, load_rig_text
+from softgrip_lab.run.rehearsal import plan_protocol, rehearsed_samples, twin_of
+from softgrip_lab.run.runner import run_protocol
 
 ROOT = Path(__file__).resolve().parents[2]
 LIGHT_TOUCH = (ROOT / "protocols" / "light_touch.yaml").read_text()
@@ -41,7 +41,9 @@ def test_light_touch_timeline() -> None:
     assert 0 < contacts["F1"] < contacts["F2"]
     assert [s.label for s in p.steps][:3] == ["prompt", "ramp", "wait_for_contact"]
     wait = p.steps[3]
-    assert wait.start_s == pytest.approx(contacts["F1"]) and wait.end_s - wait.start_s == pytest.approx(10)
+    assert wait.start_s == pytest.approx(
+        contacts["F1"]
+    ) and wait.end_s - wait.start_s == pytest.approx(10)
     assert plan.total_s == pytest.approx(p.duration_s) and plan.prompts_per_trial == 1
 
 
@@ -59,8 +61,10 @@ def test_a_cylinder_10_mm_towards_f2_is_touched_later_by_f1_and_sooner_by_f2() -
 
 
 def test_the_sweep_duration_counts_every_repeat() -> None:
-    plan = plan_protocol(load_protocol(ROOT / "protocols" / "pullout_sweep.yaml"),
-                         load_rig(ROOT / "protocols" / "rigs" / "sim.yaml")[0])
+    plan = plan_protocol(
+        load_protocol(ROOT / "protocols" / "pullout_sweep.yaml"),
+        load_rig(ROOT / "protocols" / "rigs" / "sim.yaml")[0],
+    )
     assert len(plan.points) == 6 and plan.n_trials == 30
     assert plan.total_s == pytest.approx(5 * sum(p.duration_s for p in plan.points))
 
@@ -81,12 +85,19 @@ def test_a_hardware_rig_is_rehearsed_on_simulated_devices() -> None:
 def test_plan_cli_predicts_a_failure_and_exits_1(tmp_path: Path) -> None:
     path = tmp_path / "hurry.yaml"
     path.write_text(LIGHT_TOUCH.replace("timeout_s: 60", "timeout_s: 3", 1))
-    result = subprocess.run([sys.executable, "-c", "from softgrip_lab.cli import main; main()",
-                             "plan", str(path)], check=False, capture_output=True, text=True,
-                            timeout=120,
-                            cwd=tmp_path)
+    result = subprocess.run(
+        [sys.executable, "-c", "from softgrip_lab.cli import main; main()", "plan", str(path)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert result.returncode == 1, result.stderr
-    assert "predicted failure: wait_for_contact: no contact on F1 within timeout_s = 3 s" in result.stdout
+    assert (
+        "predicted failure: wait_for_contact: no contact on F1 within timeout_s = 3 s"
+        in result.stdout
+    )
     assert "the twin predicts 1 of 1 rehearsed trials fail" in result.stdout
     assert not list(tmp_path.glob("reports"))  # a rehearsal writes no run directory
 
@@ -97,8 +108,11 @@ def test_plan_cli_predicts_a_failure_and_exits_1(tmp_path: Path) -> None:
 def test_plan_refuses_an_unstable_rig_as_validate_and_run_do(tmp_path: Path) -> None:
     """K_f = 3 is unstable on both fingers: plan exits 2 with the same located problems."""
     rig = tmp_path / "greedy.yaml"
-    rig.write_text(SIM_RIG.read_text().replace("  F2: {e_tr_deg: 4.71}\n",
-                                               "  F2: {e_tr_deg: 4.71}\ncontroller: {K_f: 3}\n", 1))
+    rig.write_text(
+        SIM_RIG.read_text().replace(
+            "  F2: {e_tr_deg: 4.71}\n", "  F2: {e_tr_deg: 4.71}\ncontroller: {K_f: 3}\n", 1
+        )
+    )
     proto = tmp_path / "light_touch.yaml"
     proto.write_text(LIGHT_TOUCH)
     runner = CliRunner()
@@ -107,7 +121,7 @@ def test_plan_refuses_an_unstable_rig_as_validate_and_run_do(tmp_path: Path) -> 
     assert planned.exit_code == 2 and validated.exit_code == 2
     at = rig.read_text().splitlines().index("controller: {K_f: 3}") + 1
     for f, limit in (("F1", "1.92"), ("F2", "2.60")):
-        line = (f"{rig}:{at}:19: {f} force loop (D_f, K_f = 3): unstable, largest pole magnitude")
+        line = f"{rig}:{at}:19: {f} force loop (D_f, K_f = 3): unstable, largest pole magnitude"
         assert line in planned.output and line in validated.output
         assert f"stable for 0 < K_f < {limit}" in planned.output
     with pytest.raises(ValidationFailed):
@@ -135,8 +149,9 @@ def test_plan_counts_and_times_every_vary_draw() -> None:
 
 
 def test_plan_cli_says_which_draws_it_rehearsed(tmp_path: Path) -> None:
-    result = CliRunner().invoke(cli, ["plan", str(ROBUSTNESS), "--set", "samples=5",
-                                      "--set", "mu=2", "--draws", "2"])
+    result = CliRunner().invoke(
+        cli, ["plan", str(ROBUSTNESS), "--set", "samples=5", "--set", "mu=2", "--draws", "2"]
+    )
     assert result.exit_code == 0, result.output
     assert "5 trial(s) (1 points x 5 draws x 1 repeats)" in result.output
     assert "rehearsed vary: draw(s) 0, 4 of 5" in result.output
@@ -164,9 +179,11 @@ def test_a_rehearsed_draw_is_the_runs_trial(tmp_path: Path) -> None:
 
 # -- every contact on the timeline ----------------------------------------------------------
 
-TWO_GRASPS = LIGHT_TOUCH.replace("""  - kind: release
+TWO_GRASPS = LIGHT_TOUCH.replace(
+    """  - kind: release
     finger: both
-""", """  - kind: release
+""",
+    """  - kind: release
     finger: both
   - kind: wait
     id: open
@@ -180,7 +197,8 @@ TWO_GRASPS = LIGHT_TOUCH.replace("""  - kind: release
     timeout_s: 60
   - kind: release
     finger: both
-""")
+""",
+)
 
 
 def test_plan_marks_every_contact_of_a_finger(tmp_path: Path) -> None:

@@ -19,13 +19,13 @@ from typing import Any
 import pandas as pd
 import pytest
 
+from softgrip_lab.core.errors import ConfigError, RunInterrupted, TrialFailed
 from softgrip_lab.devices.driver_registry import register_driver
-from softgrip_lab.trial.operator import TerminalOperator
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import load_rig_text
 from softgrip_lab.run.runner import run_loaded, run_protocol
-from softgrip_lab.core.errors import ConfigError, RunInterrupted, TrialFailed
-from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.sim.drivers import SimValves
+from softgrip_lab.trial.operator import TerminalOperator
 
 VALVES: list[_Valves] = []
 
@@ -75,8 +75,9 @@ def _trial(run_dir: Path) -> tuple[pd.DataFrame, list[dict]]:
 
 
 def _run(text: str, out: Path, operator=None):
-    return run_loaded(load_protocol_text(text, "p.yaml"), RT, "rt.yaml", out, seed=0,
-                      operator=operator)
+    return run_loaded(
+        load_protocol_text(text, "p.yaml"), RT, "rt.yaml", out, seed=0, operator=operator
+    )
 
 
 def test_every_tick_runs_on_time_while_a_prompt_waits(tmp_path) -> None:
@@ -118,9 +119,11 @@ def test_every_tick_runs_on_time_while_a_prompt_waits(tmp_path) -> None:
 
 
 def test_limits_act_while_a_prompt_waits(tmp_path, _clear) -> None:
-    text = ("name: limit\nlimits: {max_bending_deg: 12}\nsteps:\n"
-            "  - kind: ramp\n    finger: F1\n    slope_deg_s: 10\n    detect_contact: false\n"
-            "  - kind: prompt\n    message: Watch F1\n  - kind: wait\n    duration_s: 1\n")
+    text = (
+        "name: limit\nlimits: {max_bending_deg: 12}\nsteps:\n"
+        "  - kind: ramp\n    finger: F1\n    slope_deg_s: 10\n    detect_contact: false\n"
+        "  - kind: prompt\n    message: Watch F1\n  - kind: wait\n    duration_s: 1\n"
+    )
     t0 = time.monotonic()
     run = _run(text, tmp_path / "run", lambda message: _clear.wait(20))
     assert time.monotonic() - t0 < 15  # not after the operator's 20 s
@@ -133,10 +136,13 @@ def test_limits_act_while_a_prompt_waits(tmp_path, _clear) -> None:
 
 
 def test_contact_is_detected_while_a_prompt_waits_and_its_timeout_fails_the_trial(
-        tmp_path, _clear) -> None:
-    text = ("name: touch\nobject: {radius_mm: 20, x_mm: 0, y_mm: 150}\nsteps:\n"
-            "  - kind: ramp\n    finger: F1\n    slope_deg_s: 8\n"
-            "  - kind: prompt\n    message: Nobody here\n    timeout_s: 4\n")
+    tmp_path, _clear
+) -> None:
+    text = (
+        "name: touch\nobject: {radius_mm: 20, x_mm: 0, y_mm: 150}\nsteps:\n"
+        "  - kind: ramp\n    finger: F1\n    slope_deg_s: 8\n"
+        "  - kind: prompt\n    message: Nobody here\n    timeout_s: 4\n"
+    )
     run = _run(text, tmp_path / "run", lambda message: _clear.wait(20))
     assert run.status == "failed"
     s, events = _trial(run.dir)
@@ -145,8 +151,9 @@ def test_contact_is_detected_while_a_prompt_waits_and_its_timeout_fails_the_tria
     assert set(s[s["t_s"] > contact["t_s"]]["F1_mode"]) == {"force"}
     end = events[-1]
     assert (end["event"], end["status"]) == ("trial_end", "failed")
-    assert end["reason"] == ("prompt: no answer from the operator within timeout_s = 4 s "
-                             "to 'Nobody here'")
+    assert end["reason"] == (
+        "prompt: no answer from the operator within timeout_s = 4 s to 'Nobody here'"
+    )
     assert end["t_s"] == pytest.approx(4.0)
     assert VALVES[-1].last == "vent"
 
@@ -169,8 +176,11 @@ def test_ctrl_c_while_a_prompt_waits_vents_and_is_recorded_as_an_interrupt(tmp_p
 
 def test_a_real_rig_refuses_prompts_without_an_operator_before_anything_moves(tmp_path) -> None:
     text = "name: ask\nsteps:\n" + RAMP + "  - kind: prompt\n    message: Ready?\n"
-    with pytest.raises(ConfigError, match=r"steps\[1\] \(prompt\) waits for the operator, "
-                                          r"and rig 'rt'.*no operator"):
+    with pytest.raises(
+        ConfigError,
+        match=r"steps\[1\] \(prompt\) waits for the operator, "
+        r"and rig 'rt'.*no operator",
+    ):
         _run(text, tmp_path / "run")
     assert not (tmp_path / "run").exists() and not VALVES
 
@@ -179,8 +189,10 @@ def test_run_protocol_takes_an_operator(tmp_path) -> None:
     rig = tmp_path / "rt.yaml"
     rig.write_text(RIG_TEXT)
     path = tmp_path / "ask.yaml"
-    path.write_text("name: ask\nsteps:\n  - kind: prompt\n    message: Ready?\n"
-                    "  - kind: wait\n    duration_s: 0.2\n")
+    path.write_text(
+        "name: ask\nsteps:\n  - kind: prompt\n    message: Ready?\n"
+        "  - kind: wait\n    duration_s: 0.2\n"
+    )
     asked: list[str] = []
     run = run_protocol(path, rig=rig, out=tmp_path / "run", operator=asked.append)
     assert run.status == "completed" and asked == ["Ready?"]
@@ -219,7 +231,8 @@ def test_a_prompt_that_timed_out_gives_its_turn_to_the_next() -> None:
 
 
 def test_sglab_run_with_no_stdin_refuses_a_prompting_protocol_on_a_real_rig(
-        tmp_path, run_sglab) -> None:
+    tmp_path, run_sglab
+) -> None:
     rig = tmp_path / "rt.yaml"
     rig.write_text("name: rt\nclock: realtime\n")
     path = tmp_path / "ask.yaml"

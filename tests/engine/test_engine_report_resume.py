@@ -17,10 +17,10 @@ import pytest
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.run.resume import plan_resume
-from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.resume import plan_resume
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.testing.protocols import f1_grasp_sweep
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="needs SIGKILL and SIGSTOP")
@@ -53,20 +53,35 @@ def _cut_trials(out: Path) -> list[int]:
     """Trials that started (trial_start written) but have no trial_end."""
     cut = []
     for folder in sorted((out / "trials").glob("[0-9][0-9][0-9]")):
-        events = (folder / "events.jsonl").read_text() if (folder / "events.jsonl").is_file() else ""
+        events = (
+            (folder / "events.jsonl").read_text() if (folder / "events.jsonl").is_file() else ""
+        )
         if '"trial_start"' in events and '"trial_end"' not in events:
             cut.append(int(folder.name))
     return cut
 
 
 def _start(sglab_argv: list[str], protocol: Path, out: Path) -> subprocess.Popen:
-    return subprocess.Popen([*sglab_argv, "run", str(protocol), "--out", str(out), "--seed",
-                             str(SEED), "--no-report", "-q"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    return subprocess.Popen(
+        [
+            *sglab_argv,
+            "run",
+            str(protocol),
+            "--out",
+            str(out),
+            "--seed",
+            str(SEED),
+            "--no-report",
+            "-q",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
 
 
-def _stopped_mid_trial(sglab_argv: list[str], protocol: Path, out: Path,
-                       rows: int = 2) -> subprocess.Popen:
+def _stopped_mid_trial(
+    sglab_argv: list[str], protocol: Path, out: Path, rows: int = 2
+) -> subprocess.Popen:
     """A run stopped (SIGSTOP) with ``rows`` summary rows or more and a trial under way."""
     proc = _start(sglab_argv, protocol, out)
     deadline = time.monotonic() + 120
@@ -88,8 +103,8 @@ def _report(out: Path) -> None:
 
 
 def test_report_of_a_killed_run_does_not_change_what_resume_redoes(
-        protocol, uninterrupted, tmp_path, sglab_argv,
-        run_files: Callable[[Path], dict[str, bytes]]) -> None:
+    protocol, uninterrupted, tmp_path, sglab_argv, run_files: Callable[[Path], dict[str, bytes]]
+) -> None:
     out = tmp_path / "run"
     proc = _stopped_mid_trial(sglab_argv, protocol, out)
     proc.send_signal(signal.SIGKILL)
@@ -105,15 +120,16 @@ def test_report_of_a_killed_run_does_not_change_what_resume_redoes(
     assert (out / "summary.csv").read_bytes() == summary_before  # ...but not into the run's data
     assert [tp.index for tp in plan_resume(out).todo] == todo_before
 
-    result = CliRunner().invoke(cli, ["run", "--resume", str(out), "--no-report", "-q"],
-                                catch_exceptions=False)
+    result = CliRunner().invoke(
+        cli, ["run", "--resume", str(out), "--no-report", "-q"], catch_exceptions=False
+    )
     assert result.exit_code == 0, result.output
     assert run_files(out) == run_files(uninterrupted)
 
 
 def test_report_of_a_live_run_only_reads_its_data(
-        protocol, uninterrupted, tmp_path, sglab_argv,
-        run_files: Callable[[Path], dict[str, bytes]]) -> None:
+    protocol, uninterrupted, tmp_path, sglab_argv, run_files: Callable[[Path], dict[str, bytes]]
+) -> None:
     out = tmp_path / "run"
     proc = _stopped_mid_trial(sglab_argv, protocol, out)  # alive, its summary.csv open to append
     try:
@@ -132,8 +148,9 @@ def test_report_of_a_live_run_only_reads_its_data(
     assert run_files(out) == run_files(uninterrupted)
 
 
-def test_report_of_a_ctrl_c_run_leaves_the_cut_trial_to_resume(protocol, tmp_path,
-                                                               sglab_argv) -> None:
+def test_report_of_a_ctrl_c_run_leaves_the_cut_trial_to_resume(
+    protocol, tmp_path, sglab_argv
+) -> None:
     out = tmp_path / "run"
     proc = _stopped_mid_trial(sglab_argv, protocol, out, rows=1)
     proc.send_signal(signal.SIGINT)
@@ -147,8 +164,9 @@ def test_report_of_a_ctrl_c_run_leaves_the_cut_trial_to_resume(protocol, tmp_pat
     assert [tp.index for tp in plan_resume(out).todo] == todo_before
 
 
-def test_report_of_a_finished_run_rewrites_nothing_when_nothing_changed(uninterrupted,
-                                                                        tmp_path) -> None:
+def test_report_of_a_finished_run_rewrites_nothing_when_nothing_changed(
+    uninterrupted, tmp_path
+) -> None:
     summary = uninterrupted / "summary.csv"
     inode, content = summary.stat().st_ino, summary.read_bytes()
     _report(uninterrupted)

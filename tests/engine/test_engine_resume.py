@@ -18,11 +18,11 @@ import pytest
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
-from softgrip_lab.run.resume import plan_resume, resume_run
-from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.run.runner import RunOptions, run_loaded
 from softgrip_lab.core.errors import ConfigError, DiskFull, RunInterrupted
 from softgrip_lab.protocol.loader import TrialPoint, load_protocol
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.resume import plan_resume, resume_run
+from softgrip_lab.run.runner import RunOptions, run_loaded
 from softgrip_lab.testing.disk import DiskFillsUp
 from softgrip_lab.testing.protocols import f1_grasp_sweep
 from softgrip_lab.testing.workers import LONG_AND_SHORT, KillEveryWorker, StallsMidTrial
@@ -66,12 +66,18 @@ def uninterrupted(tmp_path_factory) -> Path:
 
 def _interrupted(protocol: Path, out: Path, at: int) -> None:
     with pytest.raises(RunInterrupted):
-        run_loaded(load_protocol(protocol), RigFile(), "<built-in sim>", out,
-                   options=RunOptions(seed=3, observer=InterruptAt(at)))
+        run_loaded(
+            load_protocol(protocol),
+            RigFile(),
+            "<built-in sim>",
+            out,
+            options=RunOptions(seed=3, observer=InterruptAt(at)),
+        )
 
 
 def test_resume_after_ctrl_c_redoes_the_cut_trial_and_matches_a_whole_run(
-        run_files, protocol, tmp_path, uninterrupted) -> None:
+    run_files, protocol, tmp_path, uninterrupted
+) -> None:
     out = tmp_path / "run"
     _interrupted(protocol, out, at=2)
     assert json.loads((out / "manifest.json").read_text())["status"] == "aborted"
@@ -107,8 +113,13 @@ def test_a_changed_rig_is_refused(protocol, tmp_path) -> None:
     rig_path.write_text("name: sim\n")
     out = tmp_path / "run"
     with pytest.raises(RunInterrupted):
-        run_loaded(load_protocol(protocol), RigFile(), str(rig_path), out,
-                   options=RunOptions(observer=InterruptAt(1)))
+        run_loaded(
+            load_protocol(protocol),
+            RigFile(),
+            str(rig_path),
+            out,
+            options=RunOptions(observer=InterruptAt(1)),
+        )
     rig_path.write_text("name: sim\nlimits: {max_force_N: 4}\n")
     with pytest.raises(ConfigError, match=r"the rig .*rig.yaml changed since the run started"):
         plan_resume(out)
@@ -125,12 +136,15 @@ def test_not_a_run_directory(tmp_path) -> None:
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="needs SIGKILL")
-def test_resume_after_kill_9(run_files, protocol, tmp_path, uninterrupted, sglab_argv,
-                             run_sglab) -> None:
+def test_resume_after_kill_9(
+    run_files, protocol, tmp_path, uninterrupted, sglab_argv, run_sglab
+) -> None:
     out = tmp_path / "run"
-    proc = subprocess.Popen([*sglab_argv, "run", str(protocol), "--out", str(out), "--seed", "3",
-                             "--no-report", "-q"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [*sglab_argv, "run", str(protocol), "--out", str(out), "--seed", "3", "--no-report", "-q"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:  # kill it once two trials are in the summary
         summary = out / "summary.csv"
@@ -151,8 +165,9 @@ def test_cli_refuses_options_that_the_manifest_decides(uninterrupted, run_sglab,
     assert "--seed" in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_a_run_from_before_the_lock_that_is_still_running_is_not_resumed(protocol,
-                                                                          tmp_path) -> None:
+def test_a_run_from_before_the_lock_that_is_still_running_is_not_resumed(
+    protocol, tmp_path
+) -> None:
     out = tmp_path / "run"
     _interrupted(protocol, out, at=1)
     (out / ".sglab.lock").unlink()  # older runs had no lock: the manifest's pid decides
@@ -161,7 +176,9 @@ def test_a_run_from_before_the_lock_that_is_still_running_is_not_resumed(protoco
         try:  # as if that process were still writing this run
             manifest.update(status="running", pid=other.pid)
             (out / "manifest.json").write_text(json.dumps(manifest))
-            with pytest.raises(ConfigError, match=f"the run is still running \\(pid {other.pid}\\)"):
+            with pytest.raises(
+                ConfigError, match=f"the run is still running \\(pid {other.pid}\\)"
+            ):
                 plan_resume(out)
         finally:
             other.kill()
@@ -171,6 +188,7 @@ def test_a_run_from_before_the_lock_that_is_still_running_is_not_resumed(protoco
 
 # -- trials lost to the infrastructure: --retry-failed -----------------------------------------
 
+
 @pytest.fixture(scope="module")
 def lost_run(tmp_path_factory) -> tuple[Path, Path]:
     """A run whose trial 1 was lost with its worker, and the same run uninterrupted."""
@@ -179,9 +197,15 @@ def lost_run(tmp_path_factory) -> tuple[Path, Path]:
     flag = folder / "stalled"
     loaded = load_protocol(folder / "lost.yaml")
     whole = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "whole", seed=3)
-    lost = run_loaded(loaded, RigFile(), "<built-in sim>", folder / "lost",
-                      options=RunOptions(seed=3, workers=2, observer=KillEveryWorker(flag),
-                                         fault=StallsMidTrial(1, str(flag))))
+    lost = run_loaded(
+        loaded,
+        RigFile(),
+        "<built-in sim>",
+        folder / "lost",
+        options=RunOptions(
+            seed=3, workers=2, observer=KillEveryWorker(flag), fault=StallsMidTrial(1, str(flag))
+        ),
+    )
     assert whole.status == "completed" and lost.status == "failed"
     assert list(lost.summary["status"]) == ["completed", "failed", "completed", "completed"]
     return folder / "lost", folder / "whole"
@@ -189,14 +213,19 @@ def lost_run(tmp_path_factory) -> tuple[Path, Path]:
 
 def test_resume_offers_to_redo_the_trials_the_infrastructure_lost(lost_run) -> None:
     lost, _ = lost_run
-    with pytest.raises(ConfigError, match=r"nothing to resume: all 4 trials have ended; lost "
-                       r"to the infrastructure: trial 1: worker process died during the trial "
-                       r"\(exit code -9\) \(--retry-failed redoes them\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"nothing to resume: all 4 trials have ended; lost "
+        r"to the infrastructure: trial 1: worker process died during the trial "
+        r"\(exit code -9\) \(--retry-failed redoes them\)",
+    ):
         plan_resume(lost)
     plan = plan_resume(lost, retry_failed=True)
     assert [tp.index for tp in plan.todo] == [1]
-    assert plan.notes() == ["--retry-failed: redoing the trials lost to the infrastructure:",
-                            "  trial 1: worker process died during the trial (exit code -9)"]
+    assert plan.notes() == [
+        "--retry-failed: redoing the trials lost to the infrastructure:",
+        "  trial 1: worker process died during the trial (exit code -9)",
+    ]
 
 
 def test_retry_failed_redoes_them_and_matches_a_whole_run(lost_run, run_files, tmp_path) -> None:
@@ -237,14 +266,17 @@ def test_cli_lists_the_lost_trials_and_retry_failed_needs_resume(lost_run, tmp_p
         assert refused.exit_code == 2 and "--retry-failed redoes them" in refused.output
         alone = CliRunner().invoke(cli, ["run", str(tmp_path / "x.yaml"), "--retry-failed"])
         assert alone.exit_code == 2 and "use it with --resume" in alone.output
-        redone = CliRunner().invoke(cli, ["run", "--resume", str(copy), "--retry-failed", "-q",
-                                          "--no-report"])
+        redone = CliRunner().invoke(
+            cli, ["run", "--resume", str(copy), "--retry-failed", "-q", "--no-report"]
+        )
     finally:
         for s, h in saved.items():
             signal.signal(s, h)
     assert redone.exit_code == 0, redone.output
     assert "redoing the trials lost to the infrastructure" in redone.output
     assert "trial 1: worker process died during the trial" in redone.output
+
+
 # -- one writer at a time, checked manifests, any working folder (issue 13, section 4) ---------
 
 # ``sglab run`` in this process installs its Ctrl-C handlers: pytest's are put back after
@@ -265,7 +297,8 @@ def _resume_when_told(out: str, planned, go) -> None:  # noqa: ANN001 - mp event
 
 @pytest.mark.skipif(FORK is None, reason="needs fork")
 def test_a_second_concurrent_resume_is_refused_and_the_first_completes(
-        run_files, protocol, tmp_path, uninterrupted) -> None:
+    run_files, protocol, tmp_path, uninterrupted
+) -> None:
     out = tmp_path / "run"
     _interrupted(protocol, out, at=2)
     planned, go = FORK.Event(), FORK.Event()
@@ -283,21 +316,28 @@ def test_a_second_concurrent_resume_is_refused_and_the_first_completes(
     assert run_files(out) == run_files(uninterrupted)
 
 
-def test_resume_works_from_another_folder(run_files, protocol, tmp_path, uninterrupted,
-                                          monkeypatch) -> None:
+def test_resume_works_from_another_folder(
+    run_files, protocol, tmp_path, uninterrupted, monkeypatch
+) -> None:
     rig = tmp_path / "rig.yaml"
     rig.write_text("name: sim\n")
     monkeypatch.chdir(tmp_path)  # the run is started with paths relative to here
     with pytest.raises(RunInterrupted):
-        run_loaded(load_protocol(protocol.name), RigFile(), rig.name, Path("run"),
-                   options=RunOptions(seed=3, observer=InterruptAt(1)))
+        run_loaded(
+            load_protocol(protocol.name),
+            RigFile(),
+            rig.name,
+            Path("run"),
+            options=RunOptions(seed=3, observer=InterruptAt(1)),
+        )
     manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
     assert manifest["protocol_path"] == str(protocol) and manifest["rig"]["path"] == str(rig)
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)
-    result = CliRunner().invoke(cli, ["run", "--resume", str(tmp_path / "run"), "-q",
-                                      "--no-report"])
+    result = CliRunner().invoke(
+        cli, ["run", "--resume", str(tmp_path / "run"), "-q", "--no-report"]
+    )
     assert result.exit_code == 0, result.output
     assert run_files(tmp_path / "run") == run_files(uninterrupted)
 
@@ -309,8 +349,11 @@ def test_a_summary_row_with_other_values_than_its_trial_is_refused(protocol, tmp
     lines = summary.read_text().splitlines(keepends=True)
     lines[1] = lines[1].replace("0,0,0,", "0,0,4,", 1)  # trial 0 (mu = 0) now says mu = 4
     summary.write_text("".join(lines))
-    with pytest.raises(ConfigError, match=r"summary.csv:2: summary.csv is corrupt: trial 0 has "
-                                          r"mu = '4', but the run's trial 0 has mu = 0"):
+    with pytest.raises(
+        ConfigError,
+        match=r"summary.csv:2: summary.csv is corrupt: trial 0 has "
+        r"mu = '4', but the run's trial 0 has mu = 0",
+    ):
         plan_resume(out)
 
 
@@ -359,15 +402,19 @@ def _disk_fills_in_trial(monkeypatch, index: int) -> list[str]:
 
 
 def test_a_full_disk_vents_fails_the_run_and_it_resumes_once_there_is_room(
-        run_files, protocol, tmp_path, uninterrupted, monkeypatch) -> None:
+    run_files, protocol, tmp_path, uninterrupted, monkeypatch
+) -> None:
     out = tmp_path / "run"
     vents = _disk_fills_in_trial(monkeypatch, 2)
-    result = CliRunner().invoke(cli, ["run", str(protocol), "--out", str(out), "--seed", "3",
-                                      "-q", "--no-report"])
+    result = CliRunner().invoke(
+        cli, ["run", str(protocol), "--out", str(out), "--seed", "3", "-q", "--no-report"]
+    )
     assert result.exit_code == 1, result.output
     (line,) = result.stderr.splitlines()
-    assert line.startswith("sglab: no space left on device while writing ") and \
-        f"sglab run --resume {out}" in line
+    assert (
+        line.startswith("sglab: no space left on device while writing ")
+        and f"sglab run --resume {out}" in line
+    )
     assert len(vents) == 3  # trials 0 and 1, and trial 2 where the disk filled up
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "failed" and "no space left on device" in manifest["reason"]
@@ -381,7 +428,8 @@ def test_a_full_disk_vents_fails_the_run_and_it_resumes_once_there_is_room(
 
 
 def test_a_full_disk_in_a_worker_stops_the_run_and_it_resumes_once_there_is_room(
-        run_files, protocol, tmp_path, uninterrupted, monkeypatch) -> None:
+    run_files, protocol, tmp_path, uninterrupted, monkeypatch
+) -> None:
     """The fault travels with the trial jobs: trial 2's worker process finds the disk full."""
     from functools import partial
 
@@ -390,12 +438,29 @@ def test_a_full_disk_in_a_worker_stops_the_run_and_it_resumes_once_there_is_room
     out, vents = tmp_path / "run", tmp_path / "vents.log"
     fault = DiskFillsUp(2, vent_log=str(vents))
     monkeypatch.setattr(runner, "RunOptions", partial(RunOptions, fault=fault))
-    result = CliRunner().invoke(cli, ["run", str(protocol), "--out", str(out), "--seed", "3",
-                                      "--workers", "2", "-q", "--no-report"])
+    result = CliRunner().invoke(
+        cli,
+        [
+            "run",
+            str(protocol),
+            "--out",
+            str(out),
+            "--seed",
+            "3",
+            "--workers",
+            "2",
+            "-q",
+            "--no-report",
+        ],
+    )
     assert result.exit_code == 1, result.output
     (line,) = result.stderr.splitlines()
-    assert line.startswith(f"sglab: no space left on device while writing {out}/trials/002/"
-                           "samples.csv") and f"sglab run --resume {out}" in line
+    assert (
+        line.startswith(
+            f"sglab: no space left on device while writing {out}/trials/002/samples.csv"
+        )
+        and f"sglab run --resume {out}" in line
+    )
     vented = {int(pid) for pid in vents.read_text().split()}
     assert vented and os.getpid() not in vented  # the worker vented trial 2
     manifest = json.loads((out / "manifest.json").read_text())
@@ -405,14 +470,16 @@ def test_a_full_disk_in_a_worker_stops_the_run_and_it_resumes_once_there_is_room
     assert "worker error" not in summary and "infrastructure" not in summary  # no trial after
     assert "trial_end" not in (out / "trials" / "002" / "events.jsonl").read_text()
     monkeypatch.undo()  # space freed
-    resumed = CliRunner().invoke(cli, ["run", "--resume", str(out), "-q", "--no-report",
-                                       "--workers", "2"])
+    resumed = CliRunner().invoke(
+        cli, ["run", "--resume", str(out), "-q", "--no-report", "--workers", "2"]
+    )
     assert resumed.exit_code == 0, resumed.output
     assert run_files(out) == run_files(uninterrupted)
 
 
 def test_retry_failed_redoes_the_trials_a_full_disk_failed_before_it_stopped_runs(
-        run_files, tmp_path, uninterrupted) -> None:
+    run_files, tmp_path, uninterrupted
+) -> None:
     """A run recorded before: workers gave each trial after the disk filled up this reason."""
     import shutil
 
@@ -429,14 +496,16 @@ def test_retry_failed_redoes_the_trials_a_full_disk_failed_before_it_stopped_run
     assert [tp.index for tp in plan.todo] == [2]
     assert plan.notes()[1].startswith("  trial 2: worker error: DiskFull: no space left")
     plan.lock.release()
-    resumed = CliRunner().invoke(cli, ["run", "--resume", str(out), "--retry-failed", "-q",
-                                       "--no-report"])
+    resumed = CliRunner().invoke(
+        cli, ["run", "--resume", str(out), "--retry-failed", "-q", "--no-report"]
+    )
     assert resumed.exit_code == 0, resumed.output
     assert run_files(out) == run_files(uninterrupted)
 
 
 def test_a_write_error_other_than_a_full_disk_is_still_one_trials_failure(
-        protocol, tmp_path) -> None:
+    protocol, tmp_path
+) -> None:
     """Only ENOSPC/EDQUOT stop the run: any other OSError in a worker is that trial's."""
     from softgrip_lab.run.execute import TrialJob, full_disk
 
@@ -447,20 +516,30 @@ def test_a_write_error_other_than_a_full_disk_is_still_one_trials_failure(
     assert isinstance(full, DiskFull) and "while writing x.png" in str(full)
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux") or os.geteuid() != 0,
-                    reason="mounts a small tmpfs (root on Linux)")
-def test_a_really_full_tmpfs_still_records_the_failure(run_files, protocol, tmp_path,
-                                                       uninterrupted) -> None:
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux") or os.geteuid() != 0,
+    reason="mounts a small tmpfs (root on Linux)",
+)
+def test_a_really_full_tmpfs_still_records_the_failure(
+    run_files, protocol, tmp_path, uninterrupted
+) -> None:
     """No injection: a 320 kB file system, 256 kB of it the run's reserve."""
     disk = tmp_path / "disk"
     disk.mkdir()
-    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=320k", "tmpfs", str(disk)],
-                      capture_output=True, check=False).returncode != 0:
+    if (
+        subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=320k", "tmpfs", str(disk)],
+            capture_output=True,
+            check=False,
+        ).returncode
+        != 0
+    ):
         pytest.skip("mount is not allowed here")
     try:
         out = disk / "run"
-        result = CliRunner().invoke(cli, ["run", str(protocol), "--out", str(out), "--seed", "3",
-                                          "-q", "--no-report"])
+        result = CliRunner().invoke(
+            cli, ["run", str(protocol), "--out", str(out), "--seed", "3", "-q", "--no-report"]
+        )
         assert result.exit_code == 1, result.output
         assert "no space left on device" in result.stderr
         manifest = json.loads((out / "manifest.json").read_text())

@@ -11,9 +11,9 @@ from typing import Any
 
 import pytest
 
+from softgrip_lab.core.errors import DeviceError, RunInterrupted, VentFailed
 from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.rig.rigfile import load_rig_text
-from softgrip_lab.core.errors import DeviceError, RunInterrupted, VentFailed
 from softgrip_lab.sim.drivers import SimBending, SimValves
 
 BOARDS: list[RecordingValves] = []
@@ -67,13 +67,18 @@ def _valves(spec: dict, env: Any) -> RecordingValves:
 
 @register_driver("bending", "test_faulty")
 def _bending(spec: dict, env: Any) -> FaultyBending:
-    exc = {"device": DeviceError("camera unplugged"), "interrupt": KeyboardInterrupt(),
-           "bug": ValueError("frame has no markers")}[spec["fault"]]
+    exc = {
+        "device": DeviceError("camera unplugged"),
+        "interrupt": KeyboardInterrupt(),
+        "bug": ValueError("frame has no markers"),
+    }[spec["fault"]]
     return FaultyBending(env.world(), spec["after"], exc)
 
 
 def rig(fault: str | None = None, after: int = 50, fail_vent: bool = False):
-    bending = f"{{driver: test_faulty, fault: {fault}, after: {after}}}" if fault else "{driver: sim}"
+    bending = (
+        f"{{driver: test_faulty, fault: {fault}, after: {after}}}" if fault else "{driver: sim}"
+    )
     return load_rig_text(
         f"devices:\n  bending: {bending}\n  valves: {{driver: test_recording, fail_vent: {str(fail_vent).lower()}}}\n",
         "test-rig.yaml",
@@ -139,7 +144,8 @@ def test_ctrl_c_vents_marks_the_run_aborted_and_keeps_the_data(run_text, tmp_pat
 
 
 def test_an_exception_in_a_step_fails_its_trial_located_vents_and_the_sweep_goes_on(
-        run_text, monkeypatch) -> None:
+    run_text, monkeypatch
+) -> None:
     from softgrip_lab.steps.timing import WaitStep
 
     def broken(self, ctx):
@@ -196,7 +202,9 @@ def _gappy_rig(gap: int):
     return load_rig_text(
         f"devices:\n  bending: {{driver: test_gappy, start: 20, gap: {gap}}}\n"
         "  valves: {driver: test_recording}\n"
-        "limits: {max_dropout_ticks: 5}\n", "gappy.yaml")
+        "limits: {max_dropout_ticks: 5}\n",
+        "gappy.yaml",
+    )
 
 
 def test_short_dropouts_hold_the_duty_and_are_counted(run_text) -> None:
@@ -249,8 +257,13 @@ def test_a_second_ctrl_c_vents_and_exits_at_once() -> None:
     import subprocess
     import sys
 
-    result = subprocess.run([sys.executable, "-c", SECOND_CTRL_C], capture_output=True, text=True,
-                            timeout=60, check=False)
+    result = subprocess.run(
+        [sys.executable, "-c", SECOND_CTRL_C],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert result.returncode == 130
     assert "first: interrupted by the operator (Ctrl-C)" in result.stdout
     assert "not reached" not in result.stdout

@@ -9,12 +9,12 @@ from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
 from softgrip_lab.control import gain_design as control_design
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.preflight import design_gate
 from softgrip_lab.preflight.design_gate import design_problems
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import load_rig
 from softgrip_lab.run.runner import run_protocol
-from softgrip_lab.core.errors import ValidationFailed
-from softgrip_lab.protocol.loader import load_protocol_text
 
 ROOT = Path(__file__).resolve().parents[2]
 SIM_RIG = ROOT / "protocols" / "rigs" / "sim.yaml"
@@ -42,8 +42,10 @@ def test_an_unstable_sweep_point_is_refused_by_validate_naming_the_point(tmp_pat
     result = CliRunner().invoke(cli, ["validate", str(proto), "--rig", str(SIM_RIG)])
     assert result.exit_code == 2, result.output
     at = SWEPT.splitlines().index("  K_t: ${K_t}") + 1
-    assert (f"{proto}:{at}:8: F2 tracking loop (D_t, K_t = 0.31): unstable, largest pole "
-            "magnitude 1.004; stable for 0 < K_t < 0.290 (at K_t = 0.31)") in result.output
+    assert (
+        f"{proto}:{at}:8: F2 tracking loop (D_t, K_t = 0.31): unstable, largest pole "
+        "magnitude 1.004; stable for 0 < K_t < 0.290 (at K_t = 0.31)"
+    ) in result.output
     assert "K_t = 0.05" not in result.output and "Traceback" not in result.output
 
 
@@ -74,6 +76,7 @@ def test_each_distinct_gain_set_is_checked_once(monkeypatch: pytest.MonkeyPatch)
 
 def test_a_gain_the_sweep_does_not_touch_is_named_without_a_point() -> None:
     text = SWEPT.replace("  K_t: ${K_t}", "  K_t: 0.31").replace(
-        "grid: {K_t: [0.05, 0.31, 0.05], other: [1, 2, 3]}", "grid: {other: [1, 2, 3]}")
+        "grid: {K_t: [0.05, 0.31, 0.05], other: [1, 2, 3]}", "grid: {other: [1, 2, 3]}"
+    )
     errors, _ = design_problems(load_protocol_text(text), load_rig(SIM_RIG)[0], str(SIM_RIG))
     assert [e.message.endswith("stable for 0 < K_t < 0.290") for e in errors] == [True]

@@ -7,19 +7,19 @@ from pathlib import Path
 import pytest
 
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.data.measures import evaluate_measures
 from softgrip_lab.data.memory import MemoryTrialWriter
+from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
 from softgrip_lab.rig.assembly import build_rig
 from softgrip_lab.rig.rigfile import RigFile, load_rig
-from softgrip_lab.trial.loop import run_trial
 from softgrip_lab.trial.draws import (
     apply_variation,
     check_variation,
     variation_problems,
     varied_values,
 )
-from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
+from softgrip_lab.trial.loop import run_trial
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBUST = ROOT / "protocols" / "pullout_robustness.yaml"
@@ -59,7 +59,10 @@ def test_set_add_and_scale_land_in_copies() -> None:
     assert rig.sim.plate_friction == 0.09 and protocol.object.x_mm == 0
     assert rig.sim.fingers["F1"].bending_stiffness_Nmm_per_deg == 0.88
     assert varied_values(rig2, protocol2) == {
-        "sim.plate_friction": 0.07, STIFF: pytest.approx(1.1), "object.x_mm": -2.0}
+        "sim.plate_friction": 0.07,
+        STIFF: pytest.approx(1.1),
+        "object.x_mm": -2.0,
+    }
 
 
 def test_an_offset_is_added_to_each_sweep_points_value() -> None:
@@ -94,17 +97,22 @@ def test_relative_draws_are_checked_at_every_sweep_point() -> None:
     assert variation_problems(RigFile(), _loaded()) == []
     wide = _loaded(TEXT.replace("low: -3, high: 3", "low: -30, high: 30"))
     assert variation_problems(RigFile(), wide) == [
-        ("vary.parameters.object.x_mm: 33.3 % of the draws of uniform(-30, 30) added to the "
-        "protocol's object.x_mm = 140 mm fall outside its limits -150..150 mm; narrow or "
-        "truncate the distribution")]
+        (
+            "vary.parameters.object.x_mm: 33.3 % of the draws of uniform(-30, 30) added to the "
+            "protocol's object.x_mm = 140 mm fall outside its limits -150..150 mm; narrow or "
+            "truncate the distribution"
+        )
+    ]
     with pytest.raises(ConfigError, match="33.3 %"):
         check_variation(RigFile(), wide)
 
 
 def test_scaling_a_zero_is_refused() -> None:
     text = TEXT.replace("low: -3, high: 3, apply: add", "low: 0.9, high: 1.1, apply: scale")
-    assert ("vary.parameters.object.x_mm: apply: scale on the protocol's object.x_mm = 0 gives "
-            "0 every time; use apply: add or set") in variation_problems(RigFile(), _loaded(text))
+    assert (
+        "vary.parameters.object.x_mm: apply: scale on the protocol's object.x_mm = 0 gives "
+        "0 every time; use apply: add or set"
+    ) in variation_problems(RigFile(), _loaded(text))
 
 
 def test_a_rig_without_the_twin_is_refused() -> None:
@@ -125,8 +133,7 @@ def _peak(rig: RigFile, protocol, seed: int = 11) -> tuple[float, MemoryTrialWri
     writer = MemoryTrialWriter(SAMPLE_COLUMNS)
     outcome = run_trial(build_rig(rig, protocol.object, seed), protocol, writer)
     assert outcome.status == "completed", outcome.reason
-    measures = evaluate_measures(protocol.measures, writer.samples(), writer.events,
-                                 protocol.steps)
+    measures = evaluate_measures(protocol.measures, writer.samples(), writer.events, protocol.steps)
     return measures["peak_pullout_N"], writer
 
 
@@ -137,8 +144,9 @@ def test_more_wrap_friction_holds_harder_on_the_twin() -> None:
     protocol = loaded.resolve({"mu": 2})
     peaks = []
     for factor in (0.7, 1.0, 1.3):
-        varied_rig, varied = apply_variation(rig, protocol,
-                                             {"sim.finger_object_mu_kinetic": factor})
+        varied_rig, varied = apply_variation(
+            rig, protocol, {"sim.finger_object_mu_kinetic": factor}
+        )
         peaks.append(_peak(varied_rig, varied)[0])
     assert peaks[0] < peaks[1] < peaks[2]
 

@@ -8,14 +8,36 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from softgrip_lab.rig.rigfile import load_rig_text
 from softgrip_lab.core.errors import ConfigError, ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
+from softgrip_lab.rig.rigfile import load_rig_text
 
 ROOT = Path(__file__).resolve().parents[2]
 TEXTS = [p.read_text() for p in sorted((ROOT / "protocols").glob("*.yaml"))]
-NASTY = ["nan", ".inf", "-.inf", "-1", "1e9", "''", "[]", "{}", "~", "${mu}", "${nope}", "&a x",
-         "*a", "!!python/object:os.system", "F3", "both", "0x10", "yes", "\t", "'", ":", "- -"]
+NASTY = [
+    "nan",
+    ".inf",
+    "-.inf",
+    "-1",
+    "1e9",
+    "''",
+    "[]",
+    "{}",
+    "~",
+    "${mu}",
+    "${nope}",
+    "&a x",
+    "*a",
+    "!!python/object:os.system",
+    "F3",
+    "both",
+    "0x10",
+    "yes",
+    "\t",
+    "'",
+    ":",
+    "- -",
+]
 
 
 @st.composite
@@ -64,8 +86,11 @@ def test_a_100_mb_file_is_refused_without_reading_it(tmp_path: Path) -> None:
 
 
 def test_nan_infinity_and_negative_durations_are_refused() -> None:
-    for value, needle in ((".nan", "not a finite number"), (".inf", "not a finite number"),
-                          ("-1", "must be above 0 s")):
+    for value, needle in (
+        (".nan", "not a finite number"),
+        (".inf", "not a finite number"),
+        ("-1", "must be above 0 s"),
+    ):
         text = f"name: p\nsteps:\n  - kind: wait\n    duration_s: {value}\n"
         try:
             load_protocol_text(text, "p.yaml")
@@ -101,8 +126,10 @@ def test_random_text_as_a_rig_file_gives_only_located_problems(text: str) -> Non
 
 
 def test_mu_out_of_range_is_refused() -> None:
-    text = ("name: p\nsteps:\n  - {kind: ramp, finger: F1, slope_deg_s: 4}\n"
-            "  - {kind: wait_for_contact, finger: F1, timeout_s: 5, then_mu: 12}\n")
+    text = (
+        "name: p\nsteps:\n  - {kind: ramp, finger: F1, slope_deg_s: 4}\n"
+        "  - {kind: wait_for_contact, finger: F1, timeout_s: 5, then_mu: 12}\n"
+    )
     try:
         load_protocol_text(text, "p.yaml")
     except ValidationFailed as exc:

@@ -11,9 +11,9 @@ from hypothesis import HealthCheck, given, settings
 from test_fuzz_protocols import mutated
 
 from softgrip_lab.cli import cli
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.preflight.limit_gate import checked_protocol
 from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.core.errors import ConfigError
 
 STAGED = """\
 name: staged
@@ -42,19 +42,29 @@ def test_schema_point_design_and_limit_problems_appear_together(tmp_path) -> Non
     assert code == 2
     problems = [line for line in lines if line.startswith("p.yaml:")]
     # the first pass of the old code stopped at the distance: the rest came one fix at a time
-    assert any(":10:" in p and "distance_mm = 400 exceeds the limit of 300 mm" in p
-               for p in problems), lines
-    assert any(":9:" in p and "then_mu = 12 exceeds the limit of 10 (at mu = 12)" in p
-               for p in problems), lines
-    assert any(":6:" in p and "limits.max_force_N = 8 N loosens the rig's limit of 5 N" in p
-               for p in problems), lines
+    assert any(
+        ":10:" in p and "distance_mm = 400 exceeds the limit of 300 mm" in p for p in problems
+    ), lines
+    assert any(
+        ":9:" in p and "then_mu = 12 exceeds the limit of 10 (at mu = 12)" in p for p in problems
+    ), lines
+    assert any(
+        ":6:" in p and "limits.max_force_N = 8 N loosens the rig's limit of 5 N" in p
+        for p in problems
+    ), lines
     assert any(":5:" in p and "tracking loop" in p.lower() for p in problems), lines
-    assert [int(p.split(":")[1]) for p in problems] == sorted(int(p.split(":")[1]) for p in problems)
+    assert [int(p.split(":")[1]) for p in problems] == sorted(
+        int(p.split(":")[1]) for p in problems
+    )
 
 
 def test_a_valid_protocol_still_validates(tmp_path) -> None:
-    text = STAGED.replace("12]", "2]").replace("K_t: 0.5", "K_t: 0.066").replace(
-        "max_force_N: 8", "max_force_N: 4").replace("distance_mm: 400", "distance_mm: 100")
+    text = (
+        STAGED.replace("12]", "2]")
+        .replace("K_t: 0.5", "K_t: 0.066")
+        .replace("max_force_N: 8", "max_force_N: 4")
+        .replace("distance_mm: 400", "distance_mm: 100")
+    )
     code, lines = _validate(tmp_path, text)
     assert code == 0, lines
 
@@ -75,8 +85,8 @@ def test_mutated_protocols_go_through_every_gate_without_a_traceback(text: str) 
 
 def test_run_and_plan_refuse_with_the_same_problems_in_one_pass(tmp_path) -> None:
     """``sglab run``, ``sglab plan`` and ``run_protocol`` list what validate lists, and nothing is created."""
-    from softgrip_lab.run.runner import run_protocol
     from softgrip_lab.core.errors import ValidationFailed
+    from softgrip_lab.run.runner import run_protocol
 
     _, validated = _validate(tmp_path, STAGED)
     expected = [line for line in validated if line.startswith("p.yaml:")]

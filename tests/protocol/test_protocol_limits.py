@@ -11,13 +11,13 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from softgrip_lab.core.errors import LimitExceeded, ValidationFailed
 from softgrip_lab.core.interfaces import Wrench
-from softgrip_lab.rig.hard_limits import LimitChecker
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.assembly import Reading
+from softgrip_lab.rig.hard_limits import LimitChecker
 from softgrip_lab.rig.rigfile import RigFile, RigLimits
 from softgrip_lab.run.runner import run_loaded
-from softgrip_lab.core.errors import LimitExceeded, ValidationFailed
-from softgrip_lab.protocol.loader import load_protocol_text
 
 GRASP = """\
 name: limited
@@ -46,23 +46,36 @@ steps:
 
 def _run(template: str, limits: str, tmp_path: Path, rig: RigFile | None = None):
     text = template.replace("{limits}", limits)
-    run = run_loaded(load_protocol_text(text, "p.yaml"), rig or RigFile(), "rig.yaml",
-                     tmp_path / "run")
+    run = run_loaded(
+        load_protocol_text(text, "p.yaml"), rig or RigFile(), "rig.yaml", tmp_path / "run"
+    )
     trial = tmp_path / "run" / "trials" / "000"
     events = [json.loads(line) for line in (trial / "events.jsonl").read_text().splitlines()]
     return run, pd.read_csv(trial / "samples.csv"), events
 
 
-@pytest.mark.parametrize(("template", "limits", "message"), [
-    (GRASP, "limits: {max_force_N: 0.005}",
-     r"limits.max_force_N: force 0\.00[5-9]\d* N at t = [\d.]+ s exceeds the limit of 0.005 N"),
-    (GRASP, "limits: {max_bending_deg: 20}",
-     r"limits.max_bending_deg: F1 bending 2\d\.\d deg at t = [\d.]+ s exceeds the limit of 20 deg"),
-    (GRASP, "limits: {max_trial_s: 3.5}",  # the steps need 3 s and the wait for contact
-     r"limits.max_trial_s: the trial ran 3.6 s, above the limit of 3.5 s"),
-    (FREE, "limits: {max_duty_pct: 50}", None),
-    (PULL, "limits: {max_arm_travel_mm: 150}", None),
-])
+@pytest.mark.parametrize(
+    ("template", "limits", "message"),
+    [
+        (
+            GRASP,
+            "limits: {max_force_N: 0.005}",
+            r"limits.max_force_N: force 0\.00[5-9]\d* N at t = [\d.]+ s exceeds the limit of 0.005 N",
+        ),
+        (
+            GRASP,
+            "limits: {max_bending_deg: 20}",
+            r"limits.max_bending_deg: F1 bending 2\d\.\d deg at t = [\d.]+ s exceeds the limit of 20 deg",
+        ),
+        (
+            GRASP,
+            "limits: {max_trial_s: 3.5}",  # the steps need 3 s and the wait for contact
+            r"limits.max_trial_s: the trial ran 3.6 s, above the limit of 3.5 s",
+        ),
+        (FREE, "limits: {max_duty_pct: 50}", None),
+        (PULL, "limits: {max_arm_travel_mm: 150}", None),
+    ],
+)
 def test_a_protocol_limit_aborts_and_vents(template, limits, message, tmp_path) -> None:
     run, samples, events = _run(template, limits, tmp_path)
     if message is None:  # limits the trial stays within: clamped or large enough
@@ -94,29 +107,53 @@ def test_the_arm_travel_limit_stops_a_pull(tmp_path, monkeypatch) -> None:
     from softgrip_lab.sim.drivers import SimArm
 
     real = SimArm.start_move
-    monkeypatch.setattr(SimArm, "start_move",
-                        lambda self, axis, speed, dist: real(self, axis, speed, 3 * dist))
+    monkeypatch.setattr(
+        SimArm, "start_move", lambda self, axis, speed, dist: real(self, axis, speed, 3 * dist)
+    )
     rig = RigFile.model_validate({"limits": {"max_arm_travel_mm": 200}})
     text = PULL.replace("{limits}", "").replace("distance_mm: 120", "distance_mm: 100")
     run = run_loaded(load_protocol_text(text, "p.yaml"), rig, "rig.yaml", tmp_path / "run")
     reason = run.summary["reason"].iloc[0]
     assert run.summary["status"].iloc[0] == "aborted"
-    assert re.fullmatch(r"limits.max_arm_travel_mm: the arm travelled 20\d\.\d mm at t = "
-                        r"4\.\d+ s, beyond the limit of 200 mm", reason), reason
+    assert re.fullmatch(
+        r"limits.max_arm_travel_mm: the arm travelled 20\d\.\d mm at t = "
+        r"4\.\d+ s, beyond the limit of 200 mm",
+        reason,
+    ), reason
 
 
-@pytest.mark.parametrize(("template", "limits", "expected"), [
-    (GRASP, "limits: {max_force_N: 8}",
-     ("p.yaml:3:23: limits.max_force_N = 8 N loosens the rig's limit of 5 N (rig.yaml); a "
-     "protocol may only tighten it")),
-    (PULL, "limits: {max_arm_speed_mm_s: 40}",
-     ("p.yaml:5:40: steps[0] (pull): speed_mm_s = 50 exceeds the limit of 40 mm/s "
-     "(limits.max_arm_speed_mm_s)")),
-    (PULL, "limits: {max_arm_travel_mm: 100}",
-     ("p.yaml:5:57: steps[0] (pull): distance_mm = 120 exceeds the limit of 100 mm "
-     "(limits.max_arm_travel_mm)")),
-])
-def test_a_protocol_that_asks_too_much_fails_validation(template, limits, expected, tmp_path) -> None:
+@pytest.mark.parametrize(
+    ("template", "limits", "expected"),
+    [
+        (
+            GRASP,
+            "limits: {max_force_N: 8}",
+            (
+                "p.yaml:3:23: limits.max_force_N = 8 N loosens the rig's limit of 5 N (rig.yaml); a "
+                "protocol may only tighten it"
+            ),
+        ),
+        (
+            PULL,
+            "limits: {max_arm_speed_mm_s: 40}",
+            (
+                "p.yaml:5:40: steps[0] (pull): speed_mm_s = 50 exceeds the limit of 40 mm/s "
+                "(limits.max_arm_speed_mm_s)"
+            ),
+        ),
+        (
+            PULL,
+            "limits: {max_arm_travel_mm: 100}",
+            (
+                "p.yaml:5:57: steps[0] (pull): distance_mm = 120 exceeds the limit of 100 mm "
+                "(limits.max_arm_travel_mm)"
+            ),
+        ),
+    ],
+)
+def test_a_protocol_that_asks_too_much_fails_validation(
+    template, limits, expected, tmp_path
+) -> None:
     text = template.replace("{limits}", limits)
     with pytest.raises(ValidationFailed) as info:
         run_loaded(load_protocol_text(text, "p.yaml"), RigFile(), "rig.yaml", tmp_path / "run")
@@ -157,8 +194,10 @@ def test_the_arm_speed_is_measured_from_its_positions() -> None:
     with pytest.raises(LimitExceeded) as info:
         for k in range(20):
             fast.check(round(0.1 * k, 9), _reading(-4.0 * k))
-    assert info.value.reason == ("limits.max_arm_speed_mm_s: the arm moved at 40.0 mm/s at "
-                                 "t = 0.10 s (over 0.10 s), above the limit of 30 mm/s")
+    assert info.value.reason == (
+        "limits.max_arm_speed_mm_s: the arm moved at 40.0 mm/s at "
+        "t = 0.10 s (over 0.10 s), above the limit of 30 mm/s"
+    )
 
 
 def test_an_arm_faster_than_commanded_is_stopped_by_the_speed_limit(tmp_path, monkeypatch) -> None:
@@ -167,15 +206,20 @@ def test_an_arm_faster_than_commanded_is_stopped_by_the_speed_limit(tmp_path, mo
     from softgrip_lab.sim.drivers import SimArm
 
     real = SimArm.start_move
-    monkeypatch.setattr(SimArm, "start_move",
-                        lambda self, axis, speed, dist: real(self, axis, 2 * speed, dist))
+    monkeypatch.setattr(
+        SimArm, "start_move", lambda self, axis, speed, dist: real(self, axis, 2 * speed, dist)
+    )
     text = PULL.replace("{limits}", "limits: {max_arm_speed_mm_s: 30}").replace(
-        "speed_mm_s: 50", "speed_mm_s: 20")
+        "speed_mm_s: 50", "speed_mm_s: 20"
+    )
     run, samples, events = _run(text, "", tmp_path)
     end = events[-1]
     assert end["event"] == "trial_end" and end["status"] == "aborted"
-    assert re.fullmatch(r"limits.max_arm_speed_mm_s: the arm moved at 40\.0 mm/s at t = "
-                        r"[\d.]+ s \(over 0\.\d+ s\), above the limit of 30 mm/s", end["reason"]), end
+    assert re.fullmatch(
+        r"limits.max_arm_speed_mm_s: the arm moved at 40\.0 mm/s at t = "
+        r"[\d.]+ s \(over 0\.\d+ s\), above the limit of 30 mm/s",
+        end["reason"],
+    ), end
     assert run.summary["status"].iloc[0] == "aborted"
     assert samples["arm_y_mm"].abs().max() < 10  # stopped within a few ticks, not after 120 mm
 

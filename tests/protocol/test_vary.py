@@ -62,8 +62,9 @@ def test_draws_follow_the_distribution(spec: dict, reference) -> None:
 
 
 def test_truncated_lognormal_and_its_mass() -> None:
-    dist = _vary({"a": {"dist": "lognormal", "median": 1, "sigma": 0.5, "low": 0.8,
-                        "high": 2}}).parameters["a"]
+    dist = _vary(
+        {"a": {"dist": "lognormal", "median": 1, "sigma": 0.5, "low": 0.8, "high": 2}}
+    ).parameters["a"]
     ref = stats.lognorm(s=0.5, scale=1)
     x = _draws(_vary({"a": dist.model_dump()}), "a", 2000)
     assert x.min() >= 0.8 and x.max() <= 2
@@ -84,7 +85,9 @@ def test_a_parameters_draws_do_not_depend_on_the_others() -> None:
     a = {"dist": "normal", "mean": 0, "sd": 1}
     alone = _vary({"a": a})
     more = _vary({"z": {"dist": "uniform", "low": 0, "high": 1}, "a": a})
-    assert [alone.draw(2, s, 5)["a"] for s in range(20)] == [more.draw(2, s, 5)["a"] for s in range(20)]
+    assert [alone.draw(2, s, 5)["a"] for s in range(20)] == [
+        more.draw(2, s, 5)["a"] for s in range(20)
+    ]
 
 
 # -- seeding and the trials ----------------------------------------------------------------
@@ -100,7 +103,13 @@ def test_trials_multiply_and_repeats_share_their_draws() -> None:
     assert loaded.n_trials == len(trials) == 3 * 3 * 2  # points x samples x repeats
     assert [t.index for t in trials] == list(range(18))
     assert [(t.point, t.sample, t.repeat) for t in trials[:6]] == [
-        (0, 0, 0), (0, 0, 1), (0, 1, 0), (0, 1, 1), (0, 2, 0), (0, 2, 1)]
+        (0, 0, 0),
+        (0, 0, 1),
+        (0, 1, 0),
+        (0, 1, 1),
+        (0, 2, 0),
+        (0, 2, 1),
+    ]
     assert trials[0].varied == trials[1].varied != trials[2].varied
     assert loaded.varied_names == ["sim.finger_object_mu_static"]
     assert all(0.2 <= t.varied["sim.finger_object_mu_static"] <= 0.3 for t in trials)
@@ -153,8 +162,12 @@ def test_shipped_robustness_protocol() -> None:
 
 def test_targets_know_units_and_limits() -> None:
     t = find_target("sim.fingers.F2.bending_noise_deg")
-    assert (t.unit, t.low, t.high, t.keys) == ("deg", 0.0, 90.0, ("sim", "fingers", "F2",
-                                                                   "bending_noise_deg"))
+    assert (t.unit, t.low, t.high, t.keys) == (
+        "deg",
+        0.0,
+        90.0,
+        ("sim", "fingers", "F2", "bending_noise_deg"),
+    )
     assert find_target("object.radius_mm").low_open  # gt=0
     assert find_target("object.radius_mm").clip(-3.0) > 0.0
 
@@ -163,41 +176,85 @@ def test_targets_know_units_and_limits() -> None:
 
 P = "p.yaml:12:"
 BROKEN = [
-    ("    sim.fingers.F1.bending_stifness_Nmm_per_deg: {dist: normal, mean: 1, sd: 0.1}\n",
-     (f"{P}5: vary.parameters: unknown parameter 'sim.fingers.F1.bending_stifness_Nmm_per_deg'; "
-     "did you mean 'sim.fingers.F1.bending_stiffness_Nmm_per_deg'?")),
-    ("    object.radus: {dist: normal, mean: 1, sd: 0.1}\n",
-     f"{P}5: vary.parameters: unknown parameter 'object.radus'; did you mean 'object.radius_mm'?"),
-    ("    object.diameter: {dist: normal, mean: 1, sd: 0.1}\n",
-     (f"{P}5: vary.parameters: unknown parameter 'object.diameter'; object.* takes: radius_mm, "
-     "height_mm, x_mm, y_mm")),
-    ("    sim.fingers: {dist: normal, mean: 1, sd: 0.1}\n",
-     f"{P}5: vary.parameters: 'sim.fingers' is a group; name one of its fields: F1, F2"),
-    ("    object.mount: {dist: normal, mean: 1, sd: 0.1}\n",
-     f"{P}5: vary.parameters: 'object.mount' is not a number; vary draws numeric fields only"),
-    ("    arm.x_mm: {dist: normal, mean: 1, sd: 0.1}\n",
-     (f"{P}5: vary.parameters: unknown parameter 'arm.x_mm'; a path starts with sim. or object. "
-     "(docs/robustness.md)")),
-    ("    sim.plate_friction: {dist: normal, mean: 0.09, sd: 0.05}\n",
-     (f"{P}25: vary.parameters.sim.plate_friction: normal(mean 0.09, sd 0.05) puts 3.59 % of its "
-     "draws below the minimum of 0; truncate it with low: and high: inside 0..2")),
-    ("    sim.fingers.F1.bending_noise_deg: {dist: uniform, low: 1, high: 100}\n",
-     (f"{P}39: vary.parameters.sim.fingers.F1.bending_noise_deg: uniform(1, 100) puts 10.1 % of "
-     "its draws above the limit of 90; truncate it with low: and high: inside 0..90 deg")),
-    ("    sim.plate_friction: {dist: normal, mean: 1, sd: 0.6, apply: scale}\n",
-     (f"{P}25: vary.parameters.sim.plate_friction: a factor (apply: scale) must be positive; "
-     "normal(mean 1, sd 0.6) puts 4.78 % of its draws below the minimum of 0")),
-    ("    sim.plate_friction: {dist: uniform, low: 0.3, high: 0.1}\n",
-     f"{P}25: vary.parameters.sim.plate_friction (uniform): low = 0.3 must be below high = 0.1"),
-    ("    sim.plate_friction: {dist: normal, mean: 1, sd: 0.1, low: 5, apply: scale}\n",
-     (f"{P}25: vary.parameters.sim.plate_friction (normal): low = 5 keep less than 1e-06 of "
-     "normal(mean 1, sd 0.1); widen the cut")),
-    ("    sim.plate_friction: {dist: gauss, mean: 1}\n",
-     (f"{P}32: vary.parameters.sim.plate_friction: unknown dist 'gauss'; one of: uniform, "
-     "normal, lognormal")),
-    ("    sim.plate_friction: {dist: normal, mean: 0.1, sd: 0.01, hgh: 1}\n",
-     (f"{P}61: vary.parameters.sim.plate_friction (normal): unknown field 'hgh'; did you mean "
-     "'high'?")),
+    (
+        "    sim.fingers.F1.bending_stifness_Nmm_per_deg: {dist: normal, mean: 1, sd: 0.1}\n",
+        (
+            f"{P}5: vary.parameters: unknown parameter 'sim.fingers.F1.bending_stifness_Nmm_per_deg'; "
+            "did you mean 'sim.fingers.F1.bending_stiffness_Nmm_per_deg'?"
+        ),
+    ),
+    (
+        "    object.radus: {dist: normal, mean: 1, sd: 0.1}\n",
+        f"{P}5: vary.parameters: unknown parameter 'object.radus'; did you mean 'object.radius_mm'?",
+    ),
+    (
+        "    object.diameter: {dist: normal, mean: 1, sd: 0.1}\n",
+        (
+            f"{P}5: vary.parameters: unknown parameter 'object.diameter'; object.* takes: radius_mm, "
+            "height_mm, x_mm, y_mm"
+        ),
+    ),
+    (
+        "    sim.fingers: {dist: normal, mean: 1, sd: 0.1}\n",
+        f"{P}5: vary.parameters: 'sim.fingers' is a group; name one of its fields: F1, F2",
+    ),
+    (
+        "    object.mount: {dist: normal, mean: 1, sd: 0.1}\n",
+        f"{P}5: vary.parameters: 'object.mount' is not a number; vary draws numeric fields only",
+    ),
+    (
+        "    arm.x_mm: {dist: normal, mean: 1, sd: 0.1}\n",
+        (
+            f"{P}5: vary.parameters: unknown parameter 'arm.x_mm'; a path starts with sim. or object. "
+            "(docs/robustness.md)"
+        ),
+    ),
+    (
+        "    sim.plate_friction: {dist: normal, mean: 0.09, sd: 0.05}\n",
+        (
+            f"{P}25: vary.parameters.sim.plate_friction: normal(mean 0.09, sd 0.05) puts 3.59 % of its "
+            "draws below the minimum of 0; truncate it with low: and high: inside 0..2"
+        ),
+    ),
+    (
+        "    sim.fingers.F1.bending_noise_deg: {dist: uniform, low: 1, high: 100}\n",
+        (
+            f"{P}39: vary.parameters.sim.fingers.F1.bending_noise_deg: uniform(1, 100) puts 10.1 % of "
+            "its draws above the limit of 90; truncate it with low: and high: inside 0..90 deg"
+        ),
+    ),
+    (
+        "    sim.plate_friction: {dist: normal, mean: 1, sd: 0.6, apply: scale}\n",
+        (
+            f"{P}25: vary.parameters.sim.plate_friction: a factor (apply: scale) must be positive; "
+            "normal(mean 1, sd 0.6) puts 4.78 % of its draws below the minimum of 0"
+        ),
+    ),
+    (
+        "    sim.plate_friction: {dist: uniform, low: 0.3, high: 0.1}\n",
+        f"{P}25: vary.parameters.sim.plate_friction (uniform): low = 0.3 must be below high = 0.1",
+    ),
+    (
+        "    sim.plate_friction: {dist: normal, mean: 1, sd: 0.1, low: 5, apply: scale}\n",
+        (
+            f"{P}25: vary.parameters.sim.plate_friction (normal): low = 5 keep less than 1e-06 of "
+            "normal(mean 1, sd 0.1); widen the cut"
+        ),
+    ),
+    (
+        "    sim.plate_friction: {dist: gauss, mean: 1}\n",
+        (
+            f"{P}32: vary.parameters.sim.plate_friction: unknown dist 'gauss'; one of: uniform, "
+            "normal, lognormal"
+        ),
+    ),
+    (
+        "    sim.plate_friction: {dist: normal, mean: 0.1, sd: 0.01, hgh: 1}\n",
+        (
+            f"{P}61: vary.parameters.sim.plate_friction (normal): unknown field 'hgh'; did you mean "
+            "'high'?"
+        ),
+    ),
 ]
 
 
@@ -213,8 +270,11 @@ def test_a_swept_object_field_must_be_varied_by_an_offset() -> None:
     with pytest.raises(ValidationFailed) as info:
         load_protocol_text(text + "    object.x_mm: {dist: normal, mean: 0, sd: 1}\n", "p.yaml")
     assert [str(p) for p in info.value.problems] == [
-        ("p.yaml:12:18: vary.parameters.object.x_mm: object.x_mm is swept; apply: add draws an "
-        "offset around each sweep point's value")]
+        (
+            "p.yaml:12:18: vary.parameters.object.x_mm: object.x_mm is swept; apply: add draws an "
+            "offset around each sweep point's value"
+        )
+    ]
     assert load_protocol_text(text + X_OFFSET, "p.yaml").n_trials == 6 * 3 * 2
 
 
@@ -223,8 +283,11 @@ def test_vary_may_not_refer_to_a_swept_parameter() -> None:
     with pytest.raises(ValidationFailed) as info:
         load_protocol_text(text.replace("samples: 3", "samples: ${mu}") + FRICTION, "p.yaml")
     assert [str(p) for p in info.value.problems] == [
-        ("p.yaml:10:12: vary: '${mu}' refers to the swept parameter 'mu'; the draws are the same "
-        "for the whole sweep")]
+        (
+            "p.yaml:10:12: vary: '${mu}' refers to the swept parameter 'mu'; the draws are the same "
+            "for the whole sweep"
+        )
+    ]
 
 
 def test_object_paths_need_an_object() -> None:
@@ -232,7 +295,8 @@ def test_object_paths_need_an_object() -> None:
     with pytest.raises(ValidationFailed) as info:
         load_protocol_text(text + X_OFFSET, "p.yaml")
     assert [str(p) for p in info.value.problems] == [
-        "p.yaml:11:5: vary.parameters.object.x_mm: the protocol has no object: to vary"]
+        "p.yaml:11:5: vary.parameters.object.x_mm: the protocol has no object: to vary"
+    ]
 
 
 def test_too_many_trials_names_the_samples() -> None:
@@ -240,12 +304,16 @@ def test_too_many_trials_names_the_samples() -> None:
     with pytest.raises(ValidationFailed) as info:
         load_protocol_text(text + FRICTION, "p.yaml")
     assert [str(p) for p in info.value.problems] == [
-        ("p.yaml:10:12: vary.samples: 3 point(s) x 10000 samples x 4 repeat(s) = 120000 trials "
-        "exceed the limit of 100000 trials")]
+        (
+            "p.yaml:10:12: vary.samples: 3 point(s) x 10000 samples x 4 repeat(s) = 120000 trials "
+            "exceed the limit of 100000 trials"
+        )
+    ]
 
 
 def test_an_empty_parameters_mapping_is_refused() -> None:
     with pytest.raises(ValidationFailed) as info:
         load_protocol_text(HEAD.replace("  parameters:\n", "  parameters: {}\n"), "p.yaml")
     assert [str(p) for p in info.value.problems] == [
-        "p.yaml:11:15: vary.parameters: name at least one parameter to draw"]
+        "p.yaml:11:15: vary.parameters: name at least one parameter to draw"
+    ]

@@ -59,7 +59,9 @@ def _steps(values: dict) -> list[dict]:
 
 
 def _events(starts=STEP_STARTS) -> list[dict]:
-    return [{"t_s": t, "event": "step_start", "index": i, "kind": "x"} for i, t in enumerate(starts)]
+    return [
+        {"t_s": t, "event": "step_start", "index": i, "kind": "x"} for i, t in enumerate(starts)
+    ]
 
 
 def test_windows_start_after_delay_and_end_at_the_next_reference() -> None:
@@ -107,8 +109,10 @@ def _write_run(run_dir: Path, manifest_fingers: dict | None = None) -> dict[str,
                         expected["F2"].append(t / 2)
             tw.event("trial_end", 4.0, status=status, reason=None if status == "completed" else "x")
     writer.write_summary(
-        [{"trial": i, "repeat": i, "status": s, "reason": ""}
-         for i, s in enumerate(["completed", "completed", "failed"])],
+        [
+            {"trial": i, "repeat": i, "status": s, "reason": ""}
+            for i, s in enumerate(["completed", "completed", "failed"])
+        ],
         ["trial", "repeat", "status", "reason"],
     )
     writer.finish("failed", "1 of 3 trials did not complete")
@@ -146,8 +150,11 @@ def test_cdf_page_marks_p80_and_thresholds(tmp_path: Path) -> None:
     pages = pdf._cdf_page(view)
     try:
         ax = pages[0].fig.axes[0]
-        vlines = {ln.get_label(): ln.get_xdata()[0] for ln in ax.get_lines()
-                  if ln.get_linestyle() in ("--", ":")}
+        vlines = {
+            ln.get_label(): ln.get_xdata()[0]
+            for ln in ax.get_lines()
+            if ln.get_linestyle() in ("--", ":")
+        }
         p80 = {f: float(np.percentile(expected[f], 80)) for f in ("F1", "F2")}
         assert_allclose(vlines[f"F1: 80th percentile = {p80['F1']:.2f} deg"], p80["F1"])
         assert_allclose(vlines[f"F2: 80th percentile = {p80['F2']:.2f} deg"], p80["F2"])

@@ -37,8 +37,14 @@ def _save(fig, path: Path) -> bytes:
 
 
 def test_root_locus_png(tmp_path: Path, force_locus) -> None:
-    fig = plot_root_locus(force_locus, GAINS.K_f, force_locus.zeros, force_locus.poles,
-                          highlight_zero=GAINS.z_f, gain_name="K_f")
+    fig = plot_root_locus(
+        force_locus,
+        GAINS.K_f,
+        force_locus.zeros,
+        force_locus.poles,
+        highlight_zero=GAINS.z_f,
+        gain_name="K_f",
+    )
     main, inset = fig.axes[0], fig.axes[0].child_axes[0]
     assert main.get_xlabel() == "Re(z)" and main.get_ylabel() == "Im(z)"
     assert main.get_aspect() == 1.0 and inset.get_aspect() == 1.0
@@ -60,8 +66,9 @@ def test_root_locus_on_given_axes(tmp_path: Path) -> None:
 
     data = root_locus_data(open_loops(PAPER_A, PAPER_B, GAINS)["tracking"])
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 5))
-    out = plot_root_locus(data, GAINS.K_t, data.zeros, data.poles, ax=right,
-                          highlight_zero=GAINS.z_t, gain_name="K_t")
+    out = plot_root_locus(
+        data, GAINS.K_t, data.zeros, data.poles, ax=right, highlight_zero=GAINS.z_t, gain_name="K_t"
+    )
     assert out is fig and right.get_xlabel() == "Re(z)" and not left.has_data()
     png = _save(fig, tmp_path / "two.png")
     assert png.startswith(PNG_MAGIC) and len(png) > 5000

@@ -8,22 +8,33 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from softgrip_lab.data.reader import load_run
-from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.report import figures as F
 from softgrip_lab.report.rebuild import rebuild_reports
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.testing.protocols import f1_grasp_sweep
 
-PROTOCOL = f1_grasp_sweep("held", mu=(1, 3), hold_s=1, measures=(
-    "peak_N: {signal: F_N, reduce: max, from: {step: hold}}",
-    "mean_Fy_N: {signal: Fy_N, reduce: mean}"))
+PROTOCOL = f1_grasp_sweep(
+    "held",
+    mu=(1, 3),
+    hold_s=1,
+    measures=(
+        "peak_N: {signal: F_N, reduce: max, from: {step: hold}}",
+        "mean_Fy_N: {signal: Fy_N, reduce: mean}",
+    ),
+)
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    run = run_loaded(load_protocol_text(PROTOCOL), RigFile(), "<built-in sim>",
-                     tmp_path_factory.mktemp("r") / "run", seed=2)
+    run = run_loaded(
+        load_protocol_text(PROTOCOL),
+        RigFile(),
+        "<built-in sim>",
+        tmp_path_factory.mktemp("r") / "run",
+        seed=2,
+    )
     assert run.status == "completed"
     return run.dir
 

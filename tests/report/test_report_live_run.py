@@ -19,9 +19,9 @@ from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.run.runner import run_loaded
-from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.testing.protocols import f1_grasp_sweep
 
 SWEEP = f1_grasp_sweep("live", mu=(0, 3), hold_s=1)
@@ -30,8 +30,10 @@ RECORDS = ("summary.csv", "manifest.json", "protocol.yaml", "trials")
 
 def _records(run: Path) -> dict[str, tuple[int, int, bytes]]:
     files = [p for name in RECORDS for p in [run / name, *(run / name).rglob("*")] if p.is_file()]
-    return {str(p.relative_to(run)): (p.stat().st_ino, p.stat().st_mtime_ns, p.read_bytes())
-            for p in files}
+    return {
+        str(p.relative_to(run)): (p.stat().st_ino, p.stat().st_mtime_ns, p.read_bytes())
+        for p in files
+    }
 
 
 def test_report_on_a_live_run_leaves_its_records_alone(tmp_path: Path) -> None:
@@ -101,9 +103,13 @@ def test_report_while_a_run_holds_the_lock_only_reads_and_names_it(tmp_path: Pat
     assert result.exit_code == 0, result.output
     assert _records(run) == before  # summary.csv and the manifest as they were
     busy = [line for line in result.stderr.splitlines() if "in use" in line]
-    assert busy == [(f"report: run directory {run} is in use by process {holder.pid} (a run or "
-                     "resume in progress): summary.csv and manifest.json are left as they are; "
-                     "trials missing from summary.csv are rebuilt in this report only")]
+    assert busy == [
+        (
+            f"report: run directory {run} is in use by process {holder.pid} (a run or "
+            "resume in progress): summary.csv and manifest.json are left as they are; "
+            "trials missing from summary.csv are rebuilt in this report only"
+        )
+    ]
     again = CliRunner().invoke(cli, ["report", str(run)])  # the holder has ended
     assert again.exit_code == 0 and "in use" not in again.output
     assert (run / "summary.csv").read_bytes() == written
@@ -146,8 +152,9 @@ def test_report_on_a_run_from_before_the_lock_still_rewrites_it(tmp_path: Path) 
     assert not (run / LOCK_NAME).exists()  # --resume still sees a run from before the lock
 
 
-def test_report_on_a_run_it_cannot_lock_for_writing_still_reads_it(tmp_path: Path,
-                                                                   monkeypatch) -> None:
+def test_report_on_a_run_it_cannot_lock_for_writing_still_reads_it(
+    tmp_path: Path, monkeypatch
+) -> None:
     """A read-only copy (an archive): the lock file cannot be opened for writing; report reads."""
     run, written = _finished(tmp_path)
     (run / "summary.csv").write_bytes(written)

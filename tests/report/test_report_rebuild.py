@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.report.rebuild import rebuild_reports
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.testing.protocols import f1_grasp_sweep
 
 SWEEP = f1_grasp_sweep("rebuild", mu=(0, 3), hold_s=2)

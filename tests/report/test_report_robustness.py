@@ -51,8 +51,10 @@ measures:
 
 def _rows(common: bool = True) -> list[dict[str, object]]:
     rng = np.random.default_rng(0)
-    draws = [(rng.uniform(0.15, 0.25, SAMPLES), rng.normal(0, 1.5, SAMPLES))
-             for _ in (MUS[:1] if common else MUS)]
+    draws = [
+        (rng.uniform(0.15, 0.25, SAMPLES), rng.normal(0, 1.5, SAMPLES))
+        for _ in (MUS[:1] if common else MUS)
+    ]
     rows = []
     for p, mu in enumerate(MUS):
         f, x = draws[0 if common else p]
@@ -61,10 +63,20 @@ def _rows(common: bool = True) -> list[dict[str, object]]:
             peak = 0.3 + 0.2 * mu + 3.0 * (f[s] - 0.2) * (1 + mu) + rng.normal(0, 0.002)
             hold = 10.0 - 2.0 * x[s] + rng.normal(0, 0.01)
             failed = i in FAILED
-            rows.append({"trial": i, "repeat": 0, "sample": s, "mu": mu, FRICTION: f[s],
-                         X: x[s], "status": "failed" if failed else "completed",
-                         "peak_N": 100.0 if failed else peak, "hold_deg": 100.0 if failed else hold,
-                         "reason": FAILED.get(i, "")})
+            rows.append(
+                {
+                    "trial": i,
+                    "repeat": 0,
+                    "sample": s,
+                    "mu": mu,
+                    FRICTION: f[s],
+                    X: x[s],
+                    "status": "failed" if failed else "completed",
+                    "peak_N": 100.0 if failed else peak,
+                    "hold_deg": 100.0 if failed else hold,
+                    "reason": FAILED.get(i, ""),
+                }
+            )
     return rows
 
 
@@ -72,8 +84,9 @@ def make_run(run_dir: Path, common: bool = True, manifest_varied: bool = True) -
     writer = RunWriter(run_dir)
     writer.write_protocol(PROTOCOL)
     extra = {"varied": VARIED} if manifest_varied else {}
-    writer.start_manifest(protocol="robust", swept=["mu"], n_trials=len(MUS) * SAMPLES, seed=3,
-                          **extra)
+    writer.start_manifest(
+        protocol="robust", swept=["mu"], n_trials=len(MUS) * SAMPLES, seed=3, **extra
+    )
     writer.write_summary(_rows(common), summary_columns(["mu"], MEASURES, VARIED))
     writer.finish("failed", "2 trials failed", trials_done=len(MUS) * SAMPLES)
     return run_dir
@@ -101,9 +114,16 @@ def test_spread_matches_numpy_percentile(reported) -> None:
     assert len(spread) == len(MUS) * len(MEASURES)
     for _, row in spread.iterrows():
         v = done.loc[done["mu"] == row["mu"], row["measure"]].to_numpy()
-        assert row["n"] == v.size == SAMPLES - sum(1 for i in FAILED if i // SAMPLES == MUS.index(row["mu"]))
-        assert_allclose([row["mean"], row["p5"], row["p50"], row["p95"]],
-                        [v.mean(), *np.percentile(v, [5, 50, 95])], rtol=1e-12)
+        assert (
+            row["n"]
+            == v.size
+            == SAMPLES - sum(1 for i in FAILED if i // SAMPLES == MUS.index(row["mu"]))
+        )
+        assert_allclose(
+            [row["mean"], row["p5"], row["p50"], row["p95"]],
+            [v.mean(), *np.percentile(v, [5, 50, 95])],
+            rtol=1e-12,
+        )
     assert spread["p95"].max() < 100  # the failed trials' values never count
 
 
@@ -130,16 +150,27 @@ def test_varied_names_without_the_manifest_key(tmp_path: Path, lose: str) -> Non
 
 
 def _rho(frame: pd.DataFrame, measure: str, parameter: str, scope: str = "pooled") -> pd.Series:
-    sel = frame[(frame["scope"] == scope) & (frame["measure"] == measure)
-                & (frame["parameter"] == parameter)]
+    sel = frame[
+        (frame["scope"] == scope)
+        & (frame["measure"] == measure)
+        & (frame["parameter"] == parameter)
+    ]
     return sel["rho"]
 
 
 def test_sensitivity_finds_the_driver_and_not_the_noise(reported) -> None:
     run, _ = reported
     sens = pd.read_csv(run / "sensitivity.csv")
-    assert list(sens.columns) == ["scope", "mu", "measure", "parameter", "n", "rho", "p_value",
-                                  "prcc"]
+    assert list(sens.columns) == [
+        "scope",
+        "mu",
+        "measure",
+        "parameter",
+        "n",
+        "rho",
+        "p_value",
+        "prcc",
+    ]
     assert len(sens) == (1 + len(MUS)) * len(MEASURES) * len(VARIED)
     assert float(_rho(sens, "peak_N", FRICTION).iloc[0]) > 0.99
     assert abs(float(_rho(sens, "peak_N", X).iloc[0])) < 0.15
@@ -189,7 +220,9 @@ def test_prcc_removes_a_borrowed_effect() -> None:
     b = a + rng.normal(0, 0.15, 400)
     c = rng.uniform(0, 1, 400)
     y = np.exp(2 * a) + 0.1 * c + rng.normal(0, 0.05, 400)
-    frame = pd.DataFrame({"trial": range(400), "status": "completed", "a": a, "b": b, "c": c, "y": y})
+    frame = pd.DataFrame(
+        {"trial": range(400), "status": "completed", "a": a, "b": b, "c": c, "y": y}
+    )
     sens = R.sensitivity_frame(frame, [], ["a", "b", "c"], ["y"]).set_index("parameter")
     assert sens.loc["b", "rho"] > 0.8 and abs(sens.loc["b", "prcc"]) < 0.15
     assert sens.loc["a", "prcc"] > 0.9
@@ -205,8 +238,9 @@ def test_constant_or_tiny_inputs_give_nan_not_errors() -> None:
     frame = pd.DataFrame({"trial": [0, 1], "status": "completed", "a": [1.0, 2.0], "y": [3.0, 4.0]})
     sens = R.sensitivity_frame(frame, [], ["a"], ["y"])
     assert sens[["rho", "p_value", "prcc"]].isna().all(axis=None)
-    flat = pd.DataFrame({"trial": range(5), "status": "completed", "a": [1.0] * 5,
-                         "y": [1.0, 2, 3, 4, 5]})
+    flat = pd.DataFrame(
+        {"trial": range(5), "status": "completed", "a": [1.0] * 5, "y": [1.0, 2, 3, 4, 5]}
+    )
     assert R.sensitivity_frame(flat, [], ["a"], ["y"])["rho"].isna().all()
 
 
@@ -224,22 +258,34 @@ def test_band_on_the_fit_figure_spans_p5_to_p95(reported) -> None:
     stats = S.stats_frame(view.summary, view.swept, view.measures)
     fits = S.fits_frame(view.summary, view.swept, view.measures)
     spread = R.spread_frame(view.summary, view.swept, view.measures)
-    pages = pdf.build_pages(view, stats, fits, (spread, R.sensitivity_frame(
-        view.summary, view.swept, view.varied, view.measures)))
+    pages = pdf.build_pages(
+        view,
+        stats,
+        fits,
+        (spread, R.sensitivity_frame(view.summary, view.swept, view.varied, view.measures)),
+    )
     try:
         fig = next(p.fig for p in pages if p.png == "fit_peak_N_vs_mu.png")
-        band = [c for c in fig.axes[0].collections if isinstance(c, PolyCollection)
-                and c.get_label() == "5th–95th percentile"]
+        band = [
+            c
+            for c in fig.axes[0].collections
+            if isinstance(c, PolyCollection) and c.get_label() == "5th–95th percentile"
+        ]
         assert len(band) == 1
         xy = band[0].get_paths()[0].vertices
         mine = spread[spread["measure"] == "peak_N"]
         for mu, p5, p95 in mine[["mu", "p5", "p95"]].itertuples(index=False):
             ys = xy[np.isclose(xy[:, 0], mu), 1]
             assert np.isclose(ys, p5).any() and np.isclose(ys, p95).any(), (mu, ys)
-        texts = " ".join(t.get_text() for p in pages for t in p.fig.findobj(
-            lambda a: hasattr(a, "get_text")))
-        for title in ("Spread per sweep point", "Sensitivity to the varied parameters",
-                      "Sensitivity per sweep point", "varied"):
+        texts = " ".join(
+            t.get_text() for p in pages for t in p.fig.findobj(lambda a: hasattr(a, "get_text"))
+        )
+        for title in (
+            "Spread per sweep point",
+            "Sensitivity to the varied parameters",
+            "Sensitivity per sweep point",
+            "varied",
+        ):
             assert title in texts, title
     finally:
         pdf.close_all(pages)
@@ -262,8 +308,9 @@ def test_no_vary_no_robustness_files(tmp_path: Path) -> None:
     manifest = json.loads((run / "manifest.json").read_text())
     del manifest["varied"]
     (run / "manifest.json").write_text(json.dumps(manifest))
-    (run / "protocol.yaml").write_text(PROTOCOL.split("vary:")[0] + PROTOCOL.split("object.x_mm:")[1]
-                                       .split("\n", 1)[1])
+    (run / "protocol.yaml").write_text(
+        PROTOCOL.split("vary:")[0] + PROTOCOL.split("object.x_mm:")[1].split("\n", 1)[1]
+    )
     write_reports(run)
     assert (run / "stats.csv").is_file()
     assert not (run / "spread.csv").exists() and not (run / "sensitivity.csv").exists()
@@ -277,8 +324,15 @@ def test_rows_rebuilt_from_events_carry_the_draws(tmp_path: Path) -> None:
     writer.start_manifest(protocol="robust", swept=["mu"], varied=VARIED, n_trials=3)
     for i in range(3):
         with writer.trial(i, ["t_s"]) as tw:
-            tw.event("trial_start", 0.0, trial=i, repeat=0, sample=i, values={"mu": 0.0},
-                     varied={FRICTION: 0.2 + 0.01 * i, X: -1.0 * i})
+            tw.event(
+                "trial_start",
+                0.0,
+                trial=i,
+                repeat=0,
+                sample=i,
+                values={"mu": 0.0},
+                varied={FRICTION: 0.2 + 0.01 * i, X: -1.0 * i},
+            )
             tw.append([0.0])
             tw.event("trial_end", 1.0, status="completed", reason=None)
     view = S.load_view(tmp_path / "run")

@@ -11,11 +11,11 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.protocol.loader import load_protocol
 from softgrip_lab.report import stats as S
 from softgrip_lab.report import write_reports
+from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.run.runner import run_loaded
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -58,8 +58,9 @@ def test_pullout_sweep_report(pullout: Path) -> None:
     assert_allclose(stats["std"], by_mu.std(ddof=1).to_numpy(), rtol=1e-12)
     fits = pd.read_csv(pullout / "fits.csv")
     slope, intercept = np.polyfit(summary["mu"], summary["peak_pullout_N"], 1)
-    assert_allclose(fits.loc[0, ["slope", "intercept"]].astype(float), [slope, intercept],
-                    rtol=1e-10)
+    assert_allclose(
+        fits.loc[0, ["slope", "intercept"]].astype(float), [slope, intercept], rtol=1e-10
+    )
     assert fits.loc[0, "slope"] > 0  # the paper's roughly linear rise with mu
 
 
@@ -73,8 +74,11 @@ def test_pullout_timeseries_marks_contacts_and_pull(pullout: Path) -> None:
         axes = pages[0].fig.axes
         events = view.events(25)
         contacts = {e["finger"]: e["t_s"] for e in events if e["event"] == "contact"}
-        dashed = {ln.get_label(): ln.get_xdata()[0] for ln in axes[0].get_lines()
-                  if ln.get_linestyle() == "--"}
+        dashed = {
+            ln.get_label(): ln.get_xdata()[0]
+            for ln in axes[0].get_lines()
+            if ln.get_linestyle() == "--"
+        }
         assert dashed == {"F1 contact": contacts["F1"], "F2 contact": contacts["F2"]}
         pull = [e["t_s"] for e in events if e.get("kind") == "pull"]
         spans = [p for p in axes[0].patches if p.get_label() == "pull"]

@@ -19,9 +19,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
+from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.writer import RunWriter
-from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.report import stats as S
 from softgrip_lab.report import stats_table, write_reports
 
@@ -72,8 +72,10 @@ measures:
     to: {step: settle, edge: end}
 """
 
-LONG_REASON = ("release: the valve driver reported an over-pressure, venting both fingers, "
-               "and the arm stopped; see events.jsonl for the timeline of the failure")
+LONG_REASON = (
+    "release: the valve driver reported an over-pressure, venting both fingers, "
+    "and the arm stopped; see events.jsonl for the timeline of the failure"
+)
 NAN = math.nan
 # trial: (mu, repeat, status, reason, peak_N, hold_deg)
 TRIALS = {
@@ -106,16 +108,28 @@ def _sample(t: float, peak: float, hold: float) -> list[object]:
     y1 = hold if 2.0 <= t <= 3.0 else 4.0 * min(t, 1.0)
     f_n = (peak if abs(t - 3.5) < 1e-9 else 0.5 * peak) if 3.0 <= t <= 4.0 else 0.0
     row = {
-        "t_s": t, "step": sum(1 for s, _ in SCHEDULE if s <= t) - 1,
-        "F1_ref_deg": 4.0 * min(t, 1.0) + 2.0, "F1_y_deg": y1, "F1_error_deg": 2.0 - 0.1 * t,
-        "F1_duty_pct": 20.0 + 10.0 * t, "F1_mode": "force" if f1_force else "tracking",
+        "t_s": t,
+        "step": sum(1 for s, _ in SCHEDULE if s <= t) - 1,
+        "F1_ref_deg": 4.0 * min(t, 1.0) + 2.0,
+        "F1_y_deg": y1,
+        "F1_error_deg": 2.0 - 0.1 * t,
+        "F1_duty_pct": 20.0 + 10.0 * t,
+        "F1_mode": "force" if f1_force else "tracking",
         "F1_contact": int(f1_force),
-        "F2_ref_deg": 4.0 * max(0.0, min(t, 2.0) - 1.0), "F2_y_deg": 3.0 * max(0.0, t - 1.0),
-        "F2_error_deg": 1.0, "F2_duty_pct": 25.0 if t >= 1.0 else 0.0,
+        "F2_ref_deg": 4.0 * max(0.0, min(t, 2.0) - 1.0),
+        "F2_y_deg": 3.0 * max(0.0, t - 1.0),
+        "F2_error_deg": 1.0,
+        "F2_duty_pct": 25.0 if t >= 1.0 else 0.0,
         "F2_mode": "force" if f2_force else ("tracking" if t >= 1.0 else "idle"),
         "F2_contact": int(f2_force),
-        "Fx_N": 0.01 * f_n, "Fy_N": -f_n, "Fz_N": 0.0, "F_N": f_n, "arm_y_mm": 0.0,
-        "obj_x_mm": NAN, "obj_y_mm": NAN, "obj_disp_mm": NAN,
+        "Fx_N": 0.01 * f_n,
+        "Fy_N": -f_n,
+        "Fz_N": 0.0,
+        "F_N": f_n,
+        "arm_y_mm": 0.0,
+        "obj_x_mm": NAN,
+        "obj_y_mm": NAN,
+        "obj_disp_mm": NAN,
     }
     return [row[c] for c in SAMPLE_COLUMNS]
 
@@ -150,9 +164,17 @@ def _summary_rows(indexes) -> list[dict[str, object]]:
     rows = []
     for i in indexes:
         mu, repeat, status, reason, peak, hold = TRIALS[i]
-        rows.append({"trial": i, "repeat": repeat, "mu": mu, "status": status, "reason": reason,
-                     "peak_N": None if math.isnan(peak) else peak,
-                     "hold_deg": None if math.isnan(hold) else hold})
+        rows.append(
+            {
+                "trial": i,
+                "repeat": repeat,
+                "mu": mu,
+                "status": status,
+                "reason": reason,
+                "peak_N": None if math.isnan(peak) else peak,
+                "hold_deg": None if math.isnan(hold) else hold,
+            }
+        )
     return rows
 
 
@@ -162,9 +184,15 @@ def make_run(run_dir: Path, partial: str | None = None) -> Path:
     writer = RunWriter(run_dir, utcnow=_clock)
     writer.write_protocol(PROTOCOL)
     writer.start_manifest(
-        protocol="synth", protocol_path="synth.yaml", protocol_sha256="ab" * 32,
-        rig={"name": "synthetic", "Ts_s": 0.1, "clock": "simulated"}, seed=7, version="0.1.0",
-        parameters={"mu": 0}, swept=["mu"], n_trials=9,
+        protocol="synth",
+        protocol_path="synth.yaml",
+        protocol_sha256="ab" * 32,
+        rig={"name": "synthetic", "Ts_s": 0.1, "clock": "simulated"},
+        seed=7,
+        version="0.1.0",
+        parameters={"mu": 0},
+        swept=["mu"],
+        n_trials=9,
     )
     for i in TRIALS:
         _write_trial(writer, i, truncate=partial is not None and i == 8)
@@ -217,8 +245,9 @@ def _check_stats(frame: pd.DataFrame) -> None:
     for col in ("mu", "n", "n_failed"):
         assert list(frame[col].astype(float)) == list(EXPECTED_STATS[col].astype(float)), col
     for col in ("mean", "std", "min", "max"):
-        assert_allclose(frame[col].astype(float), EXPECTED_STATS[col], rtol=1e-12, equal_nan=True,
-                        err_msg=col)
+        assert_allclose(
+            frame[col].astype(float), EXPECTED_STATS[col], rtol=1e-12, equal_nan=True, err_msg=col
+        )
 
 
 def _check_fits(frame: pd.DataFrame) -> None:
@@ -232,7 +261,7 @@ def _check_fits(frame: pd.DataFrame) -> None:
         slope, intercept = np.polyfit(x, y, 1)
         lr = scipy_stats.linregress(x, y)
         assert_allclose([row["slope"], row["intercept"]], [slope, intercept], rtol=1e-10)
-        assert_allclose(row["r2"], lr.rvalue ** 2, rtol=1e-10)
+        assert_allclose(row["r2"], lr.rvalue**2, rtol=1e-10)
         assert int(row["n"]) == len(x)
 
 
@@ -297,18 +326,33 @@ def test_summary_rebuilt_from_events_recomputes_measures(tmp_path: Path) -> None
         assert s.loc[i, "mu"] == mu and s.loc[i, "repeat"] == repeat
         assert s.loc[i, "status"] == status
         if status == "completed":
-            assert_allclose([s.loc[i, "peak_N"], s.loc[i, "hold_deg"]], [peak, hold],
-                            equal_nan=True)
+            assert_allclose(
+                [s.loc[i, "peak_N"], s.loc[i, "hold_deg"]], [peak, hold], equal_nan=True
+            )
 
 
 def test_no_sweep_is_one_point() -> None:
-    summary = pd.DataFrame({"trial": [0, 1, 2], "status": ["completed", "completed", "failed"],
-                            "m": [1.0, 3.0, 50.0], "reason": ["", "", "x"]})
+    summary = pd.DataFrame(
+        {
+            "trial": [0, 1, 2],
+            "status": ["completed", "completed", "failed"],
+            "m": [1.0, 3.0, 50.0],
+            "reason": ["", "", "x"],
+        }
+    )
     frame = S.stats_frame(summary, [], ["m"])
     assert list(frame.columns) == ["measure", "n", "mean", "std", "min", "max", "n_failed"]
     assert frame.to_dict("records") == [
-        {"measure": "m", "n": 2, "mean": 2.0, "std": math.sqrt(2.0), "min": 1.0, "max": 3.0,
-         "n_failed": 1}]
+        {
+            "measure": "m",
+            "n": 2,
+            "mean": 2.0,
+            "std": math.sqrt(2.0),
+            "min": 1.0,
+            "max": 3.0,
+            "n_failed": 1,
+        }
+    ]
     assert S.fits_frame(summary, [], ["m"]).empty
 
 
@@ -323,8 +367,11 @@ def test_linear_fit_against_linregress(seed: int) -> None:
     fit = S.linear_fit(x, y)
     keep = np.isfinite(y)
     lr = scipy_stats.linregress(x[keep], y[keep])
-    assert_allclose([fit["slope"], fit["intercept"], fit["r2"]],
-                    [lr.slope, lr.intercept, lr.rvalue ** 2], rtol=1e-10)
+    assert_allclose(
+        [fit["slope"], fit["intercept"], fit["r2"]],
+        [lr.slope, lr.intercept, lr.rvalue**2],
+        rtol=1e-10,
+    )
     assert fit["n"] == 24
 
 
@@ -337,9 +384,15 @@ def test_linear_fit_degenerate_cases() -> None:
 
 
 def test_text_parameter_has_stats_but_no_fit() -> None:
-    summary = pd.DataFrame({"trial": [0, 1, 2, 3], "obj": ["cyl", "cyl", "box", "box"],
-                            "status": ["completed"] * 4, "m": [1.0, 2.0, 3.0, 5.0],
-                            "reason": [""] * 4})
+    summary = pd.DataFrame(
+        {
+            "trial": [0, 1, 2, 3],
+            "obj": ["cyl", "cyl", "box", "box"],
+            "status": ["completed"] * 4,
+            "m": [1.0, 2.0, 3.0, 5.0],
+            "reason": [""] * 4,
+        }
+    )
     stats = S.stats_frame(summary, ["obj"], ["m"])
     assert list(stats["obj"]) == ["cyl", "box"]  # the grid's order, not sorted
     assert_allclose(stats["mean"], [1.5, 4.0])
@@ -393,14 +446,31 @@ def test_page_contents(reported) -> None:
     fits = S.fits_frame(view.summary, view.swept, view.measures)
     pages = pdf.build_pages(view, stats, fits)
     try:
-        texts = [" ".join(t.get_text() for t in p.fig.findobj(lambda a: hasattr(a, "get_text")))
-                 for p in pages]
-        assert [p.png for p in pages] == [None, "fit_peak_N_vs_mu.png", "fit_hold_deg_vs_mu.png",
-                                          "timeseries_trial_006.png", None]
+        texts = [
+            " ".join(t.get_text() for t in p.fig.findobj(lambda a: hasattr(a, "get_text")))
+            for p in pages
+        ]
+        assert [p.png for p in pages] == [
+            None,
+            "fit_peak_N_vs_mu.png",
+            "fit_hold_deg_vs_mu.png",
+            "timeseries_trial_006.png",
+            None,
+        ]
         title = texts[0]
-        for needle in ("synth", "Synthetic run for the report tests.", "synthetic", "failed",
-                       "3 of 9 trials did not complete", "2024-05-01T12:00:00.000Z", "ab" * 32,
-                       "0.1.0", "peak_N", "hold_deg", "n_failed"):
+        for needle in (
+            "synth",
+            "Synthetic run for the report tests.",
+            "synthetic",
+            "failed",
+            "3 of 9 trials did not complete",
+            "2024-05-01T12:00:00.000Z",
+            "ab" * 32,
+            "0.1.0",
+            "peak_N",
+            "hold_deg",
+            "n_failed",
+        ):
             assert needle in title, needle
         fit = pages[1].fig.axes[0]
         assert "(N)" in fit.get_ylabel() and "μ" in fit.get_xlabel()

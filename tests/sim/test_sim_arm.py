@@ -7,28 +7,23 @@ import math
 import numpy as np
 import pytest
 
-from softgrip_lab.core.interfaces import Arm, BendingSensor, LoadCell, Valves
 from softgrip_lab.core.clock import SimClock
 from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.sim import (
-    FingerGeometry,
-    Scene,
-    SimArm,
-    SimBending,
-    SimLoadCell,
-    SimParams,
-    SimValves,
-    StubArm,
-    build_sim_world,
-    touch,
-)
+from softgrip_lab.core.interfaces import Arm, BendingSensor, LoadCell, Valves
 from softgrip_lab.sim.contact import StickSlip
+from softgrip_lab.sim.drivers import SimArm, SimBending, SimLoadCell, SimValves, StubArm
+from softgrip_lab.sim.geometry import FingerGeometry, touch
+from softgrip_lab.sim.params import SimParams
+from softgrip_lab.sim.world import Scene, build_sim_world
 
 TS = 0.1
-QUIET = SimParams.model_validate({
-    "fingers": {"F1": {"bending_noise_deg": 0.0}, "F2": {"bending_noise_deg": 0.0}},
-    "force_noise_N": 0.0, "stiffness_jitter_sigma": 0.0,
-})
+QUIET = SimParams.model_validate(
+    {
+        "fingers": {"F1": {"bending_noise_deg": 0.0}, "F2": {"bending_noise_deg": 0.0}},
+        "force_noise_N": 0.0,
+        "stiffness_jitter_sigma": 0.0,
+    }
+)
 
 
 def tick_until_stopped(arm: Arm, clock: SimClock, limit: int = 10_000) -> int:
@@ -68,8 +63,10 @@ def test_stop_holds_the_position() -> None:
     assert arm.position_mm() == pytest.approx((0.0, 0.0, 10.0))
 
 
-@pytest.mark.parametrize("axis, speed, distance", [("Y", 1.0, 1.0), ("-Y", 0.0, 1.0),
-                                                   ("-Y", -5.0, 1.0), ("+X", 1.0, -1.0)])
+@pytest.mark.parametrize(
+    "axis, speed, distance",
+    [("Y", 1.0, 1.0), ("-Y", 0.0, 1.0), ("-Y", -5.0, 1.0), ("+X", 1.0, -1.0)],
+)
 def test_bad_moves_are_config_errors(axis: str, speed: float, distance: float) -> None:
     world = build_sim_world(QUIET, Scene(present=False), TS, 0, SimClock())
     with pytest.raises(ConfigError):

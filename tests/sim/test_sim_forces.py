@@ -7,22 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softgrip_lab.data.reader import load_run
 from softgrip_lab.core.clock import SimClock
+from softgrip_lab.core.errors import ConfigError, ValidationFailed
+from softgrip_lab.data.reader import load_run
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile, load_rig_text
 from softgrip_lab.run.runner import run_loaded
-from softgrip_lab.core.errors import ConfigError, ValidationFailed
-from softgrip_lab.protocol.loader import load_protocol_text
-from softgrip_lab.sim import (
-    Scene,
-    SimArm,
-    SimLoadCell,
-    SimParams,
-    SimValves,
-    SimWorld,
-    build_sim_world,
-)
+from softgrip_lab.sim.drivers import SimArm, SimLoadCell, SimValves
+from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.substeps import MAX_SUBSTEP_S, samples_per_tick, substeps_per_sample
+from softgrip_lab.sim.world import Scene, SimWorld, build_sim_world
 
 PINCH_PULL = """
 name: pinch_pull
@@ -95,8 +89,11 @@ def test_a_force_measure_reduces_over_forces_csv(pinch) -> None:
     peak, out = pinch[50.0]
     data = load_run(out)
     samples = data.samples(0)
-    pull = [e["t_s"] for e in data.events(0) if e.get("event") in ("step_start", "step_end")
-            and e.get("id") == "pull"]
+    pull = [
+        e["t_s"]
+        for e in data.events(0)
+        if e.get("event") in ("step_start", "step_end") and e.get("id") == "pull"
+    ]
     ticks = samples[(samples.t_s >= pull[0]) & (samples.t_s <= pull[1])]["F_N"].max()
     assert peak > ticks + 0.02
 
@@ -109,9 +106,12 @@ def test_the_rate_comes_from_the_rig_file(tmp_path) -> None:
 
 
 def test_a_rate_that_is_no_multiple_of_1_over_ts_is_refused() -> None:
-    with pytest.raises(ValidationFailed, match=r"devices.loadcell.rate_hz = 333 Hz gives 33.3 "
-                       r"samples per control period Ts_s = 0.1 s; it must be a whole multiple of "
-                       r"1/Ts = 10 Hz"):
+    with pytest.raises(
+        ValidationFailed,
+        match=r"devices.loadcell.rate_hz = 333 Hz gives 33.3 "
+        r"samples per control period Ts_s = 0.1 s; it must be a whole multiple of "
+        r"1/Ts = 10 Hz",
+    ):
         load_rig_text("devices:\n  loadcell: {driver: sim, rate_hz: 333}\n", "r.yaml")
     with pytest.raises(ValidationFailed, match="devices.loadcell.rate_hz must be a number"):
         load_rig_text("devices:\n  loadcell: {driver: sim, rate_hz: fast}\n", "r.yaml")

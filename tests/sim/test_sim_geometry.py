@@ -7,9 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from softgrip_lab.sim.geometry import FingerGeometry, touch, touch_bending
+from softgrip_lab.sim.geometry import (
+    FingerGeometry,
+    arc_points,
+    marker_from_theta,
+    theta_from_marker,
+    touch,
+    touch_bending,
+)
 from softgrip_lab.sim.params import SimParams
-from softgrip_lab.sim.geometry import arc_points, marker_from_theta, theta_from_marker
 
 P = SimParams()
 F1 = FingerGeometry.from_params("F1", P.fingers["F1"])
@@ -17,8 +23,9 @@ F2 = FingerGeometry.from_params("F2", P.fingers["F2"])
 R = 20.0
 
 
-def closed_form_arc(base: tuple[float, float], inward: int, length: float, theta: float,
-                    s: np.ndarray) -> np.ndarray:
+def closed_form_arc(
+    base: tuple[float, float], inward: int, length: float, theta: float, s: np.ndarray
+) -> np.ndarray:
     """Circle of radius L/theta centred beside the base, swept from the base by s/R."""
     radius = length / theta
     cx = base[0] + inward * radius
@@ -31,8 +38,9 @@ def closed_form_arc(base: tuple[float, float], inward: int, length: float, theta
 def test_arc_points_match_the_closed_form(finger: FingerGeometry, theta: float) -> None:
     s = np.linspace(0.0, finger.length_mm, 25)
     got = arc_points(finger, theta, s)
-    want = closed_form_arc((finger.base_x_mm, finger.base_y_mm), finger.inward,
-                           finger.length_mm, theta, s)
+    want = closed_form_arc(
+        (finger.base_x_mm, finger.base_y_mm), finger.inward, finger.length_mm, theta, s
+    )
     np.testing.assert_allclose(got, want, atol=1e-9)
     # arc length between neighbours equals the chord's arc: every point lies on the circle
     seg = np.hypot(*np.diff(got, axis=0).T)

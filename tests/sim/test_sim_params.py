@@ -44,14 +44,17 @@ def test_partial_finger_override_keeps_that_fingers_defaults() -> None:
     assert p.fingers["F1"] == SimParams().fingers["F1"]
 
 
-@pytest.mark.parametrize("bad", [
-    {"plate_friction": -0.1},
-    {"fingers": {"F1": {"wrap_gain": 0.0}}},
-    {"fingers": {"F3": {}}},
-    {"fingers": {"F1": {"stiffness": 1.0}}},
-    {"object_mass": 1.0},
-    {"force_noise_N": float("nan")},
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"plate_friction": -0.1},
+        {"fingers": {"F1": {"wrap_gain": 0.0}}},
+        {"fingers": {"F3": {}}},
+        {"fingers": {"F1": {"stiffness": 1.0}}},
+        {"object_mass": 1.0},
+        {"force_noise_N": float("nan")},
+    ],
+)
 def test_invalid_parameters_are_rejected(bad: dict) -> None:
     with pytest.raises(ValidationError):
         SimParams.model_validate(bad)

@@ -8,9 +8,8 @@ from scipy.signal import lfilter
 
 from softgrip_lab.core.clock import SimClock
 from softgrip_lab.sim.drivers import SimBending, SimValves
-from softgrip_lab.sim.params import SimParams
+from softgrip_lab.sim.params import F2_PLANT, SimParams
 from softgrip_lab.sim.world import Scene, build_sim_world
-from softgrip_lab.sim.params import F2_PLANT
 
 A = [1.0, -0.7655, 0.03624]
 B = [0.0, 0.04074, 0.3601]
@@ -21,10 +20,13 @@ TS = 0.1
 
 def quiet_params() -> SimParams:
     """Default twin with every noise and jitter off."""
-    return SimParams.model_validate({
-        "fingers": {"F1": {"bending_noise_deg": 0.0}, "F2": {"bending_noise_deg": 0.0}},
-        "force_noise_N": 0.0, "stiffness_jitter_sigma": 0.0,
-    })
+    return SimParams.model_validate(
+        {
+            "fingers": {"F1": {"bending_noise_deg": 0.0}, "F2": {"bending_noise_deg": 0.0}},
+            "force_noise_N": 0.0,
+            "stiffness_jitter_sigma": 0.0,
+        }
+    )
 
 
 def drive(duties: dict[str, np.ndarray], scene: Scene | None = None) -> dict[str, np.ndarray]:

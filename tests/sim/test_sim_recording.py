@@ -8,9 +8,9 @@ pytest.importorskip("cv2")
 
 import cv2
 
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.run.runner import run_loaded
-from softgrip_lab.protocol.loader import load_protocol_text
 
 PROTOCOL = """
 name: filmed
@@ -29,8 +29,9 @@ measures:
 def test_recording_a_video_does_not_change_the_data(tmp_path) -> None:
     loaded = load_protocol_text(PROTOCOL)
     plain = run_loaded(loaded, RigFile(), "<built-in sim>", tmp_path / "plain", seed=5)
-    filmed = run_loaded(loaded, RigFile(), "<built-in sim>", tmp_path / "filmed", seed=5,
-                        record_video=True)
+    filmed = run_loaded(
+        loaded, RigFile(), "<built-in sim>", tmp_path / "filmed", seed=5, record_video=True
+    )
     a, b = plain.dir / "trials" / "000", filmed.dir / "trials" / "000"
     for name in ("samples.csv", "forces.csv", "events.jsonl"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name

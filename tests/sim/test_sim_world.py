@@ -11,20 +11,17 @@ import pytest
 
 from softgrip_lab.core.clock import SimClock
 from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.sim import (
-    FingerGeometry,
+from softgrip_lab.sim.contact import STANDARD_GRAVITY, ContactLaw
+from softgrip_lab.sim.drivers import SimArm, SimLoadCell, SimValves
+from softgrip_lab.sim.geometry import FingerGeometry, touch
+from softgrip_lab.sim.params import F2_PLANT, SimParams
+from softgrip_lab.sim.world import (
+    FORCE_NOISE_TAG,
+    OWN_NOISE_BLOCK,
     Scene,
-    SimArm,
-    SimLoadCell,
-    SimParams,
-    SimValves,
     SimWorld,
     build_sim_world,
-    touch,
 )
-from softgrip_lab.sim.contact import STANDARD_GRAVITY, ContactLaw
-from softgrip_lab.sim.params import F2_PLANT
-from softgrip_lab.sim.world import FORCE_NOISE_TAG, OWN_NOISE_BLOCK
 
 TS = 0.1
 PINCH = Scene(x_mm=0.0, y_mm=150.0, mount="loadcell")
@@ -36,7 +33,8 @@ def params(**overrides: Any) -> SimParams:
     """Default twin, noise and jitter off unless overridden."""
     base: dict[str, Any] = {
         "fingers": {"F1": {"bending_noise_deg": 0.0}, "F2": {"bending_noise_deg": 0.0}},
-        "force_noise_N": 0.0, "stiffness_jitter_sigma": 0.0,
+        "force_noise_N": 0.0,
+        "stiffness_jitter_sigma": 0.0,
     }
     return SimParams.model_validate(base | overrides)
 
@@ -77,14 +75,21 @@ def test_force_grows_with_free_bending_beyond_touch() -> None:
     assert all(0.0 < a < b for a, b in itertools.pairwise(forces[1:]))
     t1 = world.truth().fingers["F1"]
     p = SimParams().fingers["F1"]
-    law = ContactLaw(p.bending_stiffness_Nmm_per_deg, p.onset_gain, p.wrap_onset_deg,
-                     p.wrap_gain, p.onset_force_fraction)
+    law = ContactLaw(
+        p.bending_stiffness_Nmm_per_deg,
+        p.onset_gain,
+        p.wrap_onset_deg,
+        p.wrap_gain,
+        p.onset_force_fraction,
+    )
     lever = touch(FingerGeometry.from_params("F1", p), 0.0, 150.0, 20.0).lever_mm
     x = t1.y_free_deg - t1.y_touch_deg
     assert x > p.wrap_onset_deg
-    assert t1.normal_N == pytest.approx(p.bending_stiffness_Nmm_per_deg
-                                        * (p.onset_force_fraction * p.wrap_onset_deg
-                                           + x - p.wrap_onset_deg) / lever)
+    assert t1.normal_N == pytest.approx(
+        p.bending_stiffness_Nmm_per_deg
+        * (p.onset_force_fraction * p.wrap_onset_deg + x - p.wrap_onset_deg)
+        / lever
+    )
     assert t1.normal_N == pytest.approx(law.normal_force(x, lever))
     assert t1.y_seen_deg == pytest.approx(t1.y_touch_deg + law.seen_rise(x))
     # the camera sees less bending than the free finger would have
@@ -230,8 +235,11 @@ def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
     F2, X, Y, Z of the load-cell sample at the control sample); the load cell's: X, Y, Z of the
     99 other load-cell samples of each later sample (rate_hz * Ts = 100), always."""
     p = SimParams()
-    for scene in (Scene(present=False), Scene(x_mm=0.0, y_mm=62.5, mount="arm"),
-                  Scene(x_mm=12.5, y_mm=150.0, mount="plate", fixed=False)):
+    for scene in (
+        Scene(present=False),
+        Scene(x_mm=0.0, y_mm=62.5, mount="arm"),
+        Scene(x_mm=12.5, y_mm=150.0, mount="plate", fixed=False),
+    ):
         clock = SimClock()
         world = build_sim_world(p, scene, TS, 7, clock)
         SimValves(world).set_duty({"F1": 90.0, "F2": 90.0})
@@ -250,7 +258,7 @@ def test_random_draws_are_a_fixed_sequence_whatever_happens() -> None:
         ref.standard_normal(5 * (-(k + 1) % OWN_NOISE_BLOCK))
         assert world._rng.bit_generator.state == ref.bit_generator.state
         stream = np.random.default_rng(np.random.SeedSequence([7, FORCE_NOISE_TAG]))
-        others = stream.standard_normal(3 * 99 * world.truth().sample)[-3 * 99:]
+        others = stream.standard_normal(3 * 99 * world.truth().sample)[-3 * 99 :]
         last = np.asarray(world.force_samples(world.truth().sample - 1)[0][1])
         # Fz is noise only: the stream's Z numbers, then the world's own at the control sample
         np.testing.assert_array_equal(last[:-1, 3], p.force_noise_N * others[2::3])

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 
+from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.preflight.design_gate import design_problems
+from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile, load_rig_text
 from softgrip_lab.run.runner import run_loaded
-from softgrip_lab.core.errors import ValidationFailed
-from softgrip_lab.protocol.loader import load_protocol_text
 
 LIFT = """name: lift
 parameters: {axis: -Y}

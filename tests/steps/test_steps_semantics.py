@@ -27,11 +27,18 @@ def _trial(run, i: int = 0) -> tuple[pd.DataFrame, list[dict]]:
 
 
 def _event(events: list[dict], name: str, /, **match) -> dict:
-    return next(e for e in events if e["event"] == name and all(e.get(k) == v for k, v in match.items()))
+    return next(
+        e for e in events if e["event"] == name and all(e.get(k) == v for k, v in match.items())
+    )
 
 
 def test_a_held_finger_stays_in_force_mode_through_later_steps(run_text, exact_rig) -> None:
-    text = "name: held\n" + PINCH + "steps:" + GRASP_F1 + """
+    text = (
+        "name: held\n"
+        + PINCH
+        + "steps:"
+        + GRASP_F1
+        + """
   - kind: wait
     duration_s: 3
   - kind: ramp
@@ -43,6 +50,7 @@ def test_a_held_finger_stays_in_force_mode_through_later_steps(run_text, exact_r
   - kind: wait
     duration_s: 3
 """
+    )
     s, ev = _trial(run_text(text, exact_rig))
     t_con = _event(ev, "contact", finger="F1")["t_s"]
     after = s[s["t_s"] > t_con]
@@ -56,7 +64,12 @@ def test_a_held_finger_stays_in_force_mode_through_later_steps(run_text, exact_r
 
 
 def test_hold_changes_the_setpoint_and_the_force_follows(run_text, exact_rig) -> None:
-    text = "name: hold\n" + PINCH + "steps:" + GRASP_F1 + """
+    text = (
+        "name: hold\n"
+        + PINCH
+        + "steps:"
+        + GRASP_F1
+        + """
   - kind: wait
     id: low
     duration_s: 6
@@ -68,6 +81,7 @@ measures:
   low_N: {signal: F_N, reduce: last, to: {step: low, edge: end}}
   high_N: {signal: F_N, reduce: last}
 """
+    )
     run = run_text(text, exact_rig)
     s, ev = _trial(run)
     c = _event(ev, "contact", finger="F1")
@@ -77,12 +91,18 @@ measures:
 
 
 def test_release_vents_the_finger_to_idle(run_text, exact_rig) -> None:
-    text = "name: rel\n" + PINCH + "steps:" + GRASP_F1 + """
+    text = (
+        "name: rel\n"
+        + PINCH
+        + "steps:"
+        + GRASP_F1
+        + """
   - kind: release
     finger: F1
   - kind: wait
     duration_s: 2
 """
+    )
     s, ev = _trial(run_text(text, exact_rig))
     t_rel = _event(ev, "step_start", kind="release")["t_s"]
     after = s[s["t_s"] > t_rel]
@@ -90,7 +110,12 @@ def test_release_vents_the_finger_to_idle(run_text, exact_rig) -> None:
 
 
 def test_non_blocking_steps_take_no_tick(run_text, exact_rig) -> None:
-    text = "name: nb\n" + PINCH + "steps:" + GRASP_F1 + """
+    text = (
+        "name: nb\n"
+        + PINCH
+        + "steps:"
+        + GRASP_F1
+        + """
   - kind: prompt
     message: hi
   - kind: hold
@@ -99,9 +124,12 @@ def test_non_blocking_steps_take_no_tick(run_text, exact_rig) -> None:
   - kind: wait
     duration_s: 1
 """
+    )
     _, ev = _trial(run_text(text, exact_rig))
     for kind in ("prompt", "hold"):
-        assert _event(ev, "step_start", kind=kind)["t_s"] == _event(ev, "step_end", kind=kind)["t_s"]
+        assert (
+            _event(ev, "step_start", kind=kind)["t_s"] == _event(ev, "step_end", kind=kind)["t_s"]
+        )
     wait = _event(ev, "step_end", kind="wait")["t_s"] - _event(ev, "step_start", kind="wait")["t_s"]
     assert wait == pytest.approx(1.0)
 
@@ -130,11 +158,17 @@ steps:
 
 
 def test_ramp_on_a_finger_in_contact_fails_the_trial(run_text, exact_rig) -> None:
-    text = "name: bad\n" + PINCH + "steps:" + GRASP_F1 + """
+    text = (
+        "name: bad\n"
+        + PINCH
+        + "steps:"
+        + GRASP_F1
+        + """
   - kind: ramp
     finger: F1
     slope_deg_s: 1
 """
+    )
     run = run_text(text, exact_rig)
     assert run.summary["status"][0] == "failed"
     assert "F1 is in contact (force mode)" in run.summary["reason"][0]
@@ -150,7 +184,10 @@ steps:
     distance_mm: 30
 """
     s, ev = _trial(run_text(text, exact_rig))
-    start, end = _event(ev, "step_start", kind="pull")["t_s"], _event(ev, "step_end", kind="pull")["t_s"]
+    start, end = (
+        _event(ev, "step_start", kind="pull")["t_s"],
+        _event(ev, "step_end", kind="pull")["t_s"],
+    )
     assert end - start == pytest.approx(30 / 50, abs=0.11)
     assert s["arm_y_mm"].iloc[-1] == pytest.approx(-30.0)
     np.testing.assert_array_less(-30.0 - 1e-9, s["arm_y_mm"])
@@ -172,8 +209,9 @@ steps:
     assert not any(e["event"] == "contact" for e in ev)
 
 
-@pytest.mark.parametrize(("policy", "statuses"), [("continue", ["failed", "completed"]),
-                                                   ("stop", ["failed"])])
+@pytest.mark.parametrize(
+    ("policy", "statuses"), [("continue", ["failed", "completed"]), ("stop", ["failed"])]
+)
 def test_on_failure_continues_or_stops_the_sweep(run_text, policy, statuses) -> None:
     text = f"""
 name: far

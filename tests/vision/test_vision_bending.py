@@ -25,8 +25,9 @@ def independent_y_deg(p: np.ndarray) -> float:
     return math.degrees(2.0 * math.asin(min(1.0, max(a, b, c) / (2.0 * radius))))
 
 
-def points_on_circle(center: tuple[float, float], radius: float,
-                     angles_deg: list[float]) -> np.ndarray:
+def points_on_circle(
+    center: tuple[float, float], radius: float, angles_deg: list[float]
+) -> np.ndarray:
     """Points at the given polar angles on a circle."""
     t = np.radians(angles_deg)
     return np.stack([center[0] + radius * np.cos(t), center[1] + radius * np.sin(t)], axis=-1)
@@ -38,12 +39,15 @@ def test_circle_through_recovers_centre_and_radius() -> None:
     assert (u0, v0, r) == pytest.approx((320.5, 241.25, 87.0), abs=1e-9)
 
 
-@pytest.mark.parametrize("p", [
-    [(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)],
-    [(100.0, 300.0), (100.0, 200.0), (100.0, 100.0)],
-    [(5.0, 5.0), (5.0, 5.0), (9.0, 1.0)],  # coincident points: no circle either
-    [(3.0, 4.0), (3.0, 4.0), (3.0, 4.0)],
-])
+@pytest.mark.parametrize(
+    "p",
+    [
+        [(0.0, 0.0), (1.0, 1.0), (2.0, 2.0)],
+        [(100.0, 300.0), (100.0, 200.0), (100.0, 100.0)],
+        [(5.0, 5.0), (5.0, 5.0), (9.0, 1.0)],  # coincident points: no circle either
+        [(3.0, 4.0), (3.0, 4.0), (3.0, 4.0)],
+    ],
+)
 def test_collinear_points_have_no_circle_and_zero_bending(p: list[tuple[float, float]]) -> None:
     assert circle_through(*p) is None
     assert bending_deg(p) == 0.0
@@ -101,16 +105,22 @@ def test_measure_finger_on_collinear_markers_is_zero_without_a_circle() -> None:
     assert m.y_deg == 0.0 and m.center_px is None and m.radius_px is None
 
 
-@pytest.mark.parametrize(("reds", "yellows", "expect"), [
-    (1, 1, "F1: 1 marker(s) of 'red' found, expected 2"),
-    (3, 1, "F1: 3 marker(s) of 'red' found, expected 2"),
-    (2, 0, "F1: 0 marker(s) of 'yellow' found, expected 1"),
-    (2, 2, "F1: 2 marker(s) of 'yellow' found, expected 1"),
-])
-def test_wrong_marker_counts_give_no_value_and_a_reason(reds: int, yellows: int,
-                                                        expect: str) -> None:
-    seen = {"red": ColorBlobs(tuple(blob(10 * i, 0) for i in range(reds))),
-            "yellow": ColorBlobs(tuple(blob(10 * i, 50) for i in range(yellows)))}
+@pytest.mark.parametrize(
+    ("reds", "yellows", "expect"),
+    [
+        (1, 1, "F1: 1 marker(s) of 'red' found, expected 2"),
+        (3, 1, "F1: 3 marker(s) of 'red' found, expected 2"),
+        (2, 0, "F1: 0 marker(s) of 'yellow' found, expected 1"),
+        (2, 2, "F1: 2 marker(s) of 'yellow' found, expected 1"),
+    ],
+)
+def test_wrong_marker_counts_give_no_value_and_a_reason(
+    reds: int, yellows: int, expect: str
+) -> None:
+    seen = {
+        "red": ColorBlobs(tuple(blob(10 * i, 0) for i in range(reds))),
+        "yellow": ColorBlobs(tuple(blob(10 * i, 50) for i in range(yellows))),
+    }
     m = measure_finger(seen, F1, "F1")
     assert m.y_deg is None and m.reason == expect
 
@@ -120,21 +130,26 @@ def test_reason_names_the_rejected_blobs() -> None:
     seen = {"red": ColorBlobs((blob(10, 10),), (merged,)), "yellow": ColorBlobs((blob(10, 50),))}
     m = measure_finger(seen, F1, "F1")
     assert m.y_deg is None
-    assert m.reason == ("F1: 1 marker(s) of 'red' found, expected 2; rejected: blob at (100, 120) "
-                        "circularity 0.45 < min_circularity 0.7")
+    assert m.reason == (
+        "F1: 1 marker(s) of 'red' found, expected 2; rejected: blob at (100, 120) "
+        "circularity 0.45 < min_circularity 0.7"
+    )
 
 
 def test_a_color_nobody_detected_counts_as_none_found() -> None:
     m = measure_finger({}, F1, "F1")
-    assert m.reason == ("F1: 0 marker(s) of 'red' found, expected 2; "
-                        "F1: 0 marker(s) of 'yellow' found, expected 1")
+    assert m.reason == (
+        "F1: 0 marker(s) of 'red' found, expected 2; F1: 0 marker(s) of 'yellow' found, expected 1"
+    )
 
 
 def test_roi_keeps_only_the_fingers_own_markers() -> None:
     p = points_on_circle((300.0, 300.0), 100.0, [60.0, 90.0, 120.0])
     other = [blob(600.0, 50.0), blob(620.0, 60.0)]  # the other finger's markers, same colors
-    seen = {"red": ColorBlobs((blob(*p[0]), blob(*p[2]), *other)),
-            "yellow": ColorBlobs((blob(*p[1]), blob(610.0, 55.0)))}
+    seen = {
+        "red": ColorBlobs((blob(*p[0]), blob(*p[2]), *other)),
+        "yellow": ColorBlobs((blob(*p[1]), blob(610.0, 55.0))),
+    }
     cfg = FingerMarkers(colors=("red", "yellow", "red"), roi_px=(0, 0, 500, 480))
     assert measure_finger(seen, cfg, "F1").y_deg == pytest.approx(60.0)
 
@@ -144,5 +159,6 @@ def test_a_middle_marker_outside_the_outer_pair_is_a_stray_not_a_bending() -> No
     seen = {"red": ColorBlobs((blob(*p[0]), blob(*p[1]))), "yellow": ColorBlobs((blob(*p[2]),))}
     m = measure_finger(seen, F1, "F1")
     assert m.y_deg is None
-    assert m.reason == ("F1: the 'yellow' marker is not between the 'red' and 'red' ones "
-                        "(a stray blob?)")
+    assert m.reason == (
+        "F1: the 'yellow' marker is not between the 'red' and 'red' ones (a stray blob?)"
+    )

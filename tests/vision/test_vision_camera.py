@@ -12,14 +12,14 @@ import pytest
 cv2 = pytest.importorskip("cv2", reason="marker tracking needs OpenCV (the [lab] extra)")
 
 import softgrip_lab.devices.camera as camera_module
-from softgrip_lab.devices.camera import CameraBending, camera_bending, classify_source
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.core.interfaces import BendingSensor
+from softgrip_lab.devices.camera import CameraBending, camera_bending, classify_source
 from softgrip_lab.devices.driver_registry import drivers
 from softgrip_lab.rig.assembly import build_rig
 from softgrip_lab.rig.rigfile import load_rig_text
-from softgrip_lab.core.errors import ConfigError, DeviceError
-from softgrip_lab.vision.config import CameraSettings
 from softgrip_lab.sim.render import RenderScene, render_frame
+from softgrip_lab.vision.config import CameraSettings
 
 SCENE = RenderScene()
 F1_TRUTH = [10.0, 20.0, 30.0, 40.0, 50.0, 60.0]
@@ -97,8 +97,12 @@ def test_fresh_frames_give_values_and_old_ones_are_stale(sequence: str) -> None:
         got: dict[str, float | None] = {}
         assert eventually(lambda: got.update(cam.read_bending()) or got["F2"] is not None)
         assert got["F2"] == pytest.approx(F2_TRUTH, abs=0.5)
-        assert eventually(lambda: cam.read_bending() == {"F1": None, "F2": None}
-                          and (cam.missing_reason or "").startswith("stale: newest frame is"))
+        assert eventually(
+            lambda: (
+                cam.read_bending() == {"F1": None, "F2": None}
+                and (cam.missing_reason or "").startswith("stale: newest frame is")
+            )
+        )
         assert not cam.eof
     finally:
         cam.close()
@@ -117,8 +121,11 @@ def test_file_playback_is_paced_at_the_configured_rate(sequence: str) -> None:
 def test_one_measurement_per_frame(sequence: str, monkeypatch: pytest.MonkeyPatch) -> None:
     calls = []
     real = camera_module.measure_frame
-    monkeypatch.setattr(camera_module, "measure_frame",
-                        lambda frame, settings: calls.append(1) or real(frame, settings))
+    monkeypatch.setattr(
+        camera_module,
+        "measure_frame",
+        lambda frame, settings: calls.append(1) or real(frame, settings),
+    )
     cam = CameraBending(CameraSettings(source=sequence, realtime=False))
     try:
         assert eventually(lambda: cam.eof)
@@ -139,17 +146,28 @@ def test_close_stops_the_thread_and_is_idempotent(sequence: str) -> None:
     assert cam.read_bending() == {"F1": None, "F2": None}
 
 
-@pytest.mark.parametrize(("source", "message"), [
-    (99, "camera 99: no such device or it is busy"),
-    ("/dev/video99", "camera /dev/video99: no such device or it is busy"),
-    ("{tmp}/missing.avi", "video file {tmp}/missing.avi: cannot open (no such file)"),
-    ("{tmp}/garbage.avi", ("video file {tmp}/garbage.avi: cannot open (not a video OpenCV can "
-     "decode)")),
-    ("{tmp}/none_%04d.png", ("image sequence {tmp}/none_%04d.png: cannot open (no readable "
-     "image matches the pattern)")),
-])
-def test_unopenable_sources_raise_a_clear_device_error(source: int | str, message: str,
-                                                        tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("source", "message"),
+    [
+        (99, "camera 99: no such device or it is busy"),
+        ("/dev/video99", "camera /dev/video99: no such device or it is busy"),
+        ("{tmp}/missing.avi", "video file {tmp}/missing.avi: cannot open (no such file)"),
+        (
+            "{tmp}/garbage.avi",
+            ("video file {tmp}/garbage.avi: cannot open (not a video OpenCV can decode)"),
+        ),
+        (
+            "{tmp}/none_%04d.png",
+            (
+                "image sequence {tmp}/none_%04d.png: cannot open (no readable "
+                "image matches the pattern)"
+            ),
+        ),
+    ],
+)
+def test_unopenable_sources_raise_a_clear_device_error(
+    source: int | str, message: str, tmp_path: Path
+) -> None:
     (tmp_path / "garbage.avi").write_text("not a video")
     if isinstance(source, str):
         source = source.format(tmp=tmp_path)
@@ -160,14 +178,23 @@ def test_unopenable_sources_raise_a_clear_device_error(source: int | str, messag
 
 def test_the_camera_driver_is_registered_and_validates_its_spec(sequence: str) -> None:
     assert drivers()[("bending", "camera")] is camera_bending
-    cam = camera_bending({"driver": "camera", "camera": {"source": sequence, "fps": 100},
-                          "vision": {"min_area_px": 50}}, None)
+    cam = camera_bending(
+        {
+            "driver": "camera",
+            "camera": {"source": sequence, "fps": 100},
+            "vision": {"min_area_px": 50},
+        },
+        None,
+    )
     try:
         assert cam.vision.min_area_px == 50 and cam.camera.fps == 100
     finally:
         cam.close()
-    with pytest.raises(ConfigError, match=r"devices\.bending\.camera\.fps: Input should be "
-                                          "greater than 0"):
+    with pytest.raises(
+        ConfigError,
+        match=r"devices\.bending\.camera\.fps: Input should be "
+        "greater than 0",
+    ):
         camera_bending({"driver": "camera", "camera": {"source": 0, "fps": 0}}, None)
     with pytest.raises(ConfigError, match=r"devices\.bending\.camara: Extra inputs"):
         camera_bending({"driver": "camera", "camara": {"source": 0}}, None)
@@ -191,9 +218,11 @@ def test_the_rendered_sim_camera_measures_the_twins_fingers() -> None:
 
 
 def test_a_rig_file_selects_the_camera_with_its_settings(sequence: str) -> None:
-    text = (f"name: cam\ndevices:\n  bending:\n    driver: camera\n"
-            f"    camera: {{source: '{sequence}', fps: 50, max_age_s: 0.5}}\n"
-            "    vision: {min_circularity: 0.6}\n")
+    text = (
+        f"name: cam\ndevices:\n  bending:\n    driver: camera\n"
+        f"    camera: {{source: '{sequence}', fps: 50, max_age_s: 0.5}}\n"
+        "    vision: {min_circularity: 0.6}\n"
+    )
     built = build_rig(load_rig_text(text, "cam.yaml"), None, seed=0)
     try:
         assert isinstance(built.bending, CameraBending)
@@ -207,7 +236,8 @@ def test_a_rig_file_selects_the_camera_with_its_settings(sequence: str) -> None:
 
 
 def test_vision_measure_without_opencv_gives_the_install_hint(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import sys
 
     from click.testing import CliRunner
@@ -215,9 +245,18 @@ def test_vision_measure_without_opencv_gives_the_install_hint(
     from softgrip_lab.cli import cli
 
     monkeypatch.setitem(sys.modules, "cv2", None)  # ``import cv2`` now raises ImportError
-    for name in [m for m in sys.modules if m == "softgrip_lab.vision.video"
-                 or m.startswith(("softgrip_lab.vision.markers", "softgrip_lab.vision.overlay",
-                                  "softgrip_lab.vision.bending"))]:
+    for name in [
+        m
+        for m in sys.modules
+        if m == "softgrip_lab.vision.video"
+        or m.startswith(
+            (
+                "softgrip_lab.vision.markers",
+                "softgrip_lab.vision.overlay",
+                "softgrip_lab.vision.bending",
+            )
+        )
+    ]:
         monkeypatch.delitem(sys.modules, name)
     video = tmp_path / "fingers.avi"
     video.write_bytes(b"")

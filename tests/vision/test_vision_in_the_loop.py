@@ -11,9 +11,9 @@ import pytest
 
 pytest.importorskip("cv2")
 
+from softgrip_lab.protocol.loader import load_protocol
 from softgrip_lab.rig.rigfile import load_rig, load_rig_text
 from softgrip_lab.run.runner import run_loaded
-from softgrip_lab.protocol.loader import load_protocol
 
 ROOT = Path(__file__).resolve().parents[2]
 LIGHT = ROOT / "protocols" / "light_touch.yaml"
@@ -50,8 +50,16 @@ def test_the_recorded_video_gives_back_the_bending(both_ways, run_sglab, tmp_pat
     _, seen = both_ways
     video = seen.dir / "trials" / "000" / "camera.avi"
     out = tmp_path / "bending.csv"
-    result = run_sglab("vision", "measure", str(video), "--out", str(out),
-                       "--overlay", str(tmp_path / "overlay"), cwd=tmp_path)
+    result = run_sglab(
+        "vision",
+        "measure",
+        str(video),
+        "--out",
+        str(out),
+        "--overlay",
+        str(tmp_path / "overlay"),
+        cwd=tmp_path,
+    )
     assert result.returncode == 0, result.stderr
     measured = pd.read_csv(out)
     samples = pd.read_csv(seen.dir / "trials" / "000" / "samples.csv")
@@ -68,8 +76,9 @@ def test_snapshot_from_a_camera_rig(both_ways, run_sglab, tmp_path) -> None:
     rig = tmp_path / "cam.yaml"
     rig.write_text(f"devices:\n  bending: {{driver: camera, camera: {{source: '{video}'}}}}\n")
     load_rig_text(rig.read_text(), str(rig))
-    result = run_sglab("vision", "snapshot", "--rig", str(rig), "--out", str(tmp_path / "s.png"),
-                       cwd=tmp_path)
+    result = run_sglab(
+        "vision", "snapshot", "--rig", str(rig), "--out", str(tmp_path / "s.png"), cwd=tmp_path
+    )
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "s.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "F1: " in result.stderr and " deg" in result.stderr

@@ -10,10 +10,10 @@ from pydantic import ValidationError
 
 cv2 = pytest.importorskip("cv2", reason="marker tracking needs OpenCV (the [lab] extra)")
 
+from softgrip_lab.sim.render import RenderScene, marker_pixels, render_frame
 from softgrip_lab.vision.bending import measure_frame
 from softgrip_lab.vision.config import FingerMarkers, HsvRange, MarkerColor, VisionSettings
 from softgrip_lab.vision.markers import detect_all, detect_all_full, detect_markers
-from softgrip_lab.sim.render import RenderScene, marker_pixels, render_frame
 
 SCENE = RenderScene()
 SETTINGS = VisionSettings()
@@ -140,23 +140,30 @@ def test_speckle_of_marker_color_is_removed_by_the_opening() -> None:
 
 
 def test_shared_colors_need_search_windows() -> None:
-    same = {"F1": FingerMarkers(colors=("red", "yellow", "red")),
-            "F2": FingerMarkers(colors=("red", "yellow", "red"))}
+    same = {
+        "F1": FingerMarkers(colors=("red", "yellow", "red")),
+        "F2": FingerMarkers(colors=("red", "yellow", "red")),
+    }
     with pytest.raises(ValidationError, match="share color"):
         VisionSettings(fingers=same)
-    windows = {"F1": FingerMarkers(colors=("red", "yellow", "red"), roi_px=(320, 0, 640, 480)),
-               "F2": FingerMarkers(colors=("red", "yellow", "red"), roi_px=(0, 0, 320, 480))}
+    windows = {
+        "F1": FingerMarkers(colors=("red", "yellow", "red"), roi_px=(320, 0, 640, 480)),
+        "F2": FingerMarkers(colors=("red", "yellow", "red"), roi_px=(0, 0, 320, 480)),
+    }
     settings = VisionSettings(fingers=windows)
     scene = SCENE.with_markers("F2", SCENE.fingers["F1"].marker_bgr)
     m = measure_frame(frame(scene=scene), settings)
     assert m.fingers["F2"].y_deg == pytest.approx(Y["F2"], abs=0.5)
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"lo": (170, 100, 50), "hi": (5, 255, 255)}, "takes two ranges"),
-    ({"lo": (0, 100, 50), "hi": (180, 255, 255)}, "h must lie in 0..179"),
-    ({"lo": (0, 100, 50), "hi": (10, 256, 255)}, "s must lie in 0..255"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"lo": (170, 100, 50), "hi": (5, 255, 255)}, "takes two ranges"),
+        ({"lo": (0, 100, 50), "hi": (180, 255, 255)}, "h must lie in 0..179"),
+        ({"lo": (0, 100, 50), "hi": (10, 256, 255)}, "s must lie in 0..255"),
+    ],
+)
 def test_hsv_ranges_are_checked(kwargs: dict, match: str) -> None:
     with pytest.raises(ValidationError, match=match):
         HsvRange(**kwargs)

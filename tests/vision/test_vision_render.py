@@ -11,15 +11,15 @@ import pytest
 cv2 = pytest.importorskip("cv2", reason="marker tracking needs OpenCV (the [lab] extra)")
 
 from softgrip_lab.sim.params import SimParams
-from softgrip_lab.vision.bending import measure_frame
-from softgrip_lab.vision.config import VisionSettings
-from softgrip_lab.vision.overlay import draw_overlay
 from softgrip_lab.sim.render import (
     RenderScene,
     marker_pixels,
     render_frame,
     scene_from_params,
 )
+from softgrip_lab.vision.bending import measure_frame
+from softgrip_lab.vision.config import VisionSettings
+from softgrip_lab.vision.overlay import draw_overlay
 
 SCENE = RenderScene()
 SETTINGS = VisionSettings()
@@ -36,8 +36,10 @@ def closed_form_markers(name: str, y_deg: float, params: SimParams) -> np.ndarra
         return np.stack([np.full(3, p.base_x_mm), p.base_y_mm + s], axis=-1)
     radius = p.length_mm / theta
     phi = s / radius
-    return np.stack([p.base_x_mm + inward * radius * (1 - np.cos(phi)),
-                     p.base_y_mm + radius * np.sin(phi)], axis=-1)
+    return np.stack(
+        [p.base_x_mm + inward * radius * (1 - np.cos(phi)), p.base_y_mm + radius * np.sin(phi)],
+        axis=-1,
+    )
 
 
 @pytest.mark.parametrize("y", [0.0, 12.5, 45.0, 90.0])
@@ -46,8 +48,13 @@ def test_marker_pixels_follow_the_finger_arc(name: str, y: float) -> None:
     params = SimParams()
     cam = SCENE.camera
     mm = closed_form_markers(name, y, params)
-    want = np.stack([(cam.width - 1) / 2 + cam.px_per_mm * (mm[:, 0] - cam.center_mm[0]),
-                     (cam.height - 1) / 2 - cam.px_per_mm * (mm[:, 1] - cam.center_mm[1])], -1)
+    want = np.stack(
+        [
+            (cam.width - 1) / 2 + cam.px_per_mm * (mm[:, 0] - cam.center_mm[0]),
+            (cam.height - 1) / 2 - cam.px_per_mm * (mm[:, 1] - cam.center_mm[1]),
+        ],
+        -1,
+    )
     assert marker_pixels({name: y}, SCENE)[name] == pytest.approx(want, abs=1e-6)
 
 
@@ -84,8 +91,9 @@ def test_bending_is_recovered_within_half_a_degree_rms(noise: float, blur: float
 
 
 def test_straight_fingers_measure_close_to_zero() -> None:
-    m = measure_frame(render_frame({"F1": 0.0, "F2": 0.0}, SCENE, np.random.default_rng(2)),
-                      SETTINGS)
+    m = measure_frame(
+        render_frame({"F1": 0.0, "F2": 0.0}, SCENE, np.random.default_rng(2)), SETTINGS
+    )
     for f in m.fingers.values():
         assert 0.0 <= f.y_deg < 0.5
 

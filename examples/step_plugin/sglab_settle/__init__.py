@@ -17,15 +17,24 @@ class SettleStep(Step):
     kind: Literal["settle"] = "settle"
     finger: FingerSel = Field("both", description="Finger(s) to watch.")
     tolerance_deg: float = Field(
-        0.5, gt=0, le=10, description="Largest change that counts as still (deg).",
+        0.5,
+        gt=0,
+        le=10,
+        description="Largest change that counts as still (deg).",
         json_schema_extra={"unit": "deg"},
     )
     hold_s: float = Field(
-        1.0, gt=0, le=60, description="How long the fingers must stay still (s).",
+        1.0,
+        gt=0,
+        le=60,
+        description="How long the fingers must stay still (s).",
         json_schema_extra={"unit": "s"},
     )
     timeout_s: float = Field(
-        30, gt=0, le=600, description="Fail the trial if not settled by then (s).",
+        30,
+        gt=0,
+        le=600,
+        description="Fail the trial if not settled by then (s).",
         json_schema_extra={"unit": "s"},
     )
 
@@ -37,10 +46,16 @@ class SettleStep(Step):
         since = ctx.now
         while ctx.now - since < self.hold_s - 1e-9:
             if ctx.now >= t_end:
-                raise TrialFailed(f"settle: fingers still moving after timeout_s = {self.timeout_s:g} s")
+                raise TrialFailed(
+                    f"settle: fingers still moving after timeout_s = {self.timeout_s:g} s"
+                )
             yield
-            moved = [f for f in fingers if abs(ctx.bending(f) - anchor[f]) > self.tolerance_deg
-                     or math.isnan(ctx.bending(f))]
+            moved = [
+                f
+                for f in fingers
+                if abs(ctx.bending(f) - anchor[f]) > self.tolerance_deg
+                or math.isnan(ctx.bending(f))
+            ]
             if moved:
                 anchor = {f: ctx.bending(f) for f in fingers}
                 since = ctx.now

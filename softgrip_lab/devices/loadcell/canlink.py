@@ -12,8 +12,8 @@ from typing import Any
 
 import can
 
-from softgrip_lab.devices.loadcell.streaming import StreamingLoadCell
 from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.devices.loadcell.streaming import StreamingLoadCell
 
 
 def open_bus(channel: str, interface: str, bitrate: int, **options: Any) -> can.BusABC:
@@ -41,8 +41,9 @@ class PolledCanLoadCell(StreamingLoadCell):
     (decode an answer, calling ``_publish`` or ``_reject``).
     """
 
-    def __init__(self, channel: str, interface: str, bitrate: int, rate_hz: float,
-                 **base: Any) -> None:
+    def __init__(
+        self, channel: str, interface: str, bitrate: int, rate_hz: float, **base: Any
+    ) -> None:
         super().__init__(**base)
         self.channel = f"{interface}:{channel}"
         self._period_s = 1.0 / rate_hz

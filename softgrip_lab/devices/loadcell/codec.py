@@ -80,10 +80,19 @@ def decode_rdt_record(data: bytes) -> RdtRecord:
 def scale_counts(counts: Sequence[float], counts_per_force: float, counts_per_torque: float) -> Six:
     """Counts (Fx, Fy, Fz, Tx, Ty, Tz) to N and N m."""
     f, t = counts_per_force, counts_per_torque
-    return (counts[0] / f, counts[1] / f, counts[2] / f, counts[3] / t, counts[4] / t, counts[5] / t)
+    return (
+        counts[0] / f,
+        counts[1] / f,
+        counts[2] / f,
+        counts[3] / t,
+        counts[4] / t,
+        counts[5] / t,
+    )
 
 
-def to_counts(values: Sequence[float], counts_per_force: float, counts_per_torque: float) -> Counts6:
+def to_counts(
+    values: Sequence[float], counts_per_force: float, counts_per_torque: float
+) -> Counts6:
     """N and N m to rounded counts (the inverse of :func:`scale_counts`; emulators use it)."""
     f, t = counts_per_force, counts_per_torque
     scales = (f, f, f, t, t, t)
@@ -209,8 +218,11 @@ def decode_oem_pair(data: bytes) -> tuple[float, float]:
 
 def encode_oem_row(row: Sequence[float]) -> tuple[bytes, bytes, bytes]:
     """The opcode 2, 3 and 4 payloads of one matrix row (six floats)."""
-    return (_OEM_PAIR.pack(row[0], row[1]), _OEM_PAIR.pack(row[2], row[3]),
-            _OEM_PAIR.pack(row[4], row[5]))
+    return (
+        _OEM_PAIR.pack(row[0], row[1]),
+        _OEM_PAIR.pack(row[2], row[3]),
+        _OEM_PAIR.pack(row[4], row[5]),
+    )
 
 
 def decode_oem_counts(data: bytes) -> tuple[int, int]:
@@ -224,8 +236,12 @@ def encode_oem_counts(counts_per_force: int, counts_per_torque: int) -> bytes:
     return _OEM_COUNTS.pack(counts_per_force, counts_per_torque)
 
 
-def oem_wrench(matrix: Sequence[Sequence[float]], gauges: Sequence[float],
-               counts_per_force: float, counts_per_torque: float) -> Six:
+def oem_wrench(
+    matrix: Sequence[Sequence[float]],
+    gauges: Sequence[float],
+    counts_per_force: float,
+    counts_per_torque: float,
+) -> Six:
     """Fx..Tz = (M . gauges) / counts per unit; ``gauges`` already biased."""
     counts = [sum(m * g for m, g in zip(row, gauges, strict=True)) for row in matrix]
     return scale_counts(counts, counts_per_force, counts_per_torque)

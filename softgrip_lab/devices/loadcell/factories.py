@@ -13,13 +13,24 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.devices.driver_registry import register_driver
 
-_COMMON = {"driver": None, "max_age_s": 0.05, "range_N": None, "range_Nm": None,
-           "bias_on_start": False, "startup_timeout_s": 1.0}
-_CAN = {"channel": ..., "interface": "socketcan", "bitrate": 1_000_000, "base_id": ...,
-        "rate_hz": 500.0}
+_COMMON = {
+    "driver": None,
+    "max_age_s": 0.05,
+    "range_N": None,
+    "range_Nm": None,
+    "bias_on_start": False,
+    "startup_timeout_s": 1.0,
+}
+_CAN = {
+    "channel": ...,
+    "interface": "socketcan",
+    "bitrate": 1_000_000,
+    "base_id": ...,
+    "rate_hz": 500.0,
+}
 _COUNTS = {"counts_per_force": ..., "counts_per_torque": ...}
 KEYS: dict[str, dict[str, Any]] = {
     "netft_can": {**_COMMON, **_CAN, **_COUNTS},
@@ -38,7 +49,9 @@ class Spec:
         for key in spec:
             if key not in self.keys:
                 close = difflib.get_close_matches(key, list(self.keys), n=1)
-                hint = f"; did you mean '{close[0]}'?" if close else f"; known: {', '.join(self.keys)}"
+                hint = (
+                    f"; did you mean '{close[0]}'?" if close else f"; known: {', '.join(self.keys)}"
+                )
                 raise ConfigError(f"{self.where}: unknown setting '{key}'{hint}")
         self.values = {k: spec.get(k, d) for k, d in self.keys.items()}
         for key, value in self.values.items():
@@ -60,8 +73,9 @@ class Spec:
         except ValueError:
             number = None
         if isinstance(number, bool) or not isinstance(number, int) or not low <= number <= high:
-            raise ConfigError(f"{self.where}: '{key}' must be an integer in {low}..{high}, "
-                              f"not {value!r}")
+            raise ConfigError(
+                f"{self.where}: '{key}' must be an integer in {low}..{high}, not {value!r}"
+            )
         return number
 
     def positive(self, key: str) -> float:
@@ -84,10 +98,12 @@ class Spec:
         if value is None:
             return (None, None, None)
         items = value if isinstance(value, list) else [value] * 3
-        if len(items) != 3 or not all(isinstance(v, int | float) and not isinstance(v, bool)
-                                      and v > 0 for v in items):
-            raise ConfigError(f"{self.where}: '{key}' must be a number > 0 or a list of three, "
-                              f"not {value!r}")
+        if len(items) != 3 or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) and v > 0 for v in items
+        ):
+            raise ConfigError(
+                f"{self.where}: '{key}' must be a number > 0 or a list of three, not {value!r}"
+            )
         return tuple(float(v) for v in items)  # type: ignore[return-value]
 
 
@@ -99,20 +115,29 @@ def _trial_clock_of(env: Any) -> Callable[[], float] | None:
 
 
 def _common(s: Spec, env: Any) -> dict[str, Any]:
-    return {"max_age_s": s.positive("max_age_s"), "clock": time.monotonic,
-            "trial_clock": _trial_clock_of(env),
-            "ranges": s.triple("range_N") + s.triple("range_Nm"),
-            "startup_timeout_s": s.positive("startup_timeout_s")}
+    return {
+        "max_age_s": s.positive("max_age_s"),
+        "clock": time.monotonic,
+        "trial_clock": _trial_clock_of(env),
+        "ranges": s.triple("range_N") + s.triple("range_Nm"),
+        "startup_timeout_s": s.positive("startup_timeout_s"),
+    }
 
 
 def _can(s: Spec) -> dict[str, Any]:
-    return {"channel": s.text("channel"), "interface": s.text("interface"),
-            "bitrate": s.integer("bitrate", 10_000, 1_000_000), "rate_hz": s.positive("rate_hz")}
+    return {
+        "channel": s.text("channel"),
+        "interface": s.text("interface"),
+        "bitrate": s.integer("bitrate", 10_000, 1_000_000),
+        "rate_hz": s.positive("rate_hz"),
+    }
 
 
 def _counts(s: Spec) -> dict[str, Any]:
-    return {"counts_per_force": s.positive("counts_per_force"),
-            "counts_per_torque": s.positive("counts_per_torque")}
+    return {
+        "counts_per_force": s.positive("counts_per_force"),
+        "counts_per_torque": s.positive("counts_per_torque"),
+    }
 
 
 def _driver_class(module: str, name: str, driver: str) -> Any:
@@ -122,8 +147,9 @@ def _driver_class(module: str, name: str, driver: str) -> Any:
     except ImportError as exc:
         if exc.name != "can":
             raise
-        raise ConfigError(f"devices.loadcell: driver '{driver}' needs python-can: "
-                          "pip install 'softgrip-lab[lab]'") from exc
+        raise ConfigError(
+            f"devices.loadcell: driver '{driver}' needs python-can: pip install 'softgrip-lab[lab]'"
+        ) from exc
 
 
 def _finish(device: Any, bias: bool, n_samples: int = 32) -> Any:
@@ -141,8 +167,12 @@ def _finish(device: Any, bias: bool, n_samples: int = 32) -> Any:
 def make_netft_can(spec: dict[str, Any], env: Any) -> Any:
     """ATI Net F/T polled over its CAN port (python-can)."""
     s = Spec(spec, "netft_can")
-    settings = {"base_id": s.integer("base_id", 0, 0x7F9), **_can(s), **_counts(s),
-                **_common(s, env)}
+    settings = {
+        "base_id": s.integer("base_id", 0, 0x7F9),
+        **_can(s),
+        **_counts(s),
+        **_common(s, env),
+    }
     bias = s.flag("bias_on_start")
     cls = _driver_class("netft_can", "NetFTCan", "netft_can")
     return _finish(cls(**settings), bias)
@@ -153,8 +183,12 @@ def make_netcanoem(spec: dict[str, Any], env: Any) -> Any:
     """ATI NETCANOEM transducer board over CAN (python-can); bias on the host."""
     s = Spec(spec, "netcanoem")
     calibration = None if s.values["calibration"] is None else s.integer("calibration", 0, 15)
-    settings = {"base_id": s.integer("base_id", 0, 0x7F), "calibration": calibration,
-                **_can(s), **_common(s, env)}
+    settings = {
+        "base_id": s.integer("base_id", 0, 0x7F),
+        "calibration": calibration,
+        **_can(s),
+        **_common(s, env),
+    }
     bias, n_samples = s.flag("bias_on_start"), s.integer("bias_samples", 1, 10_000)
     cls = _driver_class("netcanoem", "NetCanOem", "netcanoem")
     return _finish(cls(**settings), bias, n_samples)
@@ -164,8 +198,12 @@ def make_netcanoem(spec: dict[str, Any], env: Any) -> Any:
 def make_netft_udp(spec: dict[str, Any], env: Any) -> Any:
     """ATI Net F/T streaming RDT over UDP (Ethernet)."""
     s = Spec(spec, "netft_udp")
-    settings = {"host": s.text("host"), "port": s.integer("port", 1, 65535), **_counts(s),
-                **_common(s, env)}
+    settings = {
+        "host": s.text("host"),
+        "port": s.integer("port", 1, 65535),
+        **_counts(s),
+        **_common(s, env),
+    }
     bias = s.flag("bias_on_start")
     cls = _driver_class("netft_udp", "NetFTUdp", "netft_udp")
     return _finish(cls(**settings), bias)

@@ -13,6 +13,7 @@ from typing import Any
 
 import can
 
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.devices.loadcell.canlink import PolledCanLoadCell, frame
 from softgrip_lab.devices.loadcell.codec import (
     OEM_MAX_BASE,
@@ -31,7 +32,6 @@ from softgrip_lab.devices.loadcell.codec import (
     oem_id,
     oem_wrench,
 )
-from softgrip_lab.core.errors import ConfigError, DeviceError
 
 _QUERY_TIMEOUT_S = 0.1
 
@@ -39,15 +39,31 @@ _QUERY_TIMEOUT_S = 0.1
 class NetCanOem(PolledCanLoadCell):
     """ATI NETCANOEM board over python-can, polled at ``rate_hz``, biased on the host."""
 
-    def __init__(self, channel: str, interface: str = "socketcan", bitrate: int = 1_000_000, *,
-                 base_id: int, calibration: int | None = None, rate_hz: float = 500.0,
-                 startup_timeout_s: float = 1.0, **base: Any) -> None:
+    def __init__(
+        self,
+        channel: str,
+        interface: str = "socketcan",
+        bitrate: int = 1_000_000,
+        *,
+        base_id: int,
+        calibration: int | None = None,
+        rate_hz: float = 500.0,
+        startup_timeout_s: float = 1.0,
+        **base: Any,
+    ) -> None:
         if not 0 <= base_id <= OEM_MAX_BASE:
             raise ConfigError(f"load cell: NETCANOEM base_id 0x{base_id:x} is not 7 bits (0..0x7f)")
         if calibration is not None and not 0 <= calibration <= 15:
             raise ConfigError(f"load cell: NETCANOEM calibration {calibration} is not 0..15")
-        super().__init__(channel, interface, bitrate, rate_hz, status_width=4,
-                         describe_status=describe_oem_status, **base)
+        super().__init__(
+            channel,
+            interface,
+            bitrate,
+            rate_hz,
+            status_width=4,
+            describe_status=describe_oem_status,
+            **base,
+        )
         self.base_id = base_id
         self.source = f"the NETCANOEM at base 0x{base_id:02x} on {self.channel}"
         self._pending: tuple[int, int, int, int] | None = None
@@ -59,8 +75,10 @@ class NetCanOem(PolledCanLoadCell):
         self._start(f"netcanoem-{channel}")
         if not self.wait_for_data(startup_timeout_s):
             self.close()
-            raise DeviceError(f"load cell: no gauge data from the NETCANOEM at base 0x{base_id:02x} "
-                              f"on {self.channel} within {startup_timeout_s:g} s")
+            raise DeviceError(
+                f"load cell: no gauge data from the NETCANOEM at base 0x{base_id:02x} "
+                f"on {self.channel} within {startup_timeout_s:g} s"
+            )
 
     def _id(self, opcode: int) -> int:
         return oem_id(self.base_id, opcode)
@@ -70,17 +88,23 @@ class NetCanOem(PolledCanLoadCell):
         ids = [self._id(op) for op in answers]
         got = self.query(frame(self._id(opcode), data), set(ids), _QUERY_TIMEOUT_S)
         if len(got) != len(ids):
-            raise DeviceError(f"load cell: NETCANOEM at base 0x{self.base_id:02x} on {self.channel} "
-                              f"did not answer {what} (opcode {opcode}) within "
-                              f"{_QUERY_TIMEOUT_S * 1e3:.0f} ms")
+            raise DeviceError(
+                f"load cell: NETCANOEM at base 0x{self.base_id:02x} on {self.channel} "
+                f"did not answer {what} (opcode {opcode}) within "
+                f"{_QUERY_TIMEOUT_S * 1e3:.0f} ms"
+            )
         return [got[i] for i in ids]
 
     def _configure(self, calibration: int | None) -> None:
         """Select the calibration, then read its matrix and counts per unit."""
         try:
             if calibration is not None:
-                (echo,) = self._ask(OEM_SET_CALIBRATION, bytes([calibration]),
-                                    (OEM_SET_CALIBRATION,), "set calibration")
+                (echo,) = self._ask(
+                    OEM_SET_CALIBRATION,
+                    bytes([calibration]),
+                    (OEM_SET_CALIBRATION,),
+                    "set calibration",
+                )
                 if echo[:1] != bytes([calibration]):
                     raise DeviceError(f"load cell: NETCANOEM refused calibration {calibration}")
             self.matrix = [self._read_row(row) for row in range(6)]
@@ -119,5 +143,6 @@ class NetCanOem(PolledCanLoadCell):
         status = self._pending[0]
         gauges = oem_gauges(self._pending, b)
         self._pending = None
-        self._publish(oem_wrench(self.matrix, gauges, self.counts_per_force,
-                                 self.counts_per_torque), status)
+        self._publish(
+            oem_wrench(self.matrix, gauges, self.counts_per_force, self.counts_per_torque), status
+        )

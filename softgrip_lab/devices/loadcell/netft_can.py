@@ -12,6 +12,7 @@ from typing import Any
 
 import can
 
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.devices.loadcell.canlink import PolledCanLoadCell, frame
 from softgrip_lab.devices.loadcell.codec import (
     NETFT_CAN_BIAS,
@@ -26,20 +27,37 @@ from softgrip_lab.devices.loadcell.codec import (
     netft_short_counts,
     scale_counts,
 )
-from softgrip_lab.core.errors import ConfigError, DeviceError
 
 
 class NetFTCan(PolledCanLoadCell):
     """ATI Net F/T over its CAN port (python-can), polled at ``rate_hz``."""
 
-    def __init__(self, channel: str, interface: str = "socketcan", bitrate: int = 1_000_000, *,
-                 base_id: int, counts_per_force: float, counts_per_torque: float,
-                 rate_hz: float = 500.0, startup_timeout_s: float = 1.0, **base: Any) -> None:
+    def __init__(
+        self,
+        channel: str,
+        interface: str = "socketcan",
+        bitrate: int = 1_000_000,
+        *,
+        base_id: int,
+        counts_per_force: float,
+        counts_per_torque: float,
+        rate_hz: float = 500.0,
+        startup_timeout_s: float = 1.0,
+        **base: Any,
+    ) -> None:
         if not 0 <= base_id <= 0x7FF - NETFT_CAN_SHORT_B:
-            raise ConfigError(f"load cell: base_id 0x{base_id:x} leaves no room for base+6 "
-                              "in an 11-bit CAN ID")
-        super().__init__(channel, interface, bitrate, rate_hz, status_width=4,
-                         describe_status=describe_netft_status, **base)
+            raise ConfigError(
+                f"load cell: base_id 0x{base_id:x} leaves no room for base+6 in an 11-bit CAN ID"
+            )
+        super().__init__(
+            channel,
+            interface,
+            bitrate,
+            rate_hz,
+            status_width=4,
+            describe_status=describe_netft_status,
+            **base,
+        )
         self.base_id = base_id
         self.source = f"the Net F/T at CAN base ID 0x{base_id:03x} on {self.channel}"
         self._scale = (counts_per_force, counts_per_torque)
@@ -47,8 +65,10 @@ class NetFTCan(PolledCanLoadCell):
         self._start(f"netft-can-{channel}")
         if not self.wait_for_data(startup_timeout_s):
             self.close()
-            raise DeviceError(f"load cell: no short data from the Net F/T at CAN base ID "
-                              f"0x{base_id:03x} on {self.channel} within {startup_timeout_s:g} s")
+            raise DeviceError(
+                f"load cell: no short data from the Net F/T at CAN base ID "
+                f"0x{base_id:03x} on {self.channel} within {startup_timeout_s:g} s"
+            )
 
     def _request(self) -> can.Message:
         return frame(self.base_id, encode_netft_can_command(NETFT_CAN_REQUEST_SHORT))

@@ -11,7 +11,7 @@ from __future__ import annotations
 import socket
 from typing import Any
 
-from softgrip_lab.devices.loadcell.streaming import StreamingLoadCell
+from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.devices.loadcell.codec import (
     RDT_BIAS,
     RDT_INFINITE,
@@ -23,7 +23,7 @@ from softgrip_lab.devices.loadcell.codec import (
     encode_rdt_request,
     scale_counts,
 )
-from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.devices.loadcell.streaming import StreamingLoadCell
 
 _RECV_BYTES = 512  # larger than a record, so an over-long packet shows its true length
 _RESEND_S = 0.1  # UDP may lose the start command: repeat it until data arrive
@@ -32,9 +32,17 @@ _RESEND_S = 0.1  # UDP may lose the start command: repeat it until data arrive
 class NetFTUdp(StreamingLoadCell):
     """ATI Net F/T streaming RDT records over UDP."""
 
-    def __init__(self, host: str, port: int = RDT_PORT, *, counts_per_force: float,
-                 counts_per_torque: float, recv_timeout_s: float = 0.02,
-                 startup_timeout_s: float = 1.0, **base: Any) -> None:
+    def __init__(
+        self,
+        host: str,
+        port: int = RDT_PORT,
+        *,
+        counts_per_force: float,
+        counts_per_torque: float,
+        recv_timeout_s: float = 0.02,
+        startup_timeout_s: float = 1.0,
+        **base: Any,
+    ) -> None:
         super().__init__(status_width=8, **base)
         self.address = f"{host}:{port}"
         self.source = f"the Net F/T at {self.address}"
@@ -44,8 +52,10 @@ class NetFTUdp(StreamingLoadCell):
         self._start(f"netft-udp-{self.address}")
         if not self._start_streaming(startup_timeout_s):
             self.close()
-            raise DeviceError(f"load cell: no RDT data from the Net F/T at {self.address} "
-                              f"within {startup_timeout_s:g} s{self._why()}")
+            raise DeviceError(
+                f"load cell: no RDT data from the Net F/T at {self.address} "
+                f"within {startup_timeout_s:g} s{self._why()}"
+            )
 
     def _connect(self, host: str, port: int, timeout_s: float) -> socket.socket:
         """A UDP socket connected to the box (so only its datagrams are received)."""
@@ -55,7 +65,9 @@ class NetFTUdp(StreamingLoadCell):
             sock.connect((host, port))
         except OSError as exc:
             sock.close()
-            raise DeviceError(f"load cell: cannot reach the Net F/T at {host}:{port}: {exc}") from exc
+            raise DeviceError(
+                f"load cell: cannot reach the Net F/T at {host}:{port}: {exc}"
+            ) from exc
         return sock
 
     def _command(self, command: int, sample_count: int = RDT_INFINITE) -> bool:

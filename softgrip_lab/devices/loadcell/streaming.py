@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.core.interfaces import Wrench
 from softgrip_lab.devices.loadcell.codec import Six, describe_netft_status
-from softgrip_lab.core.errors import DeviceError
 
 ZERO: Six = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 AXES = ("fx", "fy", "fz", "tx", "ty", "tz")
@@ -45,12 +45,15 @@ are dropped when nobody drains them (a device check, a driver used on its own)."
 def stale_message(age_s: float, max_age_s: float, why: str = "", source: str = "") -> str:
     """The error text of a sample older than ``max_age_s`` (from ``source``, when named)."""
     where = f" from {source}" if source else ""
-    return (f"load cell: no data for {age_s * 1e3:.0f} ms "
-            f"(stale; limit {max_age_s * 1e3:.0f} ms){where}{why}")
+    return (
+        f"load cell: no data for {age_s * 1e3:.0f} ms "
+        f"(stale; limit {max_age_s * 1e3:.0f} ms){where}{why}"
+    )
 
 
-def status_message(status: int, width: int = 8,
-                   describe: Callable[[int], str] = describe_netft_status) -> str:
+def status_message(
+    status: int, width: int = 8, describe: Callable[[int], str] = describe_netft_status
+) -> str:
     """The error text of a non-zero status word."""
     return f"load cell status 0x{status:0{width}x}: {describe(status)}"
 
@@ -65,8 +68,10 @@ def check_range(values: Sequence[float], ranges: Range6) -> None:
     for axis, value, limit in zip(AXES, values, ranges, strict=True):
         if limit is not None and abs(value) > limit:
             unit = "N" if axis.startswith("f") else "N m"
-            raise DeviceError(f"load cell overload: {axis} = {value:.3f} {unit} beyond the "
-                              f"rated +/-{limit:g} {unit}")
+            raise DeviceError(
+                f"load cell overload: {axis} = {value:.3f} {unit} beyond the "
+                f"rated +/-{limit:g} {unit}"
+            )
 
 
 @dataclass
@@ -119,10 +124,16 @@ class StreamingLoadCell:
     source = ""
     """The sensor's address or CAN channel, named in the messages about its data."""
 
-    def __init__(self, *, max_age_s: float = 0.05, ranges: Range6 = NO_RANGE,
-                 clock: Callable[[], float] | None = None,
-                 trial_clock: Callable[[], float] | None = None, status_width: int = 8,
-                 describe_status: Callable[[int], str] = describe_netft_status) -> None:
+    def __init__(
+        self,
+        *,
+        max_age_s: float = 0.05,
+        ranges: Range6 = NO_RANGE,
+        clock: Callable[[], float] | None = None,
+        trial_clock: Callable[[], float] | None = None,
+        status_width: int = 8,
+        describe_status: Callable[[int], str] = describe_netft_status,
+    ) -> None:
         self.max_age_s = max_age_s
         self.stats = LinkStats()
         self._ranges = ranges
@@ -200,9 +211,12 @@ class StreamingLoadCell:
     def wait_for_data(self, timeout_s: float, count: int = 1) -> bool:
         """Wait until ``count`` samples arrived since the start (or the reader died)."""
         with self._fresh:
-            return self._fresh.wait_for(
-                lambda: self.stats.samples >= count or self._fatal is not None, timeout_s
-            ) and self._fatal is None
+            return (
+                self._fresh.wait_for(
+                    lambda: self.stats.samples >= count or self._fatal is not None, timeout_s
+                )
+                and self._fatal is None
+            )
 
     def _settle(self, command: str, timeout_s: float, settle_s: float = 0.02) -> None:
         """After a device command: let samples in flight pass, then wait for two fresh ones.
@@ -212,8 +226,10 @@ class StreamingLoadCell:
         """
         time.sleep(settle_s)
         if not self.wait_for_data(timeout_s, count=self.stats.samples + 2):
-            raise DeviceError(f"load cell: no data within {timeout_s:g} s after the {command} "
-                              f"command{self._from()}{self._why()}")
+            raise DeviceError(
+                f"load cell: no data within {timeout_s:g} s after the {command} "
+                f"command{self._from()}{self._why()}"
+            )
 
     def read_wrench(self) -> Wrench:
         """The newest wrench (N, N m), timed on the trial clock when one was given; raises
@@ -236,19 +252,22 @@ class StreamingLoadCell:
             raise DeviceError(f"load cell: reader stopped: {self._fatal}")
         if self._new_error_frames:
             n, self._new_error_frames = self._new_error_frames, 0
-            raise DeviceError(error_frames_message(n, self._last_error_frame,
-                                                   self.stats.error_frames))
+            raise DeviceError(
+                error_frames_message(n, self._last_error_frame, self.stats.error_frames)
+            )
         sample = self._sample
         limit_ms = self.max_age_s * 1e3
         if sample is None:
-            raise DeviceError(f"load cell: no data yet (limit {limit_ms:.0f} ms){self._from()}"
-                              f"{self._why()}")
+            raise DeviceError(
+                f"load cell: no data yet (limit {limit_ms:.0f} ms){self._from()}{self._why()}"
+            )
         age = self._clock() - sample.t_s
         if age > self.max_age_s:
             raise DeviceError(stale_message(age, self.max_age_s, self._why(), self.source))
         if sample.status:
-            raise DeviceError(status_message(sample.status, self._status_width,
-                                             self._describe_status))
+            raise DeviceError(
+                status_message(sample.status, self._status_width, self._describe_status)
+            )
         return sample
 
     def drain_samples(self) -> np.ndarray:
@@ -273,8 +292,10 @@ class StreamingLoadCell:
             return f"; reader stopped: {self._fatal}"
         why = f"; last link error: {self._link_error}" if self._link_error else ""
         if self._rejected_since:  # frames did arrive, but none decoded: say why
-            why += (f"; {self._rejected_since} frame(s) rejected since the last sample "
-                    f"(last: {self.stats.last_rejected})")
+            why += (
+                f"; {self._rejected_since} frame(s) rejected since the last sample "
+                f"(last: {self.stats.last_rejected})"
+            )
         return why
 
     def bias(self, n_samples: int = 32, timeout_s: float = 1.0) -> None:
@@ -284,8 +305,10 @@ class StreamingLoadCell:
             self._collector = collector
         try:
             if not collector.done.wait(timeout_s):
-                raise DeviceError(f"load cell: bias needs {n_samples} samples, got "
-                                  f"{len(collector.rows)} in {timeout_s:g} s{self._why()}")
+                raise DeviceError(
+                    f"load cell: bias needs {n_samples} samples, got "
+                    f"{len(collector.rows)} in {timeout_s:g} s{self._why()}"
+                )
         finally:
             with self._lock:
                 self._collector = None

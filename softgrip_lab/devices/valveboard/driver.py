@@ -15,11 +15,11 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Self
 
+from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.devices.valveboard.factory import check_settings
 from softgrip_lab.devices.valveboard.protocol import Ready, Reply, Status, format_duty, parse_status
 from softgrip_lab.devices.valveboard.serial_line import LinkLost, SerialLine
 from softgrip_lab.devices.valveboard.session import BoardReset, LinkStats, Session
-from softgrip_lab.core.errors import ConfigError, DeviceError
 
 log = logging.getLogger(__name__)
 
@@ -30,13 +30,23 @@ BACKOFF_MAX_S = 2.0
 class ValveBoard:
     """The softgrip valve board on ``port`` (a device, a pty path, ``socket://``, ``loop://``)."""
 
-    def __init__(self, port: str, baud: int = 115200, channels: Sequence[str] = ("F1", "F2"),
-                 timeout_s: float = 0.05, retries: int = 3, ready_timeout_s: float = 3.0,
-                 heartbeat_s: float = 0.1, watchdog_ms: int = 300, *,
-                 reconnect_max_s: float = 10.0,
-                 sleep: Callable[[float], None] = time.sleep) -> None:
-        check_settings(baud, channels, timeout_s, retries, ready_timeout_s, heartbeat_s,
-                       watchdog_ms)
+    def __init__(
+        self,
+        port: str,
+        baud: int = 115200,
+        channels: Sequence[str] = ("F1", "F2"),
+        timeout_s: float = 0.05,
+        retries: int = 3,
+        ready_timeout_s: float = 3.0,
+        heartbeat_s: float = 0.1,
+        watchdog_ms: int = 300,
+        *,
+        reconnect_max_s: float = 10.0,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        check_settings(
+            baud, channels, timeout_s, retries, ready_timeout_s, heartbeat_s, watchdog_ms
+        )
         self.port, self.baud, self.channels = port, baud, tuple(channels)
         self.timeout_s, self.retries, self.ready_timeout_s = timeout_s, retries, ready_timeout_s
         self.heartbeat_s, self.watchdog_ms = heartbeat_s, watchdog_ms
@@ -53,8 +63,9 @@ class ValveBoard:
         self._lock = threading.RLock()
         self._hb_stop, self._hb_paused = threading.Event(), threading.Event()
         self._connect()
-        self._hb = threading.Thread(target=self._heartbeat_loop, daemon=True,
-                                    name=f"valve-board-heartbeat {port}")
+        self._hb = threading.Thread(
+            target=self._heartbeat_loop, daemon=True, name=f"valve-board-heartbeat {port}"
+        )
         self._hb.start()
 
     # --- the Valves interface -------------------------------------------------------------
@@ -141,8 +152,10 @@ class ValveBoard:
                     continue
                 self.stats.reconnects += 1
                 return
-            raise DeviceError(f"{self._who}: gave up reconnecting after {attempts} attempts "
-                              f"over {waited:.1f} s: {last}") from last
+            raise DeviceError(
+                f"{self._who}: gave up reconnecting after {attempts} attempts "
+                f"over {waited:.1f} s: {last}"
+            ) from last
 
     # --- connecting -----------------------------------------------------------------------
 
@@ -150,8 +163,15 @@ class ValveBoard:
         """Open the port, wait for READY (the board resets on open), set the watchdog, vent."""
         with self._lock:
             line = SerialLine(self.port, self.baud, min(0.01, self.timeout_s))
-            self._session = Session(line, self._who, self.timeout_s, self.retries,
-                                    self.watchdog_ms, self.stats, self._seq)
+            self._session = Session(
+                line,
+                self._who,
+                self.timeout_s,
+                self.retries,
+                self.watchdog_ms,
+                self.stats,
+                self._seq,
+            )
             try:
                 self._setup(self._await_ready(self._session))
             except DeviceError:
@@ -170,15 +190,18 @@ class ValveBoard:
             raise DeviceError(
                 f"{self._who}: no READY line within {self.ready_timeout_s:g} s of opening the port "
                 f"and no answer to a status query ({self.stats.garbage} garbage lines so far); "
-                f"is the valve_board sketch flashed and the baud rate {self.baud}?") from exc
+                f"is the valve_board sketch flashed and the baud rate {self.baud}?"
+            ) from exc
         return Ready(st.firmware, tuple(st.duty), st.watchdog_ms)
 
     def _setup(self, ready: Ready) -> None:
         """Check the channels, set the watchdog period, vent: a known state."""
         missing = [ch for ch in self.channels if ch not in ready.channels]
         if missing:
-            raise DeviceError(f"{self._who}: the board has channels {','.join(ready.channels)}; "
-                              f"{','.join(missing)} missing")
+            raise DeviceError(
+                f"{self._who}: the board has channels {','.join(ready.channels)}; "
+                f"{','.join(missing)} missing"
+            )
         self.firmware, self.board_channels = ready.firmware, ready.channels
         assert self._session is not None
         self._session.transact("W", [f"ms={self.watchdog_ms}"])
@@ -199,8 +222,9 @@ class ValveBoard:
         out: dict[str, float] = {}
         for ch, value in duty_pct.items():
             if ch not in self.channels:
-                raise ConfigError(f"{self._who}: unknown channel {ch!r}; "
-                                  f"channels: {', '.join(self.channels)}")
+                raise ConfigError(
+                    f"{self._who}: unknown channel {ch!r}; channels: {', '.join(self.channels)}"
+                )
             v = float(value)
             if not math.isfinite(v):
                 raise ConfigError(f"{self._who}: duty for {ch} must be finite, got {value!r}")
@@ -228,8 +252,10 @@ class ValveBoard:
         """The error for a command with no open port."""
         if letter == "V":
             self.stats.vent_attempts += 1
-            return DeviceError(f"{self._who}: cannot vent: {self._fault}; the board's watchdog "
-                               f"vents within {self.watchdog_ms} ms of the last command")
+            return DeviceError(
+                f"{self._who}: cannot vent: {self._fault}; the board's watchdog "
+                f"vents within {self.watchdog_ms} ms of the last command"
+            )
         return DeviceError(f"{self._who}: {self._fault}; ensure_connected() reconnects")
 
     def _link_failed(self, letter: str, exc: LinkLost) -> DeviceError:
@@ -238,10 +264,14 @@ class ValveBoard:
         what, cause = f"{letter} {self._session.seq}", exc.__cause__ or exc
         vented = letter != "V" and self._session.vent_once()
         self._drop(f"link lost during {what} ({cause})")
-        after = "vented" if vented else (f"vent attempt failed; the board's watchdog vents "
-                                         f"within {self.watchdog_ms} ms")
-        return DeviceError(f"{self._who}: link lost during {what}: {cause}; {after}; "
-                           "ensure_connected() reconnects")
+        after = (
+            "vented"
+            if vented
+            else (f"vent attempt failed; the board's watchdog vents within {self.watchdog_ms} ms")
+        )
+        return DeviceError(
+            f"{self._who}: link lost during {what}: {cause}; {after}; ensure_connected() reconnects"
+        )
 
     # --- heartbeat --------------------------------------------------------------------------
 

@@ -14,10 +14,10 @@ import re
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
-from softgrip_lab.devices.driver_registry import register_driver
-from softgrip_lab.devices.valveboard.protocol import WATCHDOG_MS_MAX, WATCHDOG_MS_MIN
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.devices.valveboard.protocol import WATCHDOG_MS_MAX, WATCHDOG_MS_MIN
 
 if TYPE_CHECKING:
     from softgrip_lab.devices.valveboard.driver import ValveBoard
@@ -34,25 +34,38 @@ SPEC_DEFAULTS: dict[str, int | str | None] = {
 _CHANNEL_RE = re.compile(r"[A-Za-z][A-Za-z0-9]{0,7}")
 
 
-def check_settings(baud: int, channels: Sequence[str], timeout_s: float, retries: int,
-                   ready_timeout_s: float, heartbeat_s: float, watchdog_ms: int) -> None:
+def check_settings(
+    baud: int,
+    channels: Sequence[str],
+    timeout_s: float,
+    retries: int,
+    ready_timeout_s: float,
+    heartbeat_s: float,
+    watchdog_ms: int,
+) -> None:
     """ConfigError listing every bad driver setting."""
     bad = []
     if baud <= 0:
         bad.append(f"baud must be positive, got {baud}")
-    if not channels or len(set(channels)) != len(channels) or not all(
-            _CHANNEL_RE.fullmatch(str(c)) for c in channels):
+    if (
+        not channels
+        or len(set(channels)) != len(channels)
+        or not all(_CHANNEL_RE.fullmatch(str(c)) for c in channels)
+    ):
         bad.append(f"channels must be distinct names like F1, got {list(channels)}")
     if timeout_s <= 0 or ready_timeout_s <= 0:
         bad.append("timeouts must be positive")
     if retries < 0:
         bad.append(f"retries must be >= 0, got {retries}")
     if not WATCHDOG_MS_MIN <= watchdog_ms <= WATCHDOG_MS_MAX:
-        bad.append(f"watchdog_ms must be in {WATCHDOG_MS_MIN}..{WATCHDOG_MS_MAX}, "
-                   f"got {watchdog_ms}")
+        bad.append(
+            f"watchdog_ms must be in {WATCHDOG_MS_MIN}..{WATCHDOG_MS_MAX}, got {watchdog_ms}"
+        )
     elif not 0 < heartbeat_s * 1000 <= watchdog_ms / 2:  # one lost heartbeat must not trip it
-        bad.append(f"the heartbeat ({heartbeat_s * 1000:g} ms) must be at most half the "
-                   f"watchdog ({watchdog_ms} ms)")
+        bad.append(
+            f"the heartbeat ({heartbeat_s * 1000:g} ms) must be at most half the "
+            f"watchdog ({watchdog_ms} ms)"
+        )
     if bad:
         raise ConfigError("valve board: " + "; ".join(bad))
 
@@ -73,8 +86,9 @@ def options_from_spec(spec: dict[str, Any]) -> dict[str, Any]:
             raise ConfigError(f"devices.valves (board): unknown key '{key}'{hint}")
     port = spec.get("port")
     if not isinstance(port, str) or not port:
-        raise ConfigError("devices.valves (board): 'port' is required, e.g. /dev/ttyACM0 or "
-                          "socket://HOST:PORT")
+        raise ConfigError(
+            "devices.valves (board): 'port' is required, e.g. /dev/ttyACM0 or socket://HOST:PORT"
+        )
     return {
         "port": port,
         "baud": _number(spec, "baud"),

@@ -93,7 +93,7 @@ def unframe(line: bytes) -> str:
     """The body of a wire line (without ``\\n``); :class:`GarbageLine` or :class:`CrcMismatch`."""
     line = line.rstrip(b"\r")
     star = line.rfind(b" *")
-    tail = line[star + 2:]
+    tail = line[star + 2 :]
     if star < 0 or len(tail) != 2 or not all(chr(c) in _HEX for c in tail):
         raise GarbageLine(f"not a protocol line: {line[:60]!r}")
     body = line[:star]
@@ -216,8 +216,9 @@ def parse_status(reply: Reply) -> Status:
     try:
         duties = [float(x) for x in f["duty"].split(",")]
         channels = f["channels"].split(",")
-        status = Status(dict(zip(channels, duties, strict=True)), f["wd"], int(f["watchdog_ms"]),
-                        f["fw"])
+        status = Status(
+            dict(zip(channels, duties, strict=True)), f["wd"], int(f["watchdog_ms"]), f["fw"]
+        )
     except (KeyError, ValueError) as exc:
         raise MalformedLine(f"bad status reply {f!r}: {exc}") from exc
     if status.watchdog not in WATCHDOG_STATES or len(status.duty) != len(channels):

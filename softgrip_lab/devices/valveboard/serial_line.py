@@ -10,9 +10,9 @@ import time
 from types import ModuleType
 from typing import Any
 
-from softgrip_lab.devices.valveboard.protocol import MAX_REPLY_LINE
 from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.core.extras import optional_module
+from softgrip_lab.devices.valveboard.protocol import MAX_REPLY_LINE
 
 
 class LinkLost(DeviceError):
@@ -21,8 +21,10 @@ class LinkLost(DeviceError):
 
 def pyserial() -> ModuleType:
     """The ``serial`` module, or a ConfigError saying how to install it."""
-    return optional_module("serial", "the valve board driver needs pyserial: pip install "
-                           "'softgrip-lab[lab]' (or pyserial)")
+    return optional_module(
+        "serial",
+        "the valve board driver needs pyserial: pip install 'softgrip-lab[lab]' (or pyserial)",
+    )
 
 
 class SerialLine:
@@ -37,7 +39,8 @@ class SerialLine:
         try:
             # exclusive: a second sglab process cannot drive (and reset) the same board
             self._port: Any = serial.serial_for_url(
-                url, baudrate=baud, timeout=poll_s, write_timeout=write_timeout_s, exclusive=True)
+                url, baudrate=baud, timeout=poll_s, write_timeout=write_timeout_s, exclusive=True
+            )
         except ValueError as exc:  # a malformed URL or baud rate: no retry will fix it
             raise ConfigError(f"valve board port {url!r}: {exc}") from exc
         except OSError as exc:
@@ -60,7 +63,7 @@ class SerialLine:
         nl = self._rx.find(b"\n")
         if nl >= 0:
             line = bytes(self._rx[:nl]).rstrip(b"\r")
-            del self._rx[:nl + 1]
+            del self._rx[: nl + 1]
             return line
         if len(self._rx) > MAX_REPLY_LINE:  # noise without newlines: drop, don't hoard
             self.overlong += 1

@@ -11,6 +11,7 @@ from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.devices.valveboard.protocol import (
     REASONS,
     CrcMismatch,
@@ -24,7 +25,6 @@ from softgrip_lab.devices.valveboard.protocol import (
     unframe,
 )
 from softgrip_lab.devices.valveboard.serial_line import SerialLine
-from softgrip_lab.core.errors import DeviceError
 
 _RESENDABLE = frozenset({"crc", "syntax", "overflow"})  # our lines are well-formed: the wire broke
 
@@ -109,8 +109,10 @@ class Session:
                 reply = parse_reply(unframe(raw))
             except ProtocolError as exc:
                 if find_ready(raw) is not None:
-                    raise BoardReset(f"{self.who}: the board reset (READY line while waiting "
-                                     f"for {what}); its valves are vented") from None
+                    raise BoardReset(
+                        f"{self.who}: the board reset (READY line while waiting "
+                        f"for {what}); its valves are vented"
+                    ) from None
                 if isinstance(exc, CrcMismatch):
                     self.stats.corrupt += 1
                     return "corrupt"
@@ -133,7 +135,10 @@ class Session:
     def _refused(self, what: str, reason: str) -> DeviceError:
         """The error for a command the board refused."""
         if reason == "tripped":
-            return DeviceError(f"{self.who}: the board's watchdog tripped (no command for "
-                               f"{self.watchdog_ms} ms) and vented; vent() re-arms it")
-        return DeviceError(f"{self.who}: {what} refused: {reason} "
-                           f"({REASONS.get(reason, 'unknown reason')})")
+            return DeviceError(
+                f"{self.who}: the board's watchdog tripped (no command for "
+                f"{self.watchdog_ms} ms) and vented; vent() re-arms it"
+            )
+        return DeviceError(
+            f"{self.who}: {what} refused: {reason} ({REASONS.get(reason, 'unknown reason')})"
+        )

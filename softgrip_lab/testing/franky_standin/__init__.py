@@ -49,14 +49,30 @@ from softgrip_lab.testing.franky_standin._robot import Errors, Fault, Robot, Sta
 __all__ = ["Fault", "Standin", "VirtualClock", "make_franky"]
 
 _EXPORTS = {
-    "Condition": Condition, "Measure": Measure, "Reaction": Reaction, "Errors": Errors,
-    "CartesianMotion": CartesianMotion, "CartesianStopMotion": CartesianStopMotion,
+    "Condition": Condition,
+    "Measure": Measure,
+    "Reaction": Reaction,
+    "Errors": Errors,
+    "CartesianMotion": CartesianMotion,
+    "CartesianStopMotion": CartesianStopMotion,
     "CartesianVelocityMotion": CartesianVelocityMotion,
     "CartesianVelocityStopMotion": CartesianVelocityStopMotion,
-    **{name: getattr(_values, name) for name in (
-        "Exception", "ControlException", "CommandException", "NetworkException",
-        "InvalidMotionTypeException", "MotionReuseException", "Duration", "RelativeDynamicsFactor",
-        "ReferenceType", "Twist", "Affine")},
+    **{
+        name: getattr(_values, name)
+        for name in (
+            "Exception",
+            "ControlException",
+            "CommandException",
+            "NetworkException",
+            "InvalidMotionTypeException",
+            "MotionReuseException",
+            "Duration",
+            "RelativeDynamicsFactor",
+            "ReferenceType",
+            "Twist",
+            "Affine",
+        )
+    },
 }
 
 

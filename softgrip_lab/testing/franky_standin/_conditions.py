@@ -14,16 +14,19 @@ def _lift(value: Any) -> Measure:
     return value if isinstance(value, Measure) else Measure(lambda env: float(value), repr(value))
 
 
-def _arith(op: Callable[[float, float], float], sym: str,
-           swap: bool = False) -> Callable[[Measure, Any], Measure]:
+def _arith(
+    op: Callable[[float, float], float], sym: str, swap: bool = False
+) -> Callable[[Measure, Any], Measure]:
     def method(self: Measure, other: Any) -> Measure:
         return self._op(other, op, sym, swap)
+
     return method
 
 
 def _compare(op: Callable[[float, float], bool], sym: str) -> Callable[[Measure, Any], Condition]:
     def method(self: Measure, other: Any) -> Condition:
         return self._cmp(other, op, sym)
+
     return method
 
 
@@ -39,8 +42,9 @@ class Measure:
     def __repr__(self) -> str:
         return self._text
 
-    def _op(self, other: Any, op: Callable[[float, float], float], sym: str,
-            swap: bool = False) -> Measure:
+    def _op(
+        self, other: Any, op: Callable[[float, float], float], sym: str, swap: bool = False
+    ) -> Measure:
         a, b = (_lift(other), self) if swap else (self, _lift(other))
         return Measure(lambda env: op(a(env), b(env)), f"({a!r}) {sym} ({b!r})")
 

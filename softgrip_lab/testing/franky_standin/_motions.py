@@ -110,8 +110,10 @@ class Motion:
     def add_reaction(self, reaction: Reaction) -> None:
         """Attach a reaction; its motion must use this motion's control signal type."""
         if not isinstance(reaction, Reaction) or reaction.control != self.control:
-            raise TypeError("add_reaction(): incompatible function arguments (a reaction of the "
-                            f"same control signal type, {self.control}, is needed)")
+            raise TypeError(
+                "add_reaction(): incompatible function arguments (a reaction of the "
+                f"same control signal type, {self.control}, is needed)"
+            )
         self._reactions.append(reaction)
 
     def register_callback(self, callback: Callable[..., None]) -> None:
@@ -130,11 +132,18 @@ class CartesianVelocityMotion(Motion):
 
     control = "cartesian_velocity"
 
-    def __init__(self, target: Twist, duration: Duration = Duration(1000),
-                 relative_dynamics_factor: Any = 1.0, ee_frame: Affine | None = None) -> None:
+    def __init__(
+        self,
+        target: Twist,
+        duration: Duration = Duration(1000),  # noqa: B008 (franky's own signature: 1 s)
+        relative_dynamics_factor: Any = 1.0,
+        ee_frame: Affine | None = None,
+    ) -> None:
         if not isinstance(duration, Duration):  # the binding converts nothing to franka::Duration
-            raise TypeError(f"CartesianVelocityMotion(): duration must be a franky.Duration, "
-                            f"not {type(duration).__name__}")
+            raise TypeError(
+                f"CartesianVelocityMotion(): duration must be a franky.Duration, "
+                f"not {type(duration).__name__}"
+            )
         super().__init__(relative_dynamics_factor)
         self.target, self.duration = target, duration
 
@@ -187,11 +196,18 @@ class CartesianMotion(Motion):
 
     control = "cartesian_pose"
 
-    def __init__(self, target: Affine, reference_type: ReferenceType = ReferenceType.Absolute,
-                 relative_dynamics_factor: Any = 1.0, return_when_finished: bool = True) -> None:
+    def __init__(
+        self,
+        target: Affine,
+        reference_type: ReferenceType = ReferenceType.Absolute,
+        relative_dynamics_factor: Any = 1.0,
+        return_when_finished: bool = True,
+    ) -> None:
         if not isinstance(target, Affine):
-            raise TypeError(f"CartesianMotion(): target must be a franky.Affine (or a "
-                            f"CartesianState), not {type(target).__name__}")
+            raise TypeError(
+                f"CartesianMotion(): target must be a franky.Affine (or a "
+                f"CartesianState), not {type(target).__name__}"
+            )
         super().__init__(relative_dynamics_factor)
         self.target, self.reference_type = target, reference_type
 

@@ -129,9 +129,11 @@ class Robot:
 
     def _state(self) -> SimpleNamespace:
         force = self.external_force(self._pose.translation)
-        return SimpleNamespace(O_F_ext_hat_K=[*force, 0.0, 0.0, 0.0],
-                               current_errors=Errors(self._errors),
-                               last_motion_errors=Errors(self._last_errors))
+        return SimpleNamespace(
+            O_F_ext_hat_K=[*force, 0.0, 0.0, 0.0],
+            current_errors=Errors(self._errors),
+            last_motion_errors=Errors(self._last_errors),
+        )
 
     @property
     def current_cartesian_state(self) -> SimpleNamespace:
@@ -140,7 +142,8 @@ class Robot:
             self._catch_up()
             return SimpleNamespace(
                 pose=SimpleNamespace(end_effector_pose=self._pose),
-                velocity=SimpleNamespace(end_effector_twist=Twist(self._vel)))
+                velocity=SimpleNamespace(end_effector_twist=Twist(self._vel)),
+            )
 
     @property
     def is_in_control(self) -> bool:
@@ -172,8 +175,10 @@ class Robot:
             if motion.started:
                 raise MotionReuseException("This motion object has already been started before.")
             if self._errors:
-                raise ControlException("libfranka: Move command rejected: command not possible in "
-                                       f"the current mode (\"Reflex\")! {Errors(self._errors)}")
+                raise ControlException(
+                    "libfranka: Move command rejected: command not possible in "
+                    f'the current mode ("Reflex")! {Errors(self._errors)}'
+                )
             if self._motion is not None and self._motion.control != motion.control:
                 raise InvalidMotionTypeException("The type of motion cannot change during runtime.")
             if self._motion is None:
@@ -223,8 +228,11 @@ class Robot:
     def _start(self, motion: Motion) -> None:
         motion.started = True
         rdf = self._rdf * motion.relative_dynamics_factor
-        limits = Limits(rdf.velocity * self.translation_velocity_limit.get(),
-                        rdf.acceleration * self.translation_acceleration_limit.get(), self._pose)
+        limits = Limits(
+            rdf.velocity * self.translation_velocity_limit.get(),
+            rdf.acceleration * self.translation_acceleration_limit.get(),
+            self._pose,
+        )
         self._profile = motion.plan(self._now(), self._pose.translation, self._vel, limits)
         self._motion, self._rel0 = motion, self._now()
         self.moves.append(motion)
@@ -253,8 +261,11 @@ class Robot:
         self._pose = Affine(p, self._pose.quaternion)
         state, rel, abs_ = self._state(), t - self._rel0, t - self._abs0
         # The control signal: franky.CartesianVelocities (O_dP_EE) or CartesianPose (O_T_EE)
-        signal = (SimpleNamespace(O_T_EE=self._pose) if motion.control == "cartesian_pose"
-                  else SimpleNamespace(O_dP_EE=[*self._vel, 0.0, 0.0, 0.0]))
+        signal = (
+            SimpleNamespace(O_T_EE=self._pose)
+            if motion.control == "cartesian_pose"
+            else SimpleNamespace(O_dP_EE=[*self._vel, 0.0, 0.0, 0.0])
+        )
         for cb in motion.callbacks:
             self._queued.append((cb, (state, Duration(1), _ms(rel), _ms(abs_), signal)))
         if self._react(motion, state, rel, abs_):
@@ -268,8 +279,9 @@ class Robot:
                 for cb in reaction.callbacks:
                     self._queued.append((cb, (state, _ms(rel), _ms(abs_))))
                 if reaction.motion.started:
-                    self._abort(MotionReuseException("a reaction's motion was started before"),
-                                set())
+                    self._abort(
+                        MotionReuseException("a reaction's motion was started before"), set()
+                    )
                 else:
                     self._start(reaction.motion)
                 return True

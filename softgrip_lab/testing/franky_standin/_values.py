@@ -58,10 +58,14 @@ class Duration:
 class RelativeDynamicsFactor:
     """``franky.RelativeDynamicsFactor``: fractions of the velocity, acceleration, jerk limits."""
 
-    def __init__(self, velocity: float = 1.0, acceleration: float | None = None,
-                 jerk: float | None = None) -> None:
-        values = (velocity, velocity if acceleration is None else acceleration,
-                  velocity if jerk is None else jerk)
+    def __init__(
+        self, velocity: float = 1.0, acceleration: float | None = None, jerk: float | None = None
+    ) -> None:
+        values = (
+            velocity,
+            velocity if acceleration is None else acceleration,
+            velocity if jerk is None else jerk,
+        )
         if not all(0.0 < v <= 1.0 for v in values):
             raise ValueError(f"RelativeDynamicsFactor: {values} must lie in (0, 1]")
         self.velocity, self.acceleration, self.jerk = values
@@ -73,9 +77,11 @@ class RelativeDynamicsFactor:
 
     def __mul__(self, other: RelativeDynamicsFactor) -> RelativeDynamicsFactor:
         """Factors on different layers multiply (docs: Executing Motions)."""
-        return RelativeDynamicsFactor(self.velocity * other.velocity,
-                                      self.acceleration * other.acceleration,
-                                      self.jerk * other.jerk)
+        return RelativeDynamicsFactor(
+            self.velocity * other.velocity,
+            self.acceleration * other.acceleration,
+            self.jerk * other.jerk,
+        )
 
 
 class DynamicsLimit:
@@ -111,8 +117,11 @@ def _vec3(values: Sequence[float]) -> Vec3:
 class Twist:
     """``franky.Twist``: linear (m/s) and angular (rad/s) velocity, base frame."""
 
-    def __init__(self, linear_velocity: Sequence[float] = (0.0, 0.0, 0.0),
-                 angular_velocity: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        linear_velocity: Sequence[float] = (0.0, 0.0, 0.0),
+        angular_velocity: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> None:
         self.linear, self.angular = _vec3(linear_velocity), _vec3(angular_velocity)
 
 
@@ -120,16 +129,22 @@ def quat_rotate(q: tuple[float, float, float, float], v: Vec3) -> Vec3:
     """Rotate ``v`` by the unit quaternion ``q`` = (x, y, z, w), Eigen's coefficient order."""
     x, y, z, w = q
     tx, ty, tz = 2 * (y * v[2] - z * v[1]), 2 * (z * v[0] - x * v[2]), 2 * (x * v[1] - y * v[0])
-    return (v[0] + w * tx + y * tz - z * ty, v[1] + w * ty + z * tx - x * tz,
-            v[2] + w * tz + x * ty - y * tx)
+    return (
+        v[0] + w * tx + y * tz - z * ty,
+        v[1] + w * ty + z * tx - x * tz,
+        v[2] + w * tz + x * ty - y * tx,
+    )
 
 
 class Affine:
     """``franky.Affine(translation, quaternion)``: a pose; ``a * b`` applies ``b`` in ``a``'s
     frame."""
 
-    def __init__(self, translation: Sequence[float] = (0.0, 0.0, 0.0),
-                 quaternion: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> None:
+    def __init__(
+        self,
+        translation: Sequence[float] = (0.0, 0.0, 0.0),
+        quaternion: Sequence[float] = (0.0, 0.0, 0.0, 1.0),
+    ) -> None:
         norm = math.sqrt(sum(c * c for c in quaternion))
         self.translation = _vec3(translation)
         self.quaternion = tuple(float(c) / norm for c in quaternion)
@@ -138,6 +153,10 @@ class Affine:
         moved = quat_rotate(self.quaternion, other.translation)  # type: ignore[arg-type]
         x1, y1, z1, w1 = self.quaternion
         x2, y2, z2, w2 = other.quaternion
-        q = (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-             w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
+        q = (
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        )
         return Affine([a + b for a, b in zip(self.translation, moved)], q)

@@ -30,9 +30,15 @@ def _zero() -> tuple[float, ...]:
 class NetFTUdpEmulator:
     """A Net F/T box on UDP: RDT requests in, RDT records out."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 0, counts_per_force: float = 1e6,
-                 counts_per_torque: float = 1e6, wrench_source: WrenchSource | None = None,
-                 rate_hz: float = 1000.0) -> None:
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 0,
+        counts_per_force: float = 1e6,
+        counts_per_torque: float = 1e6,
+        wrench_source: WrenchSource | None = None,
+        rate_hz: float = 1000.0,
+    ) -> None:
         self.wrench_source = wrench_source or _zero
         self.scale = (counts_per_force, counts_per_torque)
         self.period_s = 1.0 / rate_hz
@@ -102,8 +108,7 @@ class NetFTUdpEmulator:
         raw = codec.to_counts(load, *self.scale)
         counts = tuple(r - b for r, b in zip(raw, self.bias_counts, strict=True))
         self._ft_seq += 1
-        record = codec.RdtRecord(self.packets_sent + 1, self._ft_seq, self.status,
-                                 counts)  # type: ignore[arg-type]
+        record = codec.RdtRecord(self.packets_sent + 1, self._ft_seq, self.status, counts)  # type: ignore[arg-type]
         return codec.encode_rdt_record(record)
 
     def _stream_one(self) -> None:

@@ -73,8 +73,14 @@ class _CanEmulator:
 
     def send_error_frame(self) -> None:
         """Put one CAN error frame on the bus (as a controller reports a bit or CRC error)."""
-        self.bus.send(can.Message(is_error_frame=True, arbitration_id=0x20000004,
-                                  data=bytes([0, 0x08, 0, 0, 0, 0, 0, 0]), is_extended_id=True))
+        self.bus.send(
+            can.Message(
+                is_error_frame=True,
+                arbitration_id=0x20000004,
+                data=bytes([0, 0x08, 0, 0, 0, 0, 0, 0]),
+                is_extended_id=True,
+            )
+        )
 
     def short_frame_next(self) -> None:
         """Make the next answer's first frame one byte short (a corrupt frame)."""
@@ -95,9 +101,14 @@ class _CanEmulator:
 class NetFTCanEmulator(_CanEmulator):
     """A Net F/T CAN port: answers 0x02 with short data, applies 0x04 (bias) to later data."""
 
-    def __init__(self, bus: can.BusABC, base_id: int = 0x100, counts_per_force: float = 1000.0,
-                 counts_per_torque: float = 1000.0, wrench_source: WrenchSource | None = None,
-                 ) -> None:
+    def __init__(
+        self,
+        bus: can.BusABC,
+        base_id: int = 0x100,
+        counts_per_force: float = 1000.0,
+        counts_per_torque: float = 1000.0,
+        wrench_source: WrenchSource | None = None,
+    ) -> None:
         self.base_id = base_id
         self.scale = (counts_per_force, counts_per_torque)
         self.bias_counts = (0, 0, 0, 0, 0, 0)
@@ -139,11 +150,16 @@ DEFAULT_MATRIX = [
 class NetCanOemEmulator(_CanEmulator):
     """A NETCANOEM board: a calibration matrix, counts per unit, and raw gauges with an offset."""
 
-    def __init__(self, bus: can.BusABC, base_id: int = 0x0A,
-                 matrix: Sequence[Sequence[float]] = DEFAULT_MATRIX,
-                 counts_per_force: int = 1000, counts_per_torque: int = 1000,
-                 gauge_offset: Sequence[int] = (120, -80, 40, 300, -150, 60),
-                 wrench_source: WrenchSource | None = None) -> None:
+    def __init__(
+        self,
+        bus: can.BusABC,
+        base_id: int = 0x0A,
+        matrix: Sequence[Sequence[float]] = DEFAULT_MATRIX,
+        counts_per_force: int = 1000,
+        counts_per_torque: int = 1000,
+        gauge_offset: Sequence[int] = (120, -80, 40, 300, -150, 60),
+        wrench_source: WrenchSource | None = None,
+    ) -> None:
         self.base_id = base_id
         self.matrix = _f32(matrix)
         self.counts_per_unit = (counts_per_force, counts_per_torque)
@@ -166,8 +182,9 @@ class NetCanOemEmulator(_CanEmulator):
             self._send(codec.oem_id(base, codec.OEM_READ_SG), a, first=True)
             self._send(codec.oem_id(base, codec.OEM_SG_B), b)
         elif opcode == codec.OEM_READ_MATRIX and len(msg.data) == 1 and msg.data[0] < 6:
-            for op, part in zip((2, 3, 4), codec.encode_oem_row(self.matrix[msg.data[0]]),
-                                strict=True):
+            for op, part in zip(
+                (2, 3, 4), codec.encode_oem_row(self.matrix[msg.data[0]]), strict=True
+            ):
                 self._send(codec.oem_id(base, op), part)
         elif opcode == codec.OEM_READ_COUNTS:
             self._send(codec.oem_id(base, opcode), codec.encode_oem_counts(*self.counts_per_unit))

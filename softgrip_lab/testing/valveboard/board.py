@@ -32,8 +32,12 @@ def _ms(t_s: float) -> int:
 class BoardLogic:
     """Duties, watchdog and command handling of one valve board."""
 
-    def __init__(self, channels: Sequence[str] = ("F1", "F2"), firmware: str = FIRMWARE_VERSION,
-                 watchdog_ms: int = 300) -> None:
+    def __init__(
+        self,
+        channels: Sequence[str] = ("F1", "F2"),
+        firmware: str = FIRMWARE_VERSION,
+        watchdog_ms: int = 300,
+    ) -> None:
         self.channels = tuple(channels)
         self.firmware = firmware
         self.default_watchdog_ms = watchdog_ms
@@ -64,8 +68,9 @@ class BoardLogic:
         self.watchdog = "tripped"
         return True
 
-    def feed(self, data: bytes, now_s: float,
-             mangle: Callable[[bytes], bytes] | None = None) -> list[tuple[bytes, bytes]]:
+    def feed(
+        self, data: bytes, now_s: float, mangle: Callable[[bytes], bytes] | None = None
+    ) -> list[tuple[bytes, bytes]]:
         """Receive bytes as the UART does; (line, reply) per completed line (``mangle``: tests)."""
         out: list[tuple[bytes, bytes]] = []
         for byte in data:
@@ -131,5 +136,10 @@ class BoardLogic:
     def status_fields(self) -> dict[str, str]:
         """The ``S`` reply's fields: duties, watchdog state and period, fw, channel names."""
         duty = ",".join(format_duty(t / 10) for t in self._tenths.values())
-        return {"duty": duty, "wd": self.watchdog, "watchdog_ms": str(self.watchdog_ms),
-                "fw": self.firmware, "channels": ",".join(self.channels)}
+        return {
+            "duty": duty,
+            "wd": self.watchdog,
+            "watchdog_ms": str(self.watchdog_ms),
+            "fw": self.firmware,
+            "channels": ",".join(self.channels),
+        }

@@ -28,10 +28,16 @@ DutyCallback = Callable[[dict[str, float]], None]
 class BoardEmulator:
     """The valve board firmware on a thread, reachable at :attr:`url` (pty path or socket://)."""
 
-    def __init__(self, make_link: Callable[[], Link], channels: Sequence[str] = ("F1", "F2"),
-                 watchdog_ms: int = 300, firmware: str = FIRMWARE_VERSION,
-                 ready_delay_s: float = 0.05, resets_on_open: bool = True,
-                 on_duty: DutyCallback | None = None) -> None:
+    def __init__(
+        self,
+        make_link: Callable[[], Link],
+        channels: Sequence[str] = ("F1", "F2"),
+        watchdog_ms: int = 300,
+        firmware: str = FIRMWARE_VERSION,
+        ready_delay_s: float = 0.05,
+        resets_on_open: bool = True,
+        on_duty: DutyCallback | None = None,
+    ) -> None:
         self._make_link = make_link
         self._logic = BoardLogic(channels, firmware, watchdog_ms)
         self._ready_delay_s = ready_delay_s
@@ -306,4 +312,3 @@ class BoardEmulator:
         """Tell the duty callback."""
         if self._on_duty is not None:
             self._on_duty(self.duties())
-
