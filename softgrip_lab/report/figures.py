@@ -242,16 +242,16 @@ def timeseries_figure(
     tf = _column(table, "t_s")  # type: ignore[arg-type]
     d.plot(
         tf,
-        _column(table, "Fx_N"),
+        _column(table, "Fx_N"),  # type: ignore[arg-type]
         color="black",
-        lw=0.6 if fast else 0.9,  # type: ignore[arg-type]
+        lw=0.6 if fast else 0.9,
         label=f"$F_X${rate}",
     )
     e.plot(
         tf,
-        _column(table, "Fy_N"),
+        _column(table, "Fy_N"),  # type: ignore[arg-type]
         color="black",
-        lw=0.6 if fast else 0.9,  # type: ignore[arg-type]
+        lw=0.6 if fast else 0.9,
         label=f"$F_Y${rate}",
     )
     a.set_ylabel("bending (deg)")

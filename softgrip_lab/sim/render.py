@@ -104,8 +104,9 @@ def scene_from_params(
 ) -> RenderScene:
     """A scene with the twin's finger geometry, an optional cylinder and other overrides."""
     return replace(
-        RenderScene(fingers=fingers_from_params(params), cylinder_mm=cylinder_mm), **overrides
-    )  # type: ignore[arg-type]
+        RenderScene(fingers=fingers_from_params(params), cylinder_mm=cylinder_mm),
+        **overrides,  # type: ignore[arg-type]
+    )
 
 
 def finger_points_mm(finger: RenderFinger, y_deg: float, s_mm: np.ndarray) -> np.ndarray:

@@ -52,8 +52,8 @@ def _with_sim(sim: SimParams, updates: Mapping[tuple[str, ...], float]) -> SimPa
     for finger in {k[2] for k in updates if len(k) == 4}:
         mine = {k[3]: v for k, v in updates.items() if len(k) == 4 and k[2] == finger}
         fingers[finger] = SimFingerParams.model_validate(  # type: ignore[index]
-            {**sim.fingers[finger].model_dump(), **mine}
-        )  # type: ignore[index]
+            {**sim.fingers[finger].model_dump(), **mine}  # type: ignore[index]
+        )
     return SimParams.model_validate(
         {**sim.model_dump(exclude={"fingers"}), **top, "fingers": fingers}
     )
