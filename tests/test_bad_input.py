@@ -24,15 +24,18 @@ PROTOCOL = f1_grasp_sweep("bad_input", mu=(0, 2), hold_s=0.5, measures=())
 PAPER = "{a: [1, -0.7655, 0.03624], b: [0.04074, 0.3601], dead_zone_pct: 20, Ts_s: 0.1}"
 RIGS = {
     "only_f1.yaml": f"name: r\nmodel:\n  F1: {PAPER}\n",
-    "not_monic.yaml": "name: r\nmodel:\n  F1: {a: [0, 0], b: [1], dead_zone_pct: 20, Ts_s: 0.1}\n  F2: "
-    + PAPER
-    + "\n",
-    "zero_b.yaml": "name: r\nmodel:\n  F1: {a: [1, -0.5], b: [0, 0], dead_zone_pct: 20, Ts_s: 0.1}\n  F2: "
-    + PAPER
-    + "\n",
-    "improper.yaml": "name: r\nmodel:\n  F1: {a: [1, -0.5], b: [1, 2, 3], dead_zone_pct: 20, Ts_s: 0.1}\n  F2: "
-    + PAPER
-    + "\n",
+    "not_monic.yaml": (
+        "name: r\nmodel:\n  F1: {a: [0, 0], b: [1], dead_zone_pct: 20, Ts_s: 0.1}\n"
+        f"  F2: {PAPER}\n"
+    ),
+    "zero_b.yaml": (
+        "name: r\nmodel:\n  F1: {a: [1, -0.5], b: [0, 0], dead_zone_pct: 20, Ts_s: 0.1}\n"
+        f"  F2: {PAPER}\n"
+    ),
+    "improper.yaml": (
+        "name: r\nmodel:\n  F1: {a: [1, -0.5], b: [1, 2, 3], dead_zone_pct: 20, Ts_s: 0.1}\n"
+        f"  F2: {PAPER}\n"
+    ),
     "kt_inf.yaml": "name: r\ncontroller: {K_t: .inf}\n",
     "etr_inf.yaml": "name: r\nfingers: {F1: {e_tr_deg: .inf}, F2: {e_tr_deg: 4}}\n",
     "one_finger.yaml": "name: r\nfingers: {F1: {e_tr_deg: 3}}\n",

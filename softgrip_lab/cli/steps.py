@@ -1,4 +1,4 @@
-"""``sglab steps``: the step kinds, their fields, the sample columns and drivers, from the models."""
+"""``sglab steps``: the step kinds, their fields, sample columns and drivers, from the models."""
 
 from __future__ import annotations
 

@@ -43,7 +43,7 @@ _MLS_TAPS: dict[int, tuple[int, ...]] = {
 
 
 def prbs(n: int, bit_samples: int, levels: Sequence[float], seed: int) -> np.ndarray:
-    """``n`` samples of a random sequence over ``levels``, each draw held ``bit_samples`` samples."""
+    """``n`` samples of a random sequence of ``levels``, each draw held ``bit_samples`` samples."""
     if n < 0 or bit_samples < 1:
         raise ValueError(f"need n >= 0 and bit_samples >= 1, got n={n}, bit_samples={bit_samples}")
     values = np.asarray(levels, dtype=float)
@@ -55,7 +55,7 @@ def prbs(n: int, bit_samples: int, levels: Sequence[float], seed: int) -> np.nda
 
 
 def mls(order: int) -> np.ndarray:
-    """The maximum-length sequence (0/1, period 2^order - 1) of a Fibonacci LFSR seeded with ones."""
+    """Maximum-length sequence (0/1, period 2^order - 1) of a Fibonacci LFSR seeded with ones."""
     taps = _MLS_TAPS.get(order)
     if taps is None:
         raise ValueError(f"mls order must be in {min(_MLS_TAPS)}..{max(_MLS_TAPS)}, got {order}")
@@ -275,7 +275,7 @@ def fit_percent(
 def split(
     u: np.ndarray | Sequence[float], y: np.ndarray | Sequence[float], holdout: float = 0.3
 ) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """((u_est, y_est), (u_val, y_val)): the first part to estimate, the last ``holdout`` to validate."""
+    """((u_est, y_est), (u_val, y_val)): the first part to fit, the last ``holdout`` to validate."""
     if not 0.0 < holdout < 1.0:
         raise ValueError(f"holdout must be in (0, 1), got {holdout}")
     u_arr, y_arr = np.asarray(u, dtype=float), np.asarray(y, dtype=float)

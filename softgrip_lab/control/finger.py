@@ -95,7 +95,7 @@ class FingerController:
         self._ref_started_s = float(t_s)
 
     def set_mu(self, mu: float) -> None:
-        """Set the multiplier of e_des = mu * e_tr, used now in force mode and at the next contact."""
+        """Set mu in e_des = mu * e_tr, used now in force mode and at the next contact."""
         if not (math.isfinite(mu) and mu >= 0):
             raise ValueError(f"mu must be a finite number >= 0, got {mu!r}")
         self._mu = float(mu)

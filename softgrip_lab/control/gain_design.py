@@ -200,7 +200,7 @@ _LOOP_NAMES = {"tracking": ("tracking loop", "D_t", "K_t"), "force": ("force loo
 
 
 def classify(max_abs: float) -> Status:
-    """stable below 0.98, marginal up to 1, unstable from 1 on (a pole on the circle never decays)."""
+    """stable below 0.98, marginal up to 1, unstable from 1 (a pole on the circle never decays)."""
     if max_abs >= 1.0:
         return "unstable"
     return "marginal" if max_abs > MARGINAL_ABS_POLE else "stable"

@@ -60,7 +60,7 @@ class Hold:
 
 @dataclass(frozen=True, slots=True)
 class Ramp:
-    """start_deg + slope_deg_s (t - t0_s), saturating at to_deg if given (a lower bound if slope < 0).
+    """start_deg + slope_deg_s (t - t0_s), saturating at to_deg if set (a lower bound if slope < 0).
 
     With ``to_deg`` None the ramp never finishes. ``to_deg`` must lie on the side of
     ``start_deg`` the slope moves towards (a ramp that would jump is refused).

@@ -61,7 +61,7 @@ class RealTimeClock:
         return time.monotonic() - self._t0
 
     def sleep_until(self, t_s: float) -> float:
-        """Sleep until the absolute deadline ``t_s``; busy-wait the last ``spin_s`` for precision."""
+        """Sleep to the absolute deadline ``t_s``; busy-wait the last ``spin_s`` for precision."""
         deadline = self._t0 + t_s
         remaining = deadline - time.monotonic()
         if remaining > self._spin_s:

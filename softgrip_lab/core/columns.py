@@ -1,4 +1,4 @@
-"""The columns of ``trials/NNN/samples.csv``: a contract shared by the engine, measures and reports."""
+"""The ``trials/NNN/samples.csv`` columns: a contract shared by the engine, measures and reports."""
 
 from __future__ import annotations
 

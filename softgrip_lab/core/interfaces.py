@@ -1,8 +1,9 @@
-"""The device interfaces that steps and the engine use; drivers and the simulated rig implement them.
+"""The device interfaces steps and the engine use; drivers and the simulated rig implement them.
 
 Every interface is a small :class:`typing.Protocol`, so a driver needs no base class: the simulated
 rig (``softgrip_lab.sim``) and the hardware drivers sit side by side behind the same methods.
-Fingers are named ``"F1"`` and ``"F2"``. Units: degrees, percent duty, newtons, millimetres, seconds.
+Fingers are named ``"F1"`` and ``"F2"``.
+Units: degrees, percent duty, newtons, millimetres, seconds.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ from typing import Any
 
 
 def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` (UTF-8, newlines untranslated) to ``path`` via a temp file and ``os.replace``."""
+    """Write ``text`` (UTF-8, newlines kept) to ``path`` via a temp file and ``os.replace``."""
     write_bytes_atomic(Path(path), text.encode("utf-8"))
 
 
@@ -21,7 +21,7 @@ def write_json_atomic(path: Path, obj: Any) -> None:
 
 
 def write_bytes_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically; on any failure the old file stays and no temp remains."""
+    """Write ``data`` to ``path`` atomically; on failure the old file stays and no temp remains."""
     path = Path(path)
     # Same folder as the target: os.replace is only atomic within one file system.
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")

@@ -135,7 +135,7 @@ def _numeric(samples: pd.DataFrame, path: Path) -> pd.DataFrame:
 
 
 def read_jsonl_tolerant(path: Path) -> list[dict[str, Any]]:
-    """Read a JSON-lines file; a truncated last line is skipped, a bad line elsewhere is an error."""
+    """Read a JSONL file; a truncated last line is skipped, a bad line elsewhere is an error."""
     if not path.is_file():
         return []
     lines = path.read_text(encoding="utf-8", errors="replace").split("\n")

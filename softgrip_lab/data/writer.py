@@ -1,4 +1,4 @@
-"""Run directory writer: manifest, protocol, per-trial streamed samples, forces and events, summary."""
+"""Run folder writer: manifest, protocol, per-trial streamed samples, forces and events, summary."""
 
 from __future__ import annotations
 
@@ -209,7 +209,7 @@ def _json_default(value: Any) -> Any:
 
 
 class TrialWriter:
-    """Streams one trial's ``samples.csv``, ``forces.csv`` and ``events.jsonl``; a context manager."""
+    """Streams a trial's ``samples.csv``, ``forces.csv`` and ``events.jsonl``; a context manager."""
 
     def __init__(self, trial_dir: Path, columns: Sequence[str], keep_forces: bool = False) -> None:
         self.dir = Path(trial_dir)
@@ -278,7 +278,7 @@ class TrialWriter:
         return pd.DataFrame(self._forces.kept(), columns=list(FORCE_COLUMNS), copy=False)
 
     def event(self, kind: str, t_s: float, /, **data: Any) -> None:
-        """Append one event line ``{"t_s", "event", **data}`` to ``events.jsonl``, flushed at once."""
+        """Append one event line ``{"t_s", "event", **data}`` to ``events.jsonl`` and flush it."""
         # Positional-only, so data may use the names "kind" (e.g. a step's kind) and "t_s"...
         clash = [k for k in ("t_s", "event") if k in data]
         if clash:  # ... but these two would overwrite the record's own fields.

@@ -1,4 +1,4 @@
-"""The built-in drivers: the hardware drivers here, and the twin's drivers in :mod:`softgrip_lab.sim`.
+"""The built-in drivers: the hardware ones here, and the twin's in :mod:`softgrip_lab.sim`.
 
 The twin sits a layer above ``devices`` (its devices reuse the drivers' stream and fault code),
 so its drivers are named here by module, the way an entry point names a plug-in, and imported

@@ -257,7 +257,7 @@ class FrankyArm:
 
 @register_driver("arm", "franky")
 def franky_arm(spec: dict[str, Any], env: Any) -> FrankyArm:
-    """Factory for rig files: ``arm: {driver: franky, host: ..., dynamics_factor, stop_force_N}``."""
+    """Rig-file factory: ``arm: {driver: franky, host: ..., dynamics_factor, stop_force_N}``."""
     if "host" not in spec:
         raise ConfigError("devices.arm (franky): missing 'host' (the FCI IP address of the arm)")
     return FrankyArm(

@@ -221,7 +221,10 @@ class _Builder:
             return self._refuse(node, f"cannot read key {target.value[:40]!r}")
         if isinstance(key, str):
             return key
-        message = f"mapping key '{target.value}' is read as {_KEY_KINDS.get(type(key), type(key).__name__)}; quote it to use it as a name"
+        message = (
+            f"mapping key '{target.value}' is read as "
+            f"{_KEY_KINDS.get(type(key), type(key).__name__)}; quote it to use it as a name"
+        )
         return self._refuse(node, message)
 
     def _mapping(self, node: MappingNode, loc: Loc, depth: int) -> dict[str, Any]:

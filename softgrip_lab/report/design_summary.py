@@ -1,4 +1,4 @@
-"""What ``sglab identify`` and ``sglab design`` print and draw: models, poles, gain ranges, figures."""
+"""What ``sglab identify`` and ``design`` print and draw: models, poles, gain ranges, figures."""
 
 from __future__ import annotations
 

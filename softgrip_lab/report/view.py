@@ -123,7 +123,8 @@ def load_view(run_dir: Path | str) -> RunView:
     has_summary = (run / "summary.csv").is_file()
     if not manifest and protocol is None and not indexes and not has_summary:
         raise ConfigError(
-            f"not a run directory: {run} has no manifest.json, protocol.yaml, summary.csv or trials/"
+            f"not a run directory: {run} has no manifest.json, protocol.yaml, summary.csv"
+            " or trials/"
         )
     raw = _read_summary(run, notes)
     varied = _varied(manifest, protocol, raw)

@@ -44,7 +44,8 @@ class _Fault(BaseModel):
         gt=0,
         le=86_400,
         json_schema_extra={"unit": "s"},
-        description="How long the fault lasts (s), at least one tick; null: to the end of the trial.",
+        description="How long the fault lasts (s), at least one tick; "
+        "null: to the end of the trial.",
     )
     trials: list[Annotated[int, Field(ge=0, lt=MAX_TRIALS)]] | None = Field(
         None,
@@ -59,7 +60,7 @@ class _Fault(BaseModel):
         return math.inf if self.duration_s is None else self.at_s + self.duration_s
 
     def applies_to(self, trial: int | None) -> bool:
-        """True when the fault is injected in trial ``trial`` (None: unknown, only every-trial faults)."""
+        """True when the fault is injected in ``trial`` (None: unknown, only every-trial faults)."""
         return self.trials is None or (trial is not None and trial in self.trials)
 
 

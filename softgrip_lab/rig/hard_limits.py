@@ -16,7 +16,8 @@ def check_limits(limits: RigLimits, t_s: float, m: Reading) -> None:
     """Raise :class:`LimitExceeded` naming the limit, the value and the unit."""
     if t_s > limits.max_trial_s:
         raise LimitExceeded(
-            f"limits.max_trial_s: the trial ran {t_s:g} s, above the limit of {limits.max_trial_s:g} s"
+            f"limits.max_trial_s: the trial ran {t_s:g} s, above the limit of "
+            f"{limits.max_trial_s:g} s"
         )
     for finger, y in m.bending.items():
         if not math.isnan(y) and y > limits.max_bending_deg:

@@ -363,7 +363,7 @@ def load_rig_text(text: str, path: str = "<rig>") -> RigFile:
 def load_rig(
     path: str | Path | None, protocol_path: str | Path | None = None
 ) -> tuple[RigFile, str]:
-    """The rig at ``path``; without one, ``rigs/sim.yaml`` beside the protocol, else built-in sim."""
+    """The rig at ``path``, or ``rigs/sim.yaml`` beside the protocol, or the built-in sim."""
     if path is None and protocol_path is not None:
         beside = Path(protocol_path).parent / "rigs" / "sim.yaml"
         path = beside if beside.is_file() else None

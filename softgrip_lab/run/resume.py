@@ -154,7 +154,8 @@ def _row_trial(path: Path, line: int, row: dict[str, Any], points: dict[int, Tri
 def _same(what: str, path: str, recorded: str | None, now: str) -> None:
     if recorded != now:
         raise ConfigError(
-            f"--resume: the {what} {path} changed since the run started (sha256 {str(recorded)[:12]}"
+            f"--resume: the {what} {path} changed since the run started "
+            f"(sha256 {str(recorded)[:12]}"
             f"... then, {now[:12]}... now); a sweep cannot go on with a different {what}: "
             "start a new run"
         )

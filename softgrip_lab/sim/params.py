@@ -215,7 +215,7 @@ class SimParams(BaseModel):
 
 
 def _overlay_fingers(given: dict[Any, Any]) -> dict[Any, Any]:
-    """Per-finger defaults updated with the given keys; unknown finger names pass on to be rejected."""
+    """Per-finger defaults updated with the given keys; unknown names pass on to be rejected."""
     merged: dict[Any, Any] = dict(given)
     for name, default in default_fingers().items():
         value = given.get(name)

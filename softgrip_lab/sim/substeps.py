@@ -94,7 +94,7 @@ def lerp_between(a: Touch | None, b: Touch | None, lam: float) -> Touch | Betwee
 
 
 def regime(law: ContactLaw, excess_deg: float) -> int:
-    """Which linear piece of the contact law a free excess lies on: 0 free, 1 conforming, 2 wrapping."""
+    """The contact law's linear piece a free excess lies on: 0 free, 1 conforming, 2 wrapping."""
     if excess_deg <= 0.0:
         return 0
     return 1 if excess_deg <= law.wrap_onset_deg else 2

@@ -45,7 +45,7 @@ def _filling(write: Callable[[str], int], room: int) -> Callable[[str], int]:
 
 
 def _log_vents(path: str) -> None:
-    """Record this process's vents in ``path`` (patched here, in the process that runs the trial)."""
+    """Record this process's vents in ``path`` (patched here, in the process running the trial)."""
     from softgrip_lab.rig.assembly import Rig
 
     safe_state = Rig.safe_state

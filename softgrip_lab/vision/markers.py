@@ -7,9 +7,10 @@ circularity ``4 pi A / P^2`` are plausible, else it is kept as rejected, with wh
 finger's "no value" can say what was seen. Blobs are listed top to bottom (by v, then u).
 
 :func:`detect_all` gives the same blobs as the whole-frame :func:`detect_all_full` (up to
-features thinner than two pixels, which the opening removes anyway) in a fraction of the time: a half-resolution pass finds the windows where any color could be (the
-loosest saturation/value box of all colors, any hue), and only those windows are converted,
-masked and measured, at full resolution, so the centroids keep their sub-pixel accuracy.
+features thinner than two pixels, which the opening removes anyway) in a fraction of the time: a
+half-resolution pass finds the windows where any color could be (the loosest saturation/value box
+of all colors, any hue), and only those windows are converted, masked and measured, at full
+resolution, so the centroids keep their sub-pixel accuracy.
 """
 
 from __future__ import annotations

@@ -72,7 +72,8 @@ def test_a_camera_driver_without_opencv_gives_the_install_hint() -> None:
         "from softgrip_lab.devices.driver_registry import drivers\n"
         "from softgrip_lab.core.errors import ConfigError\n"
         "try:\n"
-        "    drivers()[('bending', 'camera')]({'driver': 'camera', 'camera': {'source': 0}}, None)\n"
+        "    drivers()[('bending', 'camera')]("
+        "{'driver': 'camera', 'camera': {'source': 0}}, None)\n"
         "except ConfigError as exc:\n"
         "    print(exc)\n"
     )

@@ -80,7 +80,8 @@ def rig(fault: str | None = None, after: int = 50, fail_vent: bool = False):
         f"{{driver: test_faulty, fault: {fault}, after: {after}}}" if fault else "{driver: sim}"
     )
     return load_rig_text(
-        f"devices:\n  bending: {bending}\n  valves: {{driver: test_recording, fail_vent: {str(fail_vent).lower()}}}\n",
+        f"devices:\n  bending: {bending}\n"
+        f"  valves: {{driver: test_recording, fail_vent: {str(fail_vent).lower()}}}\n",
         "test-rig.yaml",
     )
 

@@ -35,7 +35,8 @@ vary:
   samples: 2
   parameters:
     sim.plate_friction: {dist: uniform, low: 0.05, high: 0.1}
-    sim.fingers.F1.bending_stiffness_Nmm_per_deg: {dist: lognormal, median: 1, sigma: 0.1, apply: scale}
+    sim.fingers.F1.bending_stiffness_Nmm_per_deg:
+      {dist: lognormal, median: 1, sigma: 0.1, apply: scale}
     object.x_mm: {dist: uniform, low: -3, high: 3, apply: add}
 """
 STIFF = "sim.fingers.F1.bending_stiffness_Nmm_per_deg"

@@ -1,7 +1,8 @@
 """The analytic limit gate against brute force (issue 13, section 2).
 
 Random sweep grids (up to 10^5 points) whose pull step's speed and distance, ramp's end and
-triangle's base and amplitude (its peak is their sum), and whose protocol limits, are affine in the swept parameters: ``${a}`` (the value), ``${a}0`` (10 a), ``${a}${b}``
+triangle's base and amplitude (its peak is their sum), and whose protocol limits, are affine in
+the swept parameters: ``${a}`` (the value), ``${a}0`` (10 a), ``${a}${b}``
 (10 a + b for digits) and ``${a}.${b}`` (a + b / 10). The gate (which never visits the points)
 must refuse the protocol exactly when some point, computed here in plain Python over every point
 of the grid, asks for more than the limit in force at that point; and the value and limit it

@@ -31,8 +31,8 @@ CASES = [
         HEAD + "steps:\n  - kind: wait_for_contact\n    finger: bth\n    timeout_s: 5\n",
         [
             (
-                "p.yaml:5:13: steps[0] (wait_for_contact): finger 'bth' is not one of F1, F2, both; "
-                "did you mean 'both'?"
+                "p.yaml:5:13: steps[0] (wait_for_contact): finger 'bth' is not one of F1, F2, "
+                "both; did you mean 'both'?"
             )
         ],
     ),
@@ -68,7 +68,8 @@ CASES = [
         HEAD + "bogus: 1\n" + RAMP,
         [
             (
-                "p.yaml:3:1: protocol: unknown field 'bogus'; allowed: name, description, parameters, "
+                "p.yaml:3:1: protocol: unknown field 'bogus'; "
+                "allowed: name, description, parameters, "
                 "sweep, vary, object, fingers, controller, measures, on_failure, limits, steps"
             )
         ],

@@ -36,32 +36,35 @@ def _problems(measure: str) -> list[str]:
     [
         (
             "{signal: Fy_N, reduce: max, q: 80}",
-            "p.yaml:8:37: measures.m: q = 80 is used only with reduce: percentile, not with reduce: "
-            "max; remove q or use reduce: percentile",
+            "p.yaml:8:37: measures.m: q = 80 is used only with reduce: percentile, "
+            "not with reduce: max; remove q or use reduce: percentile",
         ),
         (
             "{signal: Fy_N, reduce: max, from: {t_s: 5}, to: {t_s: 3}}",
-            "p.yaml:8:54: measures.m: the window is reversed: from t = 5 s to t = 3 s; it would hold "
-            "no samples",
+            "p.yaml:8:54: measures.m: the window is reversed: from t = 5 s to t = 3 s; "
+            "it would hold no samples",
         ),
         (
             "{signal: Fy_N, reduce: max, from: {t_s: 1, offset_s: 3}, to: {t_s: 2}}",
-            "p.yaml:8:67: measures.m: the window is reversed: from t = 4 s to t = 2 s; it would hold "
-            "no samples",
+            "p.yaml:8:67: measures.m: the window is reversed: from t = 4 s to t = 2 s; "
+            "it would hold no samples",
         ),
         (
             "{signal: Fy_N, reduce: max, from: {step: hold, offset_s: 1}, to: {step: hold}}",
-            "p.yaml:8:71: measures.m: the window is reversed: from hold start +1 s to hold start; it would hold no samples",
+            "p.yaml:8:71: measures.m: the window is reversed: from hold start +1 s to hold start; "
+            "it would hold no samples",
         ),
         (
-            "{signal: Fy_N, reduce: max, from: {step: hold, edge: end}, to: {step: hold, offset_s: -1}}",
+            "{signal: Fy_N, reduce: max, from: {step: hold, edge: end}, "
+            "to: {step: hold, offset_s: -1}}",
             "p.yaml:8:69: measures.m: the window is reversed: from hold end to hold start -1 s; "
             "it would hold no samples",
         ),
         (
             "{signal: Fy_N, reduce: max, from: {event: contact, finger: F1, offset_s: 1}, "
             "to: {event: contact, finger: F1}}",
-            "p.yaml:8:87: measures.m: the window is reversed: from F1 contact +1 s to F1 contact; it would hold no samples",
+            "p.yaml:8:87: measures.m: the window is reversed: from F1 contact +1 s to F1 contact; "
+            "it would hold no samples",
         ),
     ],
 )
@@ -73,7 +76,8 @@ def test_a_window_known_to_be_empty_is_a_located_error(measure: str, expected: s
     "measure",
     [
         "{signal: Fy_N, reduce: percentile, q: 80}",
-        "{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: hold}}",  # one instant: a sample
+        # one instant: a sample
+        "{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: hold}}",
         "{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: hold, edge: end}}",
         "{signal: Fy_N, reduce: max, from: {t_s: 1}, to: {step: hold, offset_s: -5}}",  # run-time
     ],
@@ -91,8 +95,8 @@ def test_windows_that_may_hold_samples_validate(measure: str) -> None:
             "from steps[2] end to the earlier steps[0] start",
         ),
         (
-            "{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: wait_for_contact, edge: end, "
-            "offset_s: -0.5}}",
+            "{signal: Fy_N, reduce: max, from: {step: hold}, to: {step: wait_for_contact, "
+            "edge: end, offset_s: -0.5}}",
             "from steps[2] start to the earlier steps[1] end -0.5 s",
         ),
     ],
@@ -139,7 +143,8 @@ def _warnings(measure: str, tmp_path: Path) -> tuple[list[dict], str]:
         (
             "{signal: F1_y_deg, reduce: max, from: {step: hold, offset_s: 0.01}, "
             "to: {step: hold, offset_s: 0.02}}",
-            r"the window from t = \d+\.\d\d s to t = \d+\.\d\d s holds no samples; the value is empty",
+            r"the window from t = \d+\.\d\d s to t = \d+\.\d\d s "
+            r"holds no samples; the value is empty",
         ),
     ],
 )

@@ -84,7 +84,7 @@ def test_mutated_protocols_go_through_every_gate_without_a_traceback(text: str) 
 
 
 def test_run_and_plan_refuse_with_the_same_problems_in_one_pass(tmp_path) -> None:
-    """``sglab run``, ``sglab plan`` and ``run_protocol`` list what validate lists, and nothing is created."""
+    """``sglab run``, ``plan`` and ``run_protocol`` list what validate lists; nothing is created."""
     from softgrip_lab.core.errors import ValidationFailed
     from softgrip_lab.run.runner import run_protocol
 

@@ -60,12 +60,14 @@ def _run(template: str, limits: str, tmp_path: Path, rig: RigFile | None = None)
         (
             GRASP,
             "limits: {max_force_N: 0.005}",
-            r"limits.max_force_N: force 0\.00[5-9]\d* N at t = [\d.]+ s exceeds the limit of 0.005 N",
+            r"limits.max_force_N: force 0\.00[5-9]\d* N at t = [\d.]+ s "
+            r"exceeds the limit of 0.005 N",
         ),
         (
             GRASP,
             "limits: {max_bending_deg: 20}",
-            r"limits.max_bending_deg: F1 bending 2\d\.\d deg at t = [\d.]+ s exceeds the limit of 20 deg",
+            r"limits.max_bending_deg: F1 bending 2\d\.\d deg at t = [\d.]+ s "
+            r"exceeds the limit of 20 deg",
         ),
         (
             GRASP,
@@ -129,8 +131,8 @@ def test_the_arm_travel_limit_stops_a_pull(tmp_path, monkeypatch) -> None:
             GRASP,
             "limits: {max_force_N: 8}",
             (
-                "p.yaml:3:23: limits.max_force_N = 8 N loosens the rig's limit of 5 N (rig.yaml); a "
-                "protocol may only tighten it"
+                "p.yaml:3:23: limits.max_force_N = 8 N loosens the rig's limit of 5 N "
+                "(rig.yaml); a protocol may only tighten it"
             ),
         ),
         (

@@ -210,12 +210,14 @@ steps:
         (
             "radius_mm: 20",
             "radius_mm: true",
-            "p.yaml:3:21: object: radius_mm = true is not a number (a boolean is never read as 1 or 0)",
+            "p.yaml:3:21: object: radius_mm = true is not a number "
+            "(a boolean is never read as 1 or 0)",
         ),
         (
             "name: p",
             "name: p\nsweep: {repeats: true}",
-            "p.yaml:2:18: sweep: repeats = true is not a number (a boolean is never read as 1 or 0)",
+            "p.yaml:2:18: sweep: repeats = true is not a number "
+            "(a boolean is never read as 1 or 0)",
         ),
         (
             "slope_deg_s: 4",

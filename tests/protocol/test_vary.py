@@ -179,19 +179,21 @@ BROKEN = [
     (
         "    sim.fingers.F1.bending_stifness_Nmm_per_deg: {dist: normal, mean: 1, sd: 0.1}\n",
         (
-            f"{P}5: vary.parameters: unknown parameter 'sim.fingers.F1.bending_stifness_Nmm_per_deg'; "
+            f"{P}5: vary.parameters: unknown parameter "
+            "'sim.fingers.F1.bending_stifness_Nmm_per_deg'; "
             "did you mean 'sim.fingers.F1.bending_stiffness_Nmm_per_deg'?"
         ),
     ),
     (
         "    object.radus: {dist: normal, mean: 1, sd: 0.1}\n",
-        f"{P}5: vary.parameters: unknown parameter 'object.radus'; did you mean 'object.radius_mm'?",
+        f"{P}5: vary.parameters: unknown parameter 'object.radus'; "
+        "did you mean 'object.radius_mm'?",
     ),
     (
         "    object.diameter: {dist: normal, mean: 1, sd: 0.1}\n",
         (
-            f"{P}5: vary.parameters: unknown parameter 'object.diameter'; object.* takes: radius_mm, "
-            "height_mm, x_mm, y_mm"
+            f"{P}5: vary.parameters: unknown parameter 'object.diameter'; "
+            "object.* takes: radius_mm, height_mm, x_mm, y_mm"
         ),
     ),
     (
@@ -205,21 +207,23 @@ BROKEN = [
     (
         "    arm.x_mm: {dist: normal, mean: 1, sd: 0.1}\n",
         (
-            f"{P}5: vary.parameters: unknown parameter 'arm.x_mm'; a path starts with sim. or object. "
-            "(docs/robustness.md)"
+            f"{P}5: vary.parameters: unknown parameter 'arm.x_mm'; "
+            "a path starts with sim. or object. (docs/robustness.md)"
         ),
     ),
     (
         "    sim.plate_friction: {dist: normal, mean: 0.09, sd: 0.05}\n",
         (
-            f"{P}25: vary.parameters.sim.plate_friction: normal(mean 0.09, sd 0.05) puts 3.59 % of its "
+            f"{P}25: vary.parameters.sim.plate_friction: normal(mean 0.09, sd 0.05) "
+            "puts 3.59 % of its "
             "draws below the minimum of 0; truncate it with low: and high: inside 0..2"
         ),
     ),
     (
         "    sim.fingers.F1.bending_noise_deg: {dist: uniform, low: 1, high: 100}\n",
         (
-            f"{P}39: vary.parameters.sim.fingers.F1.bending_noise_deg: uniform(1, 100) puts 10.1 % of "
+            f"{P}39: vary.parameters.sim.fingers.F1.bending_noise_deg: uniform(1, 100) "
+            "puts 10.1 % of "
             "its draws above the limit of 90; truncate it with low: and high: inside 0..90 deg"
         ),
     ),
@@ -251,8 +255,8 @@ BROKEN = [
     (
         "    sim.plate_friction: {dist: normal, mean: 0.1, sd: 0.01, hgh: 1}\n",
         (
-            f"{P}61: vary.parameters.sim.plate_friction (normal): unknown field 'hgh'; did you mean "
-            "'high'?"
+            f"{P}61: vary.parameters.sim.plate_friction (normal): unknown field 'hgh'; "
+            "did you mean 'high'?"
         ),
     ),
 ]
@@ -284,8 +288,8 @@ def test_vary_may_not_refer_to_a_swept_parameter() -> None:
         load_protocol_text(text.replace("samples: 3", "samples: ${mu}") + FRICTION, "p.yaml")
     assert [str(p) for p in info.value.problems] == [
         (
-            "p.yaml:10:12: vary: '${mu}' refers to the swept parameter 'mu'; the draws are the same "
-            "for the whole sweep"
+            "p.yaml:10:12: vary: '${mu}' "
+            "refers to the swept parameter 'mu'; the draws are the same for the whole sweep"
         )
     ]
 

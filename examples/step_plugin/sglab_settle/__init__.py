@@ -12,7 +12,7 @@ from softgrip_lab.steps.base import FingerSel, Step, StepContext, StepRun, finge
 
 
 class SettleStep(Step):
-    """Wait until every selected finger's bending moved less than ``tolerance_deg`` for ``hold_s``."""
+    """Wait until every selected finger's bending moved less than ``tolerance_deg`` for ``hold_s``."""  # noqa: E501 - `sglab steps` prints this first line as the kind's title
 
     kind: Literal["settle"] = "settle"
     finger: FingerSel = Field("both", description="Finger(s) to watch.")

@@ -94,7 +94,7 @@ class NetFTCan(PolledCanLoadCell):
         self._publish(scale_counts(counts, *self._scale), b.status)
 
     def bias(self, n_samples: int = 32, timeout_s: float = 1.0) -> None:
-        """Send the device bias command (0x04) and let it settle (the box does not acknowledge it)."""
+        """Send the bias command (0x04) and let it settle (the box does not acknowledge it)."""
         if not self._send(frame(self.base_id, encode_netft_can_command(NETFT_CAN_BIAS))):
             raise DeviceError(f"load cell: bias command not sent: {self._link_error}")
         self._settle("bias", timeout_s)

@@ -121,7 +121,7 @@ class NetFTUdp(StreamingLoadCell):
         return True
 
     def bias(self, n_samples: int = 32, timeout_s: float = 1.0) -> None:
-        """Send the device bias command (0x0042) and let it settle (the box does not acknowledge it)."""
+        """Send the bias command (0x0042) and let it settle (the box does not acknowledge it)."""
         if not self._command(RDT_BIAS):
             raise DeviceError(f"load cell: bias command not sent: {self._link_error}")
         self._settle("bias", timeout_s)

@@ -4,8 +4,9 @@ Each emulator answers on a python-can bus the caller opens (in tests a ``virtual
 channel the driver uses), in a daemon thread. Forces come from ``wrench_source()`` (N, N m), so
 the simulated rig can drive them. Fault injection: ``silent`` (ignore requests, answer nothing),
 ``status`` (the status word sent), ``extra_load`` (N, N m added to the source: an overload),
-``send_error_frame()``, ``short_frame_next()`` (the next answer's first frame is one byte short). Give each emulator a bus of its own: two threads
-reading one python-can bus object split its frames between them.
+``send_error_frame()``, ``short_frame_next()`` (the next answer's first frame is one byte short).
+Give each emulator a bus of its own: two threads reading one python-can bus object split its
+frames between them.
 """
 
 from __future__ import annotations
