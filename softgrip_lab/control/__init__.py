@@ -1,7 +1,8 @@
 """Pure, I/O-free control: transfer functions, references and the per-finger state machine.
 
 ``PAPER_A``/``PAPER_B`` are the paper's identified ARX plant G = B/A from duty above the dead
-zone (%) to bending (deg), coefficients per control sample, descending powers of z.
+zone (%) to bending (deg), coefficients per control sample, descending powers of z
+(defined in :mod:`softgrip_lab.control.paper`).
 """
 
 from __future__ import annotations
@@ -13,12 +14,10 @@ from softgrip_lab.control.finger import (
     force_controller,
     tracking_controller,
 )
+from softgrip_lab.control.paper import PAPER_A, PAPER_B
 from softgrip_lab.control.references import Hold, Ramp, Reference, Triangle
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.control.tf import DiscreteTF
-
-PAPER_A: tuple[float, float, float] = (1.0, -0.7655, 0.03624)
-PAPER_B: tuple[float, float] = (0.04074, 0.3601)
 
 __all__ = [
     "PAPER_A",

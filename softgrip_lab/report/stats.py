@@ -15,11 +15,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from softgrip_lab.control.paper import PAPER_E_TR_DEG
+
 # re-exported: report code reads a run through this module
 from softgrip_lab.core.names import FINGERS
 from softgrip_lab.report.view import COMPLETED, RunView, is_missing, load_view  # noqa: F401
 
-DEFAULT_E_TR_DEG: dict[str, float] = {"F1": 3.88, "F2": 4.71}
+DEFAULT_E_TR_DEG: dict[str, float] = dict(PAPER_E_TR_DEG.items())
 """The rig defaults of the contact thresholds (the paper's 80th percentiles of |e_t|)."""
 STAT_COLUMNS: tuple[str, ...] = ("measure", "n", "mean", "std", "min", "max", "n_failed")
 FIT_COLUMNS: tuple[str, ...] = ("measure", "parameter", "slope", "intercept", "r2", "n")

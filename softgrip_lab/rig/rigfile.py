@@ -16,6 +16,13 @@ from pydantic import (
     model_validator,
 )
 
+from softgrip_lab.control.paper import (
+    PAPER_A,
+    PAPER_B,
+    PAPER_DEAD_ZONE_PCT,
+    PAPER_E_TR_DEG,
+    PAPER_TS_S,
+)
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.core.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.core.names import FINGERS, FingerName, did_you_mean
@@ -167,13 +174,14 @@ class PlantModel(_Model):
 
 
 PAPER_MODEL = {
-    "a": [1.0, -0.7655, 0.03624],
-    "b": [0.04074, 0.3601],
-    "dead_zone_pct": 20.0,
-    "Ts_s": 0.1,
+    "a": list(PAPER_A),
+    "b": list(PAPER_B),
+    "dead_zone_pct": PAPER_DEAD_ZONE_PCT,
+    "Ts_s": PAPER_TS_S,
     "source": "the paper's model (eq. 2)",
 }
-"""The paper identified it at 0.01 s but designed with it at the controller's 0.1 s (DESIGN.md)."""
+"""The paper identified it at 0.01 s but designed with it at the controller's 0.1 s
+(docs/control-law.md)."""
 
 
 def twin_plant_model(p: SimFingerParams, Ts_s: float, finger: str) -> PlantModel:
@@ -188,7 +196,7 @@ def twin_plant_model(p: SimFingerParams, Ts_s: float, finger: str) -> PlantModel
 
 
 def _default_fingers() -> dict[FingerName, FingerSettings]:
-    return {"F1": FingerSettings(e_tr_deg=3.88), "F2": FingerSettings(e_tr_deg=4.71)}
+    return {f: FingerSettings(e_tr_deg=e_tr) for f, e_tr in PAPER_E_TR_DEG.items()}
 
 
 class RigFile(_Model):

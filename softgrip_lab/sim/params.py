@@ -12,6 +12,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from softgrip_lab.control.paper import PAPER_A, PAPER_B, PAPER_DEAD_ZONE_PCT
 from softgrip_lab.core.names import FingerName
 
 
@@ -28,15 +29,27 @@ class SimFingerParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     a1: float = _f(
-        -0.7655, "1", "ARX A(z) = z^2 + a1 z + a2, coefficient a1; paper eq. (2)", ge=-2.0, le=2.0
+        PAPER_A[1],
+        "1",
+        "ARX A(z) = z^2 + a1 z + a2, coefficient a1; paper eq. (2)",
+        ge=-2.0,
+        le=2.0,
     )
-    a2: float = _f(0.03624, "1", "ARX A(z) coefficient a2; paper eq. (2)", ge=-1.0, le=1.0)
+    a2: float = _f(PAPER_A[2], "1", "ARX A(z) coefficient a2; paper eq. (2)", ge=-1.0, le=1.0)
     b1: float = _f(
-        0.04074, "deg/%", "ARX B(z) = b1 z + b2, coefficient b1; paper eq. (2)", ge=-10.0, le=10.0
+        PAPER_B[0],
+        "deg/%",
+        "ARX B(z) = b1 z + b2, coefficient b1; paper eq. (2)",
+        ge=-10.0,
+        le=10.0,
     )
-    b2: float = _f(0.3601, "deg/%", "ARX B(z) coefficient b2; paper eq. (2)", ge=-10.0, le=10.0)
+    b2: float = _f(PAPER_B[1], "deg/%", "ARX B(z) coefficient b2; paper eq. (2)", ge=-10.0, le=10.0)
     dead_zone_pct: float = _f(
-        20.0, "%", "Valve dead zone: duty below it does not inflate; paper", ge=0.0, le=100.0
+        PAPER_DEAD_ZONE_PCT,
+        "%",
+        "Valve dead zone: duty below it does not inflate; paper",
+        ge=0.0,
+        le=100.0,
     )
     base_x_mm: float = _f(
         75.0, "mm", "X of the finger base (bases 150 mm apart; paper)", ge=-500.0, le=500.0
