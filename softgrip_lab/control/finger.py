@@ -50,14 +50,18 @@ def force_controller(gains: ControllerGains) -> DiscreteTF:
 class FingerController:
     """Reference tracking with contact detection, then force modulation, for one finger.
 
-    Duty is clamped to [0, duty_max_pct]. Anti-windup is conditional integration: the
-    controller output is first evaluated without advancing its state (``DiscreteTF.output``);
-    if the resulting duty lies outside the limits and the error has the sign that pushes it
-    further out (both controllers have positive gain, so e > 0 above the upper limit, e < 0
-    below 0), the state is held; otherwise it is committed. This was chosen over back-
-    calculation because it needs no extra tuning constant and leaves the unsaturated loop
-    exactly the paper's linear one. Holding D_t also holds the slope its double integrator
-    had when the clamp began, so a clamp left with a small reversed error unwinds slowly.
+    In tracking and in force mode the duty is clamped to [d_bias_pct, duty_max_pct]: below the
+    valve's dead zone a lower duty changes nothing, so the loop is saturated there as much as at
+    the top. Idle commands 0 %, and ``open_loop`` any duty in [0, duty_max_pct].
+
+    Anti-windup: the controller output is first evaluated without advancing its state
+    (``DiscreteTF.output``). If the duty it gives lies beyond a limit and the error pushes
+    further out (both controllers have positive gain, so e > 0 above duty_max, e < 0 below
+    d_bias), the state is reset to the one that holds the output at that limit with zero input
+    (``DiscreteTF.settle_at``: zero slope, even for D_t's double integrator); the error of this
+    tick is not integrated, and the duty leaves the limit as soon as the error turns. Otherwise
+    the state advances and the duty is clamped. This needs no tuning constant and leaves the
+    unsaturated loop exactly the paper's linear one.
 
     A measurement that is missing (None or not finite) holds the last duty and leaves every
     controller state and the contact detection untouched.
@@ -71,7 +75,6 @@ class FingerController:
         self._mode: Mode = "idle"
         self._ref: Reference | None = None
         self._detect = False
-        self._ref_started_s: float | None = None
         self._mu = 0.0
         self._duty = 0.0
         self._clear_contact()
@@ -79,7 +82,10 @@ class FingerController:
     # -- commands -------------------------------------------------------------------------
 
     def start_reference(self, ref: Reference, t_s: float, detect_contact: bool) -> None:
-        """Track ``ref`` from now on; D_t starts at rest from idle and keeps its state otherwise."""
+        """Track ``ref`` from now on; D_t starts at rest from idle and keeps its state otherwise.
+
+        ``t_s`` (s), the time now, is not stored: ``ref`` carries its own start time.
+        """
         if self._mode == "force":
             raise ValueError(
                 "cannot start a reference while the finger is in force mode (in contact); "
@@ -92,7 +98,6 @@ class FingerController:
         self._mode = "tracking"
         self._ref = ref
         self._detect = bool(detect_contact)
-        self._ref_started_s = float(t_s)
 
     def set_mu(self, mu: float) -> None:
         """Set the multiplier of e_des = mu * e_tr, used now in force mode and at the next contact."""
@@ -116,7 +121,6 @@ class FingerController:
         self._mode = "idle"
         self._ref = None
         self._detect = False
-        self._ref_started_s = None
         self._duty = 0.0
         self._d_t.reset()
         self._d_f.reset()
@@ -181,11 +185,6 @@ class FingerController:
         """The reference being tracked (kept, unused, in force mode), None when idle."""
         return self._ref
 
-    @property
-    def reference_started_s(self) -> float | None:
-        """Time the current reference was started (s), None when idle."""
-        return self._ref_started_s
-
     # -- internals ------------------------------------------------------------------------
 
     def _clear_contact(self) -> None:
@@ -212,7 +211,7 @@ class FingerController:
         return self._output(t_s, ref, y, e, saturated=sat, contact_now=contact_now)
 
     def _enter_force(self, y: float, duty: float, t_s: float) -> None:
-        """Memorise the contact point; D_f starts at rest so the duty does not jump."""
+        """Memorise the contact point; D_f and D_t start at rest, so the duty starts from d_con."""
         self._mode = "force"
         self._in_contact = True
         self._y_con, self._d_con, self._t_con = y, duty, float(t_s)
@@ -230,10 +229,9 @@ class FingerController:
     def _apply(self, tf: DiscreteTF, e: float, base: float) -> tuple[float, bool]:
         """Set the clamped duty base + tf(e); return (duty, clamped).
 
-        The duty is clamped to [d_bias, duty_max]: below the valve's dead zone a lower duty
-        changes nothing, so the loop is saturated there as much as at the top. Anti-windup: when
-        the error pushes further into a limit, the controller state is settled at the limit with
-        zero slope (back-calculation), so the duty leaves the limit as soon as the error turns.
+        Clamped to [d_bias, duty_max]. When the error pushes further into the limit the duty is
+        beyond, ``tf``'s state is settled at the limit (zero slope) instead of advanced; see the
+        class docstring.
         """
         raw = base + tf.output(e)
         lo, hi = self._gains.d_bias_pct, self._gains.duty_max_pct

@@ -7,7 +7,7 @@ Fingers are named ``"F1"`` and ``"F2"``. Units: degrees, percent duty, newtons, 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -109,6 +109,3 @@ class Clock(Protocol):
     def start(self) -> None:
         """Start counting trial time from now (called right before the first tick)."""
         ...
-
-
-TickListener = Callable[[float], None]

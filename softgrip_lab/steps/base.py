@@ -10,7 +10,7 @@ such as ``ramp`` or ``hold``); a step ends when its generator returns and fails 
 from __future__ import annotations
 
 from collections.abc import Generator
-from typing import Any, ClassVar, Literal, Protocol
+from typing import Any, Literal, Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -80,18 +80,11 @@ class Step(BaseModel):
         description="Optional name of this step, for measure windows (`from: {step: ID}`).",
         pattern=r"^[A-Za-z_][A-Za-z0-9_.-]*$",
     )
-    blocking: ClassVar[bool] = True
 
     def run(self, ctx: StepContext) -> StepRun:
         """Advance the step; yield once per tick until done."""
         raise NotImplementedError
         yield  # pragma: no cover
-
-    def summary(self) -> str:
-        """A short human description of this step, for timelines and logs."""
-        fields = self.model_dump(exclude={"kind", "id"}, exclude_none=True)
-        args = ", ".join(f"{k}={v}" for k, v in fields.items())
-        return f"{self.kind}({args})"
 
 
 def wait_ticks(ctx: StepContext, duration_s: float) -> StepRun:

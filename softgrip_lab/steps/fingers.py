@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Literal
+from typing import Literal
 
 from pydantic import Field
 
@@ -65,7 +65,6 @@ class RampStep(Step):
         description="Arm the contact detector while the ramp rises (a falling ramp never "
         "detects contact).",
     )
-    blocking: ClassVar[bool] = False
 
     def run(self, ctx: StepContext) -> StepRun:
         """Give each selected finger its ramp and return at once."""
@@ -177,7 +176,6 @@ class HoldStep(Step):
         description="Block this long (s); none: return at once.",
         json_schema_extra={"unit": "s"},
     )
-    blocking: ClassVar[bool] = False
 
     def run(self, ctx: StepContext) -> StepRun:
         """Change the setpoint of each selected finger and optionally wait."""
@@ -196,7 +194,6 @@ class ReleaseStep(Step):
 
     kind: Literal["release"] = "release"
     finger: FingerSel = Field("both", description="Finger(s) to release: F1, F2 or both.")
-    blocking: ClassVar[bool] = False
 
     def run(self, ctx: StepContext) -> StepRun:
         """Put each selected finger's controller to idle (0 % duty from this tick on)."""

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Literal
+from typing import Literal
 
 from pydantic import Field
 
@@ -46,7 +46,6 @@ class PromptStep(Step):
         "(s); none: wait as long as it takes.",
         json_schema_extra={"unit": "s"},
     )
-    blocking: ClassVar[bool] = False
 
     def run(self, ctx: StepContext) -> StepRun:
         """Show the message, then yield once per tick until the operator answers."""
