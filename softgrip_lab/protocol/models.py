@@ -100,7 +100,7 @@ class ObjectSpec(_Model):
 
 
 class ControllerOverrides(_Model):
-    """Per-protocol overrides of the rig's controller gains (DESIGN.md section 2)."""
+    """Per-protocol overrides of the rig's controller gains (docs/control-law.md)."""
 
     K_t: float | None = Field(None, gt=0, le=10, description="Tracking gain K_t.")
     z_t: float | None = Field(None, ge=-1, lt=1, description="Tracking zero z_t.")
