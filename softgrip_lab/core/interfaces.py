@@ -8,7 +8,7 @@ Units: degrees, percent duty, newtons, millimetres, seconds.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
@@ -110,6 +110,3 @@ class Clock(Protocol):
     def start(self) -> None:
         """Start counting trial time from now (called right before the first tick)."""
         ...
-
-
-TickListener = Callable[[float], None]
