@@ -83,9 +83,10 @@ class FakeArm:
     def velocity_mm_s(self) -> tuple[float, float, float]:
         """The commanded velocity now (mm/s): zero unless a move is under way."""
         v = [0.0, 0.0, 0.0]
-        if self.is_moving() and not self._stalled():
-            sign = -1.0 if self._move.axis[0] == "-" else 1.0
-            v[_AXES[self._move.axis[1]]] = sign * self._move.speed_mm_s
+        move = self._move
+        if move is not None and self.is_moving() and not self._stalled():
+            sign = -1.0 if move.axis[0] == "-" else 1.0
+            v[_AXES[move.axis[1]]] = sign * move.speed_mm_s
         return (v[0], v[1], v[2])
 
     def close(self) -> None:
