@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import can
 import numpy as np
@@ -13,34 +13,16 @@ import pytest
 from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.devices.loadcell.netcanoem import NetCanOem
 from softgrip_lab.devices.loadcell.netft_can import NetFTCan
+from softgrip_lab.testing import waiting
 from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
+from softgrip_lab.testing.waiting import wait_until
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
 
 
-def wait_until(predicate: Callable[[], bool], timeout_s: float = 3.0) -> None:
-    """Poll ``predicate`` until it holds; fail the test after ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            pytest.fail(f"condition not met within {timeout_s} s")
-        time.sleep(0.005)
-
-
 def raises_soon(cell: NetFTCan | NetCanOem, match: str) -> DeviceError:
     """The DeviceError ``read_wrench`` raises once the fault shows (polled)."""
-    caught: list[DeviceError] = []
-
-    def failing() -> bool:
-        try:
-            cell.read_wrench()
-        except DeviceError as exc:
-            caught.append(exc)
-            return match in str(exc)
-        return False
-
-    wait_until(failing)
-    return caught[-1]
+    return waiting.raises_soon(cell.read_wrench, match, DeviceError)
 
 
 @pytest.fixture

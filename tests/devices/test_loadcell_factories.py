@@ -18,6 +18,7 @@ from softgrip_lab.devices.driver_registry import drivers
 from softgrip_lab.devices.loadcell import factories
 from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
 from softgrip_lab.testing.loadcell.emulators_can import NetCanOemEmulator, NetFTCanEmulator
+from softgrip_lab.testing.waiting import raises_soon, wait_until
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
 
@@ -108,21 +109,11 @@ def test_bias_on_start_and_overload_range(udp_box: NetFTUdpEmulator) -> None:
     cell = factories.make_netft_udp(udp_spec(udp_box, bias_on_start=True, range_N=[1, 1, 2]), None)
     try:
         assert (0x0042, 0) in udp_box.commands
-        deadline = time.monotonic() + 3.0
-        while abs(cell.read_wrench().fx) > 1e-5 and time.monotonic() < deadline:
-            time.sleep(0.005)  # an unacknowledged bias: earlier records may still be read
-        assert abs(cell.read_wrench().fx) < 1e-5
+        # an unacknowledged bias: earlier records may still be read for a while
+        wait_until(lambda: abs(cell.read_wrench().fx) < 1e-5, what="the bias to show")
         udp_box.wrench_source = lambda: [x + 2.5 for x in LOAD]  # now +2.5 N on every axis
-        deadline = time.monotonic() + 3.0
-        while time.monotonic() < deadline:
-            try:
-                cell.read_wrench()
-            except DeviceError as exc:
-                assert "load cell overload: fx = 2.500 N beyond the rated +/-1 N" == str(exc)
-                break
-            time.sleep(0.005)
-        else:
-            pytest.fail("no overload reported")
+        exc = raises_soon(cell.read_wrench, "", DeviceError)  # the first error it raises
+        assert str(exc) == "load cell overload: fx = 2.500 N beyond the rated +/-1 N"
     finally:
         cell.close()
 

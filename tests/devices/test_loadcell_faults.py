@@ -3,7 +3,6 @@ range), and the twin's load cell showing each fault in the driver's exact words.
 
 from __future__ import annotations
 
-import time
 import uuid
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -18,36 +17,20 @@ from softgrip_lab.sim.params import SimParams
 from softgrip_lab.sim.world import Scene, SimWorld
 from softgrip_lab.testing.hil import NetFTFaults
 from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
+from softgrip_lab.testing.waiting import raises_soon, succeeds, wait_until
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
 OVERLOAD = (0.0, 0.0, 150.0, 0.0, 0.0, 0.0)
 
 
-def error_soon(read: Callable[[], Any], match: str, timeout_s: float = 3.0) -> str:
+def error_soon(read: Callable[[], Any], match: str) -> str:
     """The text of the DeviceError ``read()`` raises once it contains ``match`` (polled)."""
-    deadline = time.monotonic() + timeout_s
-    last = ""
-    while time.monotonic() < deadline:
-        try:
-            read()
-        except DeviceError as exc:
-            last = str(exc)
-            if match in last:
-                return last
-        time.sleep(0.005)
-    pytest.fail(f"no DeviceError with {match!r} within {timeout_s} s (last: {last!r})")
+    return str(raises_soon(read, match, DeviceError))
 
 
-def recovers(read: Callable[[], Any], timeout_s: float = 3.0) -> None:
+def recovers(read: Callable[[], Any]) -> None:
     """Poll until ``read()`` succeeds again."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        try:
-            read()
-            return
-        except DeviceError:
-            time.sleep(0.005)
-    pytest.fail("the reading did not recover")
+    wait_until(succeeds(read, DeviceError), what="the reading to recover")
 
 
 @pytest.fixture

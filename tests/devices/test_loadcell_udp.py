@@ -6,41 +6,23 @@ import socket
 import struct
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
 from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.devices.loadcell.netft_udp import NetFTUdp
+from softgrip_lab.testing import waiting
 from softgrip_lab.testing.loadcell.emulator_udp import NetFTUdpEmulator
+from softgrip_lab.testing.waiting import wait_until
 
 LOAD = [1.5, -2.25, 3.0, 0.125, -0.5, 0.05]
 
 
-def wait_until(predicate: Callable[[], bool], timeout_s: float = 3.0) -> None:
-    """Poll ``predicate`` until it holds; fail the test after ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            pytest.fail(f"condition not met within {timeout_s} s")
-        time.sleep(0.005)
-
-
 def raises_soon(cell: NetFTUdp, match: str) -> DeviceError:
     """The DeviceError ``read_wrench`` raises once the fault shows (polled)."""
-    caught: list[DeviceError] = []
-
-    def failing() -> bool:
-        try:
-            cell.read_wrench()
-        except DeviceError as exc:
-            caught.append(exc)
-            return match in str(exc)
-        return False
-
-    wait_until(failing)
-    return caught[-1]
+    return waiting.raises_soon(cell.read_wrench, match, DeviceError)
 
 
 def as6(cell: NetFTUdp) -> list[float]:

@@ -24,20 +24,12 @@ from softgrip_lab.core.errors import ConfigError, DeviceError
 from softgrip_lab.devices.valveboard.driver import ValveBoard
 from softgrip_lab.devices.valveboard.protocol import frame
 from softgrip_lab.testing.valveboard.emulator import BoardEmulator
+from softgrip_lab.testing.waiting import wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 ZERO = {"F1": 0.0, "F2": 0.0}
 MakeEmulator = Callable[..., BoardEmulator]
 OpenBoard = Callable[..., ValveBoard]
-
-
-def wait_for(cond: Callable[[], bool], timeout_s: float, what: str) -> None:
-    """Poll ``cond`` until it holds; fail after ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout_s} s waiting for {what}")
-        time.sleep(0.005)
 
 
 @pytest.fixture(params=["pty", "socket"])
@@ -147,7 +139,7 @@ def test_close_vents_stops_the_heartbeat_and_is_idempotent(emulator, board):
     board.close()
     with pytest.raises(DeviceError, match="closed"):
         board.set_duty({"F1": 1.0})
-    wait_for(lambda: emulator.watchdog == "idle", 1.0, "the board to stay vented")
+    wait_until(lambda: emulator.watchdog == "idle", 1.0, what="the board to stay vented")
     assert len(emulator.received()) == n
 
 
@@ -161,13 +153,13 @@ def test_garbage_lines_between_replies_are_skipped(emulator, board):
     board.set_duty({"F1": 10.0})
     emulator.inject_garbage(b"more noise without a checksum\r\n")
     assert board.status().duty["F1"] == 10.0
-    wait_for(lambda: board.stats.garbage >= before + 3, 2.0, "three garbage lines")
+    wait_until(lambda: board.stats.garbage >= before + 3, 2.0, what="three garbage lines")
 
 
 def test_stale_replies_are_skipped(emulator, board):
     emulator.inject_garbage(frame("OK 60000"))  # a valid reply to a seq nobody waits for
     board.set_duty({"F1": 10.0})
-    wait_for(lambda: board.stats.stale >= 1, 2.0, "the stale reply")
+    wait_until(lambda: board.stats.stale >= 1, 2.0, what="the stale reply")
     assert emulator.duties()["F1"] == 10.0
 
 
@@ -314,7 +306,7 @@ def test_a_disconnect_mid_run_attempts_a_vent_then_raises(emulator, board):
 def test_a_disconnect_while_idle_is_found_by_the_heartbeat(emulator, board):
     board.set_duty({"F1": 50.0})
     emulator.disconnect()
-    wait_for(lambda: board.heartbeat_error is not None, 2.0, "the heartbeat to fail")
+    wait_until(lambda: board.heartbeat_error is not None, 2.0, what="the heartbeat to fail")
     assert "link lost during H" in str(board.heartbeat_error)
     with pytest.raises(DeviceError, match="link lost"):
         board.set_duty({"F1": 55.0})
@@ -361,7 +353,7 @@ def _last(emulator: BoardEmulator, kind: str, text: str) -> float:
 def test_the_watchdog_vents_when_the_host_goes_quiet(emulator, board):
     board.set_duty({"F1": 40.0, "F2": 20.0})
     board.pause_heartbeat()
-    wait_for(lambda: emulator.duties() == ZERO, 0.3 + 1.5, "the watchdog to vent")
+    wait_until(lambda: emulator.duties() == ZERO, 0.3 + 1.5, what="the watchdog to vent")
     assert emulator.watchdog == "tripped"
     quiet = _last(emulator, "event", "watchdog tripped") - _last(emulator, "rx", "")
     assert quiet >= 0.3
@@ -387,7 +379,7 @@ def test_the_heartbeat_keeps_the_watchdog_fed_for_many_periods(emulator, board):
 def test_ensure_connected_re_arms_a_tripped_watchdog(emulator, board):
     board.set_duty({"F1": 40.0})
     board.pause_heartbeat()
-    wait_for(lambda: emulator.watchdog == "tripped", 2.0, "the watchdog to trip")
+    wait_until(lambda: emulator.watchdog == "tripped", 2.0, what="the watchdog to trip")
     board.resume_heartbeat()
     board.ensure_connected()
     assert emulator.watchdog == "idle"
@@ -415,15 +407,15 @@ def test_a_killed_host_leaves_the_board_to_its_watchdog(emulator):
         stderr=subprocess.PIPE,
     )
     try:
-        wait_for(
+        wait_until(
             lambda: emulator.duties()["F1"] == 40.0 or proc.poll() is not None,
             30.0,
-            "the host process to inflate F1",
+            what="the host process to inflate F1",
         )
         assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
-        wait_for(lambda: emulator.duties() == ZERO, 0.3 + 1.5, "the watchdog to vent")
+        wait_until(lambda: emulator.duties() == ZERO, 0.3 + 1.5, what="the watchdog to vent")
         assert "watchdog tripped" in emulator.events()
     finally:
         if proc.poll() is None:

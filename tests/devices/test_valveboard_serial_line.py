@@ -18,6 +18,7 @@ from softgrip_lab.devices.valveboard.protocol import (
 )
 from softgrip_lab.devices.valveboard.serial_line import SerialLine
 from softgrip_lab.testing.valveboard.emulator import BoardEmulator
+from softgrip_lab.testing.waiting import wait_until
 
 
 @pytest.fixture
@@ -37,9 +38,8 @@ def line(tmp_path: Path) -> Iterator[SerialLine]:
 
 
 def _wait_for_bytes(port: SerialLine) -> None:
-    """Until the reply sits in the OS buffer (no time bound: only the order matters)."""
-    while not port._port.in_waiting:
-        time.sleep(0.005)
+    """Until the reply sits in the OS buffer (a generous bound: only the order matters)."""
+    wait_until(lambda: port._port.in_waiting, what="the reply in the OS buffer")
 
 
 def test_a_reply_waiting_in_the_os_buffer_is_read_past_the_deadline(line: SerialLine) -> None:
