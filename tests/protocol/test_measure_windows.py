@@ -12,17 +12,10 @@ from softgrip_lab.core.errors import ValidationFailed
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.run.runner import run_loaded
+from softgrip_lab.testing.protocols import grasp_protocol
 
-BASE = """\
-name: p
-object: {radius_mm: 20, x_mm: 0, y_mm: 150, mount: loadcell}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: 2}
-  - {id: hold, kind: wait, duration_s: 2}
-measures:
-  m: MEASURE
-"""
+# the measure on line 8: the expected locations count on it
+BASE = grasp_protocol("p", then=["{id: hold, kind: wait, duration_s: 2}"], measures=["m: MEASURE"])
 
 
 def _problems(measure: str) -> list[str]:

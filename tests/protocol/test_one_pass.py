@@ -14,19 +14,18 @@ from softgrip_lab.cli import cli
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.preflight.limit_gate import checked_protocol
 from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.testing.protocols import ON_ARM, grasp_protocol
 
-STAGED = """\
-name: staged
-parameters: {mu: 1}
-sweep: {grid: {mu: [1, 12]}}
-object: {radius_mm: 20, x_mm: 0, y_mm: 62.5, mount: arm}
-controller: {K_t: 0.5}
-limits: {max_force_N: 8}
-steps:
-  - {kind: ramp, finger: both, slope_deg_s: 4}
-  - {kind: wait_for_contact, finger: both, timeout_s: 20, then_mu: "${mu}"}
-  - {kind: pull, axis: -Y, speed_mm_s: 50, distance_mm: 400}
-"""
+STAGED = grasp_protocol(
+    "staged",
+    finger="both",
+    slope_deg_s=4,
+    then_mu='"${mu}"',
+    obj=ON_ARM,
+    head=["parameters: {mu: 1}", "sweep: {grid: {mu: [1, 12]}}"],
+    before_steps=["controller: {K_t: 0.5}", "limits: {max_force_N: 8}"],
+    then=["{kind: pull, axis: -Y, speed_mm_s: 50, distance_mm: 400}"],
+)
 
 
 def _validate(tmp_path: Path, text: str) -> tuple[int, list[str]]:

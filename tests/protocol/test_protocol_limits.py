@@ -18,16 +18,11 @@ from softgrip_lab.rig.assembly import Reading
 from softgrip_lab.rig.hard_limits import LimitChecker
 from softgrip_lab.rig.rigfile import RigFile, RigLimits
 from softgrip_lab.run.runner import run_loaded
+from softgrip_lab.testing.protocols import grasp_protocol
 
-GRASP = """\
-name: limited
-object: {radius_mm: 20, x_mm: 0, y_mm: 150, mount: loadcell}
-{limits}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: 4}
-  - {kind: wait, duration_s: 3}
-"""
+GRASP = grasp_protocol(
+    "limited", then_mu=4, before_steps=["{limits}"], then=["{kind: wait, duration_s: 3}"]
+)
 FREE = """\
 name: free
 {limits}
