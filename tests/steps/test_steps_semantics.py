@@ -8,16 +8,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-PINCH = "object: {radius_mm: 20, x_mm: 0, y_mm: 150, mount: loadcell}\n"
-GRASP_F1 = """
-  - kind: ramp
-    finger: F1
-    slope_deg_s: 4
-  - kind: wait_for_contact
-    finger: F1
-    timeout_s: 30
-    then_mu: 2
-"""
+from softgrip_lab.testing.protocols import grasp_protocol
+
+
+def grasp_f1(name: str, then: list[str], measures: tuple[str, ...] = ()) -> str:
+    """F1 ramps at 4 deg/s onto the pinch cylinder on the load cell, holds with mu = 2, then
+    ``then``."""
+    return grasp_protocol(name, slope_deg_s=4, timeout_s=30, then=then, measures=measures)
 
 
 def _trial(run, i: int = 0) -> tuple[pd.DataFrame, list[dict]]:
@@ -33,23 +30,14 @@ def _event(events: list[dict], name: str, /, **match) -> dict:
 
 
 def test_a_held_finger_stays_in_force_mode_through_later_steps(run_text, exact_rig) -> None:
-    text = (
-        "name: held\n"
-        + PINCH
-        + "steps:"
-        + GRASP_F1
-        + """
-  - kind: wait
-    duration_s: 3
-  - kind: ramp
-    finger: F2
-    slope_deg_s: 4
-  - kind: wait_for_contact
-    finger: F2
-    timeout_s: 30
-  - kind: wait
-    duration_s: 3
-"""
+    text = grasp_f1(
+        "held",
+        [
+            "{kind: wait, duration_s: 3}",
+            "{kind: ramp, finger: F2, slope_deg_s: 4}",
+            "{kind: wait_for_contact, finger: F2, timeout_s: 30}",
+            "{kind: wait, duration_s: 3}",
+        ],
     )
     s, ev = _trial(run_text(text, exact_rig))
     t_con = _event(ev, "contact", finger="F1")["t_s"]
@@ -64,23 +52,13 @@ def test_a_held_finger_stays_in_force_mode_through_later_steps(run_text, exact_r
 
 
 def test_hold_changes_the_setpoint_and_the_force_follows(run_text, exact_rig) -> None:
-    text = (
-        "name: hold\n"
-        + PINCH
-        + "steps:"
-        + GRASP_F1
-        + """
-  - kind: wait
-    id: low
-    duration_s: 6
-  - kind: hold
-    finger: F1
-    mu: 5
-    duration_s: 6
-measures:
-  low_N: {signal: F_N, reduce: last, to: {step: low, edge: end}}
-  high_N: {signal: F_N, reduce: last}
-"""
+    text = grasp_f1(
+        "hold",
+        ["{kind: wait, id: low, duration_s: 6}", "{kind: hold, finger: F1, mu: 5, duration_s: 6}"],
+        measures=(
+            "low_N: {signal: F_N, reduce: last, to: {step: low, edge: end}}",
+            "high_N: {signal: F_N, reduce: last}",
+        ),
     )
     run = run_text(text, exact_rig)
     s, ev = _trial(run)
@@ -91,18 +69,7 @@ measures:
 
 
 def test_release_vents_the_finger_to_idle(run_text, exact_rig) -> None:
-    text = (
-        "name: rel\n"
-        + PINCH
-        + "steps:"
-        + GRASP_F1
-        + """
-  - kind: release
-    finger: F1
-  - kind: wait
-    duration_s: 2
-"""
-    )
+    text = grasp_f1("rel", ["{kind: release, finger: F1}", "{kind: wait, duration_s: 2}"])
     s, ev = _trial(run_text(text, exact_rig))
     t_rel = _event(ev, "step_start", kind="release")["t_s"]
     after = s[s["t_s"] > t_rel]
@@ -110,20 +77,13 @@ def test_release_vents_the_finger_to_idle(run_text, exact_rig) -> None:
 
 
 def test_non_blocking_steps_take_no_tick(run_text, exact_rig) -> None:
-    text = (
-        "name: nb\n"
-        + PINCH
-        + "steps:"
-        + GRASP_F1
-        + """
-  - kind: prompt
-    message: hi
-  - kind: hold
-    finger: F1
-    mu: 1
-  - kind: wait
-    duration_s: 1
-"""
+    text = grasp_f1(
+        "nb",
+        [
+            "{kind: prompt, message: hi}",
+            "{kind: hold, finger: F1, mu: 1}",
+            "{kind: wait, duration_s: 1}",
+        ],
     )
     _, ev = _trial(run_text(text, exact_rig))
     for kind in ("prompt", "hold"):
@@ -158,17 +118,7 @@ steps:
 
 
 def test_ramp_on_a_finger_in_contact_fails_the_trial(run_text, exact_rig) -> None:
-    text = (
-        "name: bad\n"
-        + PINCH
-        + "steps:"
-        + GRASP_F1
-        + """
-  - kind: ramp
-    finger: F1
-    slope_deg_s: 1
-"""
-    )
+    text = grasp_f1("bad", ["{kind: ramp, finger: F1, slope_deg_s: 1}"])
     run = run_text(text, exact_rig)
     assert run.summary["status"][0] == "failed"
     assert "F1 is in contact (force mode)" in run.summary["reason"][0]
