@@ -7,6 +7,8 @@ that returns without yielding ends within the tick it started in, and the next s
 that same tick. The test scripts what the context reads (bending per finger, the arm's motion,
 the operator's answers, the tick period) and reads back what the step commanded (each finger's
 reference, mode, duty and mu, the arm's moves and stops, the events it logged).
+mypy checks the fake against the StepContext Protocol where :meth:`FakeStepContext.run` passes
+it to ``Step.run``.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from typing import Any
 from softgrip_lab.control.finger import FingerController, FingerOutput, Mode
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.core.names import FINGERS
-from softgrip_lab.steps.base import Step, StepContext, StepRun
+from softgrip_lab.steps.base import Step, StepRun
 
 Bending = float | Sequence[float] | Callable[[float], float]
 """A finger's scripted bending (deg): a constant, one value per tick (the last one held after
@@ -315,8 +317,3 @@ def _value(script: Bending, k: int, t: float) -> float:
     if isinstance(script, int | float):
         return float(script)
     return float(script[min(k, len(script) - 1)])
-
-
-def _conforms(ctx: FakeStepContext) -> StepContext:
-    """Never called: mypy checks here that the fake has the whole StepContext interface."""
-    return ctx
