@@ -103,7 +103,7 @@ def test_netft_hands_every_sample_it_received(netft: tuple[NetFTCan, NetFTCanEmu
     cell, _ = netft
     cell.drain_samples()
     before = cell.stats.samples
-    time.sleep(0.2)
+    wait_until(lambda: cell.stats.samples - before >= 10, what="10 samples")
     block = cell.drain_samples()
     got = cell.stats.samples - before
     assert got >= 10 and len(block) in (got, got + 1)  # one may land between the two counts

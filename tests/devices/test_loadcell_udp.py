@@ -91,7 +91,7 @@ def test_every_received_sample_is_handed_on_with_its_trial_time() -> None:
     try:
         cell.drain_samples()
         before, t0 = cell.stats.samples, time.monotonic()
-        time.sleep(0.3)
+        wait_until(lambda: cell.stats.samples - before >= 30, what="30 samples")
         block = cell.drain_samples()
         got = cell.stats.samples - before
         assert got >= 30 and len(block) in (got, got + 1)
