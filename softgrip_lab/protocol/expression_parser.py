@@ -48,8 +48,10 @@ class ExpressionError(ConfigError):
 
     def __init__(self, where: str, text: str, column: int, reason: str) -> None:
         self.where, self.text, self.column, self.reason = where, text, column, reason
+        # One line, one column per character, so that the caret sits under the culprit.
+        flat = "".join(" " if c.isspace() else c for c in text)
         caret = " " * column + "^"
-        super().__init__(f"{where}, column {column + 1}: {reason}\n    {text}\n    {caret}")
+        super().__init__(f"{where}, column {column + 1}: {reason}\n    {flat}\n    {caret}")
 
 
 @dataclass(frozen=True)

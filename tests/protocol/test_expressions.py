@@ -245,6 +245,12 @@ def test_size_and_nesting_are_bounded_before_any_recursion_overflows() -> None:
     assert "nests deeper than 32" in refusal("not " * 40 + "x > 0").reason
 
 
+def test_the_caret_stays_under_the_culprit_in_a_multi_line_field() -> None:
+    text = "peak_N /\n\tforce_N ^ 2"  # a YAML block scalar may hold a newline and a tab
+    lines = str(refusal(text)).splitlines()
+    assert lines[1] == "    peak_N /  force_N ^ 2" and lines[2].index("^") == 4 + 18
+
+
 def test_an_expression_error_is_the_invalid_input_error() -> None:
     error = refusal("1 +")
     assert isinstance(error, ConfigError) and error.exit_code == 2
