@@ -240,7 +240,7 @@ class FakeStepContext:
         try:
             while self._advance(gen):
                 if ticks >= max_ticks:
-                    raise AssertionError(f"{step.summary()} still running after {max_ticks} ticks")
+                    raise AssertionError(f"{step.kind} still running after {max_ticks} ticks")
                 self.tick()
                 ticks += 1
         finally:
