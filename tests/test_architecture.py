@@ -24,8 +24,16 @@ MOVED = {
 @pytest.mark.parametrize(("old", "new"), sorted(MOVED.items()))
 def test_the_emulators_and_the_hil_bench_live_in_testing(old: str, new: str) -> None:
     """Each emulator module is under softgrip_lab.testing and no longer in a runtime package."""
-    assert importlib.util.find_spec(old) is None
+    assert not _exists(old)
     assert importlib.util.find_spec(new) is not None
+
+
+def _exists(module: str) -> bool:
+    """True if ``module`` can be imported; a parent package that is gone means it cannot."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:
+        return False
 
 
 def test_the_import_contracts_hold(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -147,8 +147,17 @@ class TerminalOperator:
                 yield 1
             return
         partial = False
-        while data := os.read(fd, 4096):
+        while data := _read_chunk(fd):
             partial = not data.endswith(b"\n")
             yield data.count(b"\n")
         if partial:  # a last line without its newline still answers
             yield 1
+
+
+def _read_chunk(fd: int) -> bytes:
+    """The next bytes of ``fd``; none once it is closed, even from under the reader (EBADF):
+    an operator who is gone is end of input, not a crash of the reader thread."""
+    try:
+        return os.read(fd, 4096)
+    except OSError:
+        return b""

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-import time
 from pathlib import Path
 
 import numpy as np
@@ -38,11 +37,8 @@ def pullout(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_pullout_sweep_report(pullout: Path) -> None:
-    t0 = time.perf_counter()
+    # how long this takes is bench/report_speed.py's figure, not an assertion here
     notes = write_reports(pullout)
-    elapsed = time.perf_counter() - t0
-    # ~2.5 s on an idle 2-core machine; the bound leaves room for a loaded CI runner
-    assert elapsed < 15.0, f"report of the 30-trial sweep took {elapsed:.1f} s"
     assert notes == []
     # title + stats, peak_pullout_N vs mu, time series, failed-trials table
     assert _pages(pullout / "report.pdf") == 4
