@@ -72,7 +72,7 @@ def main() -> None:
     finally:
         bench.close()
     steal = None if steal0 is None else (_steal_s() or 0.0) - steal0
-    t = run.manifest["timing"]
+    t = run.manifest.timing
     print(
         f"HIL rig (valve board over pty, Net F/T over UDP, twin physics), Ts = {args.Ts * 1e3:g} ms,"
         f" {t['ticks']} ticks, status {run.status}"

@@ -38,7 +38,7 @@ def _time(path: Path, overrides: dict[str, int], workers: int, out: Path) -> flo
     t0 = time.perf_counter()
     run = run_loaded(loaded, rig, rig_path, out, options=RunOptions(workers=workers))
     wall = time.perf_counter() - t0
-    assert run.status == "completed", run.manifest["reason"]
+    assert run.status == "completed", run.manifest.reason
     return wall
 
 

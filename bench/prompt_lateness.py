@@ -56,7 +56,7 @@ def main() -> None:
         rows = pd.read_csv(asked.dir / "trials" / "000" / "samples.csv")
         during = int((rows["step"] == 2).sum())
     for name, run in (("wait  ", plain), ("prompt", asked)):
-        t = run.manifest["timing"]
+        t = run.manifest.timing
         print(
             f"{name}: {t['ticks']} ticks, lateness median {t['median_lateness_ms']:.3f} ms, "
             f"p99 {t['p99_lateness_ms']:.3f} ms, max {t['max_lateness_ms']:.1f} ms, "
@@ -66,8 +66,8 @@ def main() -> None:
         f"samples written while the prompt waited: {during} "
         f"(one per tick: {args.wait / args.Ts:.0f} expected)"
     )
-    p99 = asked.manifest["timing"]["p99_lateness_ms"] / max(
-        plain.manifest["timing"]["p99_lateness_ms"], 1e-3
+    p99 = asked.manifest.timing["p99_lateness_ms"] / max(
+        plain.manifest.timing["p99_lateness_ms"], 1e-3
     )
     print(f"p99 lateness, prompt / wait: {p99:.2f}")
 

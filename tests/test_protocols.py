@@ -50,7 +50,7 @@ def test_protocol_runs_to_completion_in_simulation(path: Path, tmp_path: Path, m
     out = tmp_path / "run"
     run = softgrip_lab.run_protocol(path, out=out, overrides=_quick(path))
     assert run.dir == out
-    assert run.status == "completed", run.manifest.get("reason")
+    assert run.status == "completed", run.manifest.reason
     summary = run.summary
     assert len(summary) == loaded.n_trials
     assert set(summary["status"]) == {"completed"}, summary[["trial", "status", "reason"]]

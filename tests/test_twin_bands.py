@@ -36,7 +36,7 @@ def runs(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactor
     done = {}
     for name in NAMES:
         run = softgrip_lab.run_protocol(PROTOCOLS / f"{name}.yaml", out=out / name, seed=seed)
-        assert run.status == "completed", (name, run.manifest.get("reason"))
+        assert run.status == "completed", (name, run.manifest.reason)
         assert set(run.summary["status"]) == {"completed"}, name
         done[name] = run
     return done

@@ -5,7 +5,6 @@ Everything heavy (rich, the engine, pandas) is imported when the command runs.
 
 from __future__ import annotations
 
-import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -293,18 +292,19 @@ def run_command(req: RunRequest, quiet: bool, report: bool = True) -> tuple[Path
 def abort_after_trials(run_dir: Path, exc: RunInterrupted, during: str) -> RunInterrupted:
     """An interrupt after the trials ended: the manifest says aborted, with the signal, and
     keeps the status the trials had ended with; the exception to raise."""
-    from softgrip_lab.data.atomic import write_json_atomic
+    from softgrip_lab.data.manifest import read_manifest, write_manifest
 
-    path = run_dir / "manifest.json"
     with interrupts.deferred_signals():
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-        ended, why = manifest.get("status"), manifest.get("reason")
-        manifest.update(
-            status="aborted",
-            signal=exc.signal or "SIGINT",
-            trials_status=ended,
-            reason=f"{exc} {during}, after the trials had ended ({ended}"
-            f"{': ' + why if why else ''}); sglab report rebuilds the reports",
+        manifest = read_manifest(run_dir)
+        ended, why = manifest.status, manifest.reason
+        write_manifest(
+            run_dir,
+            manifest.updated(
+                status="aborted",
+                signal=exc.signal or "SIGINT",
+                trials_status=ended,
+                reason=f"{exc} {during}, after the trials had ended ({ended}"
+                f"{': ' + why if why else ''}); sglab report rebuilds the reports",
+            ),
         )
-        write_json_atomic(path, manifest)
     return RunInterrupted(str(exc), run_dir, exc.signal)

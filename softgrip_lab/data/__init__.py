@@ -1,8 +1,9 @@
-"""Run data: the streaming run directory writer, its reader, and atomic file writes."""
+"""Run data: the streaming run directory writer, its reader, the manifest, atomic file writes."""
 
 from typing import TYPE_CHECKING, Any
 
 from softgrip_lab.data.atomic import write_json_atomic, write_text_atomic
+from softgrip_lab.data.manifest import RunManifest, read_manifest
 from softgrip_lab.data.writer import (
     FLUSH_INTERVAL_S,
     RunWriter,
@@ -14,11 +15,13 @@ from softgrip_lab.data.writer import (
 __all__ = [
     "FLUSH_INTERVAL_S",
     "RunData",
+    "RunManifest",
     "RunWriter",
     "TrialWriter",
     "format_field",
     "load_run",
     "make_run_dir",
+    "read_manifest",
     "write_json_atomic",
     "write_text_atomic",
 ]

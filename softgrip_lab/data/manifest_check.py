@@ -29,20 +29,6 @@ RESUME_FIELDS = (
 )
 """The manifest fields a resume reads."""
 
-_TYPES: dict[str, tuple[type, ...]] = {
-    "protocol_path": (str,),
-    "protocol_sha256": (str,),
-    "overrides": (dict,),
-    "rig": (dict,),
-    "rig_sha256": (str,),
-    "seed": (int,),
-    "n_trials": (int,),
-    "swept": (list,),
-    "varied": (list,),
-}
-
-_KIND_WORDS = {str: "a string", int: "an integer", dict: "an object", list: "a list"}
-
 
 def absolute(path: str) -> str:
     """``path`` made absolute when it names a file (a resume may start in any folder);
@@ -61,36 +47,17 @@ def manifest_checksums(fields: Mapping[str, Any]) -> dict[str, str]:
     return {name: _digest(fields[name]) for name in RESUME_FIELDS if name in fields}
 
 
-def _type_problem(name: str, value: Any) -> str | None:
-    """Why ``value`` cannot be field ``name``, or None."""
-    kinds = _TYPES[name]
-    if isinstance(value, bool) or not isinstance(value, kinds):
-        return f"field '{name}' = {str(value)[:60]!r} is not {_KIND_WORDS[kinds[0]]}"
-    if name in ("seed", "n_trials") and isinstance(value, int) and value < 0:
-        return f"field '{name}' = {value} is negative"
-    return None
-
-
-def check_manifest(manifest: Any, where: str, checksums: bool = True) -> dict[str, Any]:
-    """The manifest, checked: a mapping whose resume fields have their types (and checksums)."""
-    if not isinstance(manifest, dict):
-        raise ConfigError(
-            f"{where}: manifest.json is corrupt: it holds a "
-            f"{type(manifest).__name__}, not an object of fields"
-        )
-    for name in RESUME_FIELDS:
-        if name in manifest and (problem := _type_problem(name, manifest[name])) is not None:
-            raise ConfigError(f"{where}: manifest.json is corrupt: {problem}")
-    recorded = manifest.get("checksums")
-    if recorded is None or not checksums:  # a run from before the checksums: the types only
-        return manifest
+def check_checksums(data: Mapping[str, Any], where: str) -> None:
+    """Refuse, naming the field, a resume field of ``data`` (the manifest's JSON object, its
+    types already checked) that no longer matches its recorded checksum; a run from before the
+    checksums has none to compare."""
+    recorded = data.get("checksums")
     if not isinstance(recorded, dict):
-        raise ConfigError(f"{where}: manifest.json is corrupt: field 'checksums' is not an object")
+        return
     for name in RESUME_FIELDS:
-        if name in recorded and recorded[name] != _digest(manifest.get(name)):
+        if name in recorded and recorded[name] != _digest(data.get(name)):
             raise ConfigError(
                 f"{where}: manifest.json field '{name}' was changed after the run started (it no "
                 "longer matches the checksum recorded then); resuming would mix data from "
                 "different settings: start a new run"
             )
-    return manifest

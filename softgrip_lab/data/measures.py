@@ -13,6 +13,7 @@ import pandas as pd
 
 from softgrip_lab.control.arx import ArxModel, fit_with_holdout
 from softgrip_lab.core.columns import FORCE_SIGNALS
+from softgrip_lab.data.manifest import RunManifest
 from softgrip_lab.protocol.checks import window_warning
 from softgrip_lab.protocol.models import ArxMeasure, Measure, WindowBound
 
@@ -114,11 +115,10 @@ def arx_output(model: ArxModel, output: str, fit_pct: float) -> float:
     return float(coefs.get(output, math.nan))
 
 
-def run_d_bias(manifest: Mapping[str, Any], protocol: Any) -> float:
+def run_d_bias(manifest: RunManifest, protocol: Any) -> float:
     """The d_bias_pct a recorded trial ran with: the protocol's override, else the rig's."""
     own = protocol.controller.d_bias_pct
-    rig = manifest.get("rig", {}).get("controller", {}).get("d_bias_pct", 20.0)
-    return float(own if own is not None else rig)
+    return float(own if own is not None else manifest.rig.controller.d_bias_pct)
 
 
 def evaluate_measures(

@@ -13,7 +13,7 @@ import pandas as pd
 from softgrip_lab.core.columns import NUMERIC_COLUMNS
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.core.userfile import read_user_text
-from softgrip_lab.data.manifest_check import check_manifest
+from softgrip_lab.data.manifest import RunManifest, read_manifest
 from softgrip_lab.data.writer import trial_dir
 
 # pandas < 3 parses floats up to one ulp off the repr we wrote unless asked to round-trip;
@@ -31,7 +31,7 @@ class RunData:
     """One run directory as loaded: manifest, summary table and access to each trial."""
 
     dir: Path
-    manifest: dict[str, Any]
+    manifest: RunManifest
     summary: pd.DataFrame
     trial_indexes: list[int] = field(default_factory=list)
 
@@ -64,15 +64,8 @@ class RunData:
 def load_run(run_dir: Path | str) -> RunData:
     """Load a run directory written by :class:`~softgrip_lab.data.writer.RunWriter`."""
     run = Path(run_dir)
-    manifest_path = run / "manifest.json"
-    if not manifest_path.exists():
-        raise ConfigError(f"not a run directory: no manifest.json in {run}")
-    try:
-        manifest = json.loads(read_user_text(manifest_path, "run manifest"))
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{manifest_path}:{exc.lineno}:{exc.colno}: bad JSON: {exc.msg}") from exc
     # The reports need its fields' types, not the checksums that guard a resume
-    manifest = check_manifest(manifest, str(run), checksums=False)
+    manifest = read_manifest(run)
     return RunData(
         dir=run,
         manifest=manifest,

@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
+
+from softgrip_lab.core.userfile import read_user_text
+
+SUMMARY_MAX_BYTES = 1 << 28
+"""Largest summary.csv read back (bytes): far above the longest sweep allowed."""
 
 
 def summary_columns(
@@ -45,3 +54,33 @@ def summary_row(
         row["sample"] = sample
     row.update({k: ("" if math.isnan(v) else v) for k, v in measures.items()})
     return row
+
+
+@dataclass(frozen=True)
+class RecordedSummary:
+    """summary.csv as the run wrote it, the rows as text: what ``--resume`` counts as done."""
+
+    path: Path
+    columns: list[str] | None = None
+    """The header; None when the file is missing or empty."""
+    rows: list[tuple[int, dict[str, Any]]] = field(default_factory=list)
+    """``(line number, row)`` of each complete line, in file order (a ``None`` key or value:
+    the line has more or fewer fields than the header)."""
+
+    def by_trial(self) -> dict[int, dict[str, Any]]:
+        """The rows whose ``trial`` is a number, by trial (the last one of a trial twice)."""
+        return {int(r["trial"]): r for _, r in self.rows if str(r.get("trial", "")).isdigit()}
+
+
+def read_recorded(run_dir: Path | str) -> RecordedSummary:
+    """Read ``run_dir/summary.csv`` back as text (nothing is parsed, so a rewrite of the same
+    rows is byte-identical); a last line a kill cut short is no row."""
+    path = Path(run_dir) / "summary.csv"
+    if not path.exists():
+        return RecordedSummary(path)
+    text = read_user_text(path, "summary table", max_bytes=SUMMARY_MAX_BYTES)
+    text = text[: text.rfind("\n") + 1]  # a line cut by kill -9: that trial is not done
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    rows = list(enumerate(reader, start=2))
+    columns = list(reader.fieldnames) if reader.fieldnames is not None else None
+    return RecordedSummary(path, columns, rows)

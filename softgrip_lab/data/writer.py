@@ -20,6 +20,7 @@ from softgrip_lab.core.columns import FORCE_COLUMNS
 from softgrip_lab.core.errors import ConfigError, DiskFull
 from softgrip_lab.data.atomic import write_json_atomic, write_text_atomic
 from softgrip_lab.data.forces_csv import ForceFile
+from softgrip_lab.data.manifest import RunManifest
 from softgrip_lab.data.runlock import RunLock, disk_full
 
 #: Samples and forces reach the OS at least this often (wall time): ``kill -9`` loses at most
@@ -356,7 +357,7 @@ class RunWriter:
         self.dir = Path(run_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self._utcnow = utcnow
-        self._manifest: dict[str, Any] | None = None
+        self._manifest: RunManifest | None = None
         # A run's writer holds the folder's lock until finish(); a bare writer (tests, reports)
         # takes none.
         self._lock = lock
@@ -364,18 +365,17 @@ class RunWriter:
             lock.reserve()
 
     @property
-    def manifest(self) -> dict[str, Any]:
-        """A copy of the manifest as last written."""
-        return dict(self._require_manifest())
+    def manifest(self) -> RunManifest:
+        """The manifest as last written (immutable)."""
+        return self._require_manifest()
 
     @classmethod
-    def reopen(
-        cls, run_dir: Path, manifest: Mapping[str, Any], lock: RunLock | None = None
-    ) -> RunWriter:
+    def reopen(cls, run_dir: Path, manifest: RunManifest, lock: RunLock | None = None) -> RunWriter:
         """A writer for an unfinished run (``--resume``) from its checked manifest: ``running``."""
         writer = cls(run_dir, lock=lock)
-        writer._manifest = dict(manifest)
-        writer._manifest.update(end_utc=None, status="running", reason=None, pid=os.getpid())
+        writer._manifest = manifest.updated(
+            end_utc=None, status="running", reason=None, pid=os.getpid()
+        )
         writer._save_manifest()
         return writer
 
@@ -383,23 +383,24 @@ class RunWriter:
         """Write the resolved protocol text to ``protocol.yaml`` atomically."""
         self._atomic(write_text_atomic, "protocol.yaml", text)
 
-    def start_manifest(self, **fields: Any) -> None:
-        """Write ``manifest.json``: ``fields``, then start/end UTC, ``status: running``, reason."""
-        _reject_reserved(fields, "start_manifest")
-        self._manifest = {
-            **fields,
-            "pid": os.getpid(),  # so --resume can tell a live run from a dead one
-            "start_utc": self._now(),
-            "end_utc": None,
-            "status": "running",
-            "reason": None,
-        }
+    def start_manifest(self, manifest: RunManifest | None = None) -> None:
+        """Write ``manifest.json``: ``manifest``'s fields, then the pid, start/end UTC,
+        ``status: running`` and the reason."""
+        head = manifest if manifest is not None else RunManifest()
+        _reject_reserved(head.to_json_dict(), "start_manifest")
+        self._manifest = head.updated(
+            pid=os.getpid(),  # so --resume can tell a live run from a dead one
+            start_utc=self._now(),
+            end_utc=None,
+            status="running",
+            reason=None,
+        )
         self._save_manifest()
 
     def update_manifest(self, **fields: Any) -> None:
-        """Add or replace manifest fields (existing keys keep their place) and rewrite it."""
+        """Add or replace manifest fields (validated by :class:`RunManifest`) and rewrite it."""
         _reject_reserved(fields, "update_manifest")
-        self._require_manifest().update(fields)
+        self._manifest = self._require_manifest().updated(**fields)
         self._save_manifest()
 
     def finish(self, status: FinalStatus, reason: str | None = None, **fields: Any) -> None:
@@ -407,9 +408,9 @@ class RunWriter:
         if status not in _FINAL_STATUSES:
             raise ValueError(f"status must be one of {_FINAL_STATUSES}, got {status!r}")
         _reject_reserved(fields, "finish")
-        manifest = self._require_manifest()
-        manifest.update(fields)
-        manifest.update(end_utc=self._now(), status=status, reason=reason)
+        self._manifest = self._require_manifest().updated(
+            **fields, end_utc=self._now(), status=status, reason=reason
+        )
         try:
             self._save_manifest()
         finally:
@@ -434,15 +435,15 @@ class RunWriter:
         """UTC timestamp text from the injected clock, or the system clock."""
         return _utc_text(self._utcnow() if self._utcnow else datetime.now(UTC))
 
-    def _require_manifest(self) -> dict[str, Any]:
-        """The manifest dict; fails if :meth:`start_manifest` has not run."""
+    def _require_manifest(self) -> RunManifest:
+        """The manifest; fails if :meth:`start_manifest` has not run."""
         if self._manifest is None:
             raise RuntimeError("start_manifest() must be called first")
         return self._manifest
 
     def _save_manifest(self) -> None:
         """Atomically rewrite manifest.json."""
-        self._atomic(write_json_atomic, "manifest.json", self._require_manifest())
+        self._atomic(write_json_atomic, "manifest.json", self._require_manifest().to_json_dict())
 
     def _atomic(self, write: Callable[[Path, Any], None], name: str, content: Any) -> None:
         """Replace file ``name`` atomically; a full disk is a :class:`DiskFull`."""

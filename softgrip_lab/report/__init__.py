@@ -64,7 +64,7 @@ def write_reports(run_dir: Path | str) -> list[str]:
             _write_csv(robust[0], run / "spread.csv")
             _write_csv(robust[1], run / "sensitivity.csv")
         pdf.write_figures(pages, run / pdf.FIGURES_DIR)
-        name = str(view.manifest.get("protocol") or (view.protocol or {}).get("name") or run.name)
+        name = str(view.manifest.protocol or (view.protocol or {}).get("name") or run.name)
         pdf.write_pdf(pages, run / pdf.PDF_NAME, f"softgrip-lab report: {name}")
     finally:
         pdf.close_all(pages)

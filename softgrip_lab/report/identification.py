@@ -58,11 +58,9 @@ def identify_run(
 ) -> Identification:
     """Identify every finger the run excited and every threshold it measured."""
     run = load_run(run_dir)
-    rig = run.manifest.get("rig", {})
-    Ts = float(rig.get("Ts_s", 0.1))
-    dz = float(
-        dead_zone if dead_zone is not None else rig.get("controller", {}).get("d_bias_pct", 20)
-    )
+    rig = run.manifest.rig
+    Ts = float(rig.Ts_s)
+    dz = float(dead_zone if dead_zone is not None else rig.controller.d_bias_pct)
     out = Identification(Path(run_dir), {f: FingerIdentification() for f in FINGERS})
     samples = pd.concat([run.samples(i) for i in run.trial_indexes]) if run.trial_indexes else None
     for f in FINGERS:

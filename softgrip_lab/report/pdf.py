@@ -17,6 +17,7 @@ import pandas as pd
 
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.data.atomic import write_bytes_atomic
+from softgrip_lab.data.manifest import RigRecord
 from softgrip_lab.report import figures as F
 from softgrip_lab.report import pages as P
 from softgrip_lab.report import robustness as R
@@ -55,20 +56,19 @@ def _guard(view: S.RunView, what: str, build: Callable[[], list[Page]]) -> list[
 # -- the pages -------------------------------------------------------------------------------
 
 
-def _rig_text(rig: Any) -> str:
+def _rig_text(rig: RigRecord | None) -> str:
     """The manifest's rig as one line."""
-    if not isinstance(rig, dict):
-        return "–" if rig is None else str(rig)
-    parts = [str(rig.get("name", "?"))]
-    if rig.get("path"):
-        parts[0] += f" ({rig['path']})"
-    if rig.get("Ts_s") is not None:
-        parts.append(f"Ts = {rig['Ts_s']} s")
-    if rig.get("clock"):
-        parts.append(f"{rig['clock']} clock")
-    devices = rig.get("devices")
-    if isinstance(devices, dict) and devices:
-        parts.append("devices: " + ", ".join(f"{k}={v}" for k, v in devices.items()))
+    if rig is None:
+        return "–"
+    parts = [str(rig.name or "?")]
+    if rig.path:
+        parts[0] += f" ({rig.path})"
+    if "Ts_s" in rig.model_fields_set:
+        parts.append(f"Ts = {rig.Ts_s} s")
+    if rig.clock:
+        parts.append(f"{rig.clock} clock")
+    if rig.devices:
+        parts.append("devices: " + ", ".join(f"{k}={v}" for k, v in rig.devices.items()))
     return "; ".join(parts)
 
 
@@ -76,22 +76,23 @@ def _title(view: S.RunView, stats: pd.DataFrame) -> list[Page]:
     """The title page(s) with the run metadata and the stats table."""
     m = view.manifest
     proto = view.protocol or {}
-    name = str(m.get("protocol") or proto.get("name") or view.dir.name)
-    status = str(m.get("status", "unknown"))
-    if m.get("reason"):
-        status += f": {m['reason']}"
+    name = str(m.protocol or proto.get("name") or view.dir.name)
+    status: str = m.status or "unknown"
+    if m.reason:
+        status += f": {m.reason}"
     summary = view.summary
     n_done = int((summary["status"] == S.COMPLETED).sum()) if len(summary) else 0
-    expected = m.get("n_trials", "?")
+    known = m.model_fields_set
+    expected = "?" if m.n_trials is None else m.n_trials
     info = [
         ("run directory", str(view.dir)),
-        ("rig", _rig_text(m.get("rig"))),
+        ("rig", _rig_text(m.rig if "rig" in known else None)),
         ("status", status),
-        ("start (UTC)", str(m.get("start_utc") or "–")),
-        ("end (UTC)", str(m.get("end_utc") or "– (not finished)")),
-        ("seed", str(m.get("seed", "–"))),
-        ("package version", str(m.get("version", "–"))),
-        ("protocol sha256", str(m.get("protocol_sha256", "–"))),
+        ("start (UTC)", m.start_utc or "–"),
+        ("end (UTC)", m.end_utc or "– (not finished)"),
+        ("seed", str(m.seed) if "seed" in known else "–"),
+        ("package version", m.version or "–"),
+        ("protocol sha256", m.protocol_sha256 or "–"),
         ("swept", ", ".join(view.swept) or "nothing (one point)"),
         *([("varied", ", ".join(view.varied))] if view.varied else []),
         (
@@ -278,8 +279,8 @@ def _cdf_page(view: S.RunView) -> list[Page]:
 def _failed_page(view: S.RunView) -> list[Page]:
     """Failed or aborted trials with their reasons."""
     frame = S.failed_trials(view.summary, view.swept)
-    expected = view.manifest.get("n_trials")
-    missing = max(0, int(expected) - len(view.summary)) if isinstance(expected, int) else 0
+    expected = view.manifest.n_trials
+    missing = max(0, expected - len(view.summary)) if expected is not None else 0
     return [Page(f) for f in P.failed_pages(frame, missing)]
 
 

@@ -12,8 +12,6 @@ resume does: while another process holds it, the run is only read, whatever its 
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +20,7 @@ from softgrip_lab.data.atomic import write_text_atomic
 from softgrip_lab.data.measures import evaluate_measures, run_d_bias
 from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
-from softgrip_lab.data.summary import summary_columns, summary_row
+from softgrip_lab.data.summary import read_recorded, summary_columns, summary_row
 from softgrip_lab.data.writer import summary_text
 from softgrip_lab.protocol.loader import LoadedProtocol, load_protocol_text
 
@@ -38,21 +36,11 @@ def _trial_outcome(events: list[dict[str, Any]]) -> tuple[dict[str, Any], str, s
     return start, str(end.get("status")), str(end.get("reason") or "")
 
 
-def _recorded(run_dir: Path) -> dict[int, dict[str, str]]:
-    """summary.csv's rows by trial, as text (what resume counts as done; a line a kill cut
-    short is no row)."""
-    path = Path(run_dir) / "summary.csv"
-    text = path.read_text(encoding="utf-8") if path.is_file() else ""
-    text = text[: text.rfind("\n") + 1]
-    rows = csv.DictReader(io.StringIO(text, newline=""))
-    return {int(r["trial"]): r for r in rows if str(r.get("trial", "")).isdigit()}
-
-
 def _rows_to_rebuild(
-    run: RunData, recorded: dict[int, dict[str, str]]
+    run: RunData, recorded: dict[int, dict[str, Any]]
 ) -> tuple[list[int] | None, str | None]:
     """The trials whose rows the report may rewrite, or None and why summary.csv stays as is."""
-    status, n_trials = run.manifest.get("status"), run.manifest.get("n_trials")
+    status, n_trials = run.manifest.status, run.manifest.n_trials
     if status not in _ENDED:
         return None, (
             f"the run has not ended (manifest status {status!r}: still running, or "
@@ -61,7 +49,7 @@ def _rows_to_rebuild(
         )
     if status == "completed" and not recorded:  # a finished run's lost table: every trial ended
         return list(run.trial_indexes), None
-    if not isinstance(n_trials, int) or len(recorded) < n_trials:
+    if n_trials is None or len(recorded) < n_trials:
         return None, (
             f"the run is unfinished ({len(recorded)} of {n_trials} trials in "
             "summary.csv; sglab run --resume runs the rest): summary.csv is left as "
@@ -76,7 +64,7 @@ def _row(
     loaded: LoadedProtocol,
     index: int,
     varied: list[str],
-    recorded: dict[str, str] | None,
+    recorded: dict[str, Any] | None,
 ) -> tuple[dict[str, Any], str, str]:
     """One trial's summary row recomputed from its samples and events, and its status and
     reason; the recorded row of a trial that never ended (its worker died) or has no folder is
@@ -145,25 +133,24 @@ def rebuild_reports(run_dir: Path) -> list[str]:
 def _rebuild(run_dir: Path) -> list[str]:
     """:func:`rebuild_reports` with the run's lock held (or a run from before the lock)."""
     run = load_run(run_dir)
-    if not isinstance(run.manifest, dict):
-        raise ConfigError(f"{Path(run_dir) / 'manifest.json'}: not a JSON object")
-    recorded = _recorded(Path(run_dir))
+    recorded = read_recorded(run_dir).by_trial()
     indexes, why = _rows_to_rebuild(run, recorded)
     if indexes is None:
         return [str(why)]
     if run.protocol_text is None:
         raise ConfigError(f"{run_dir}: no protocol.yaml; cannot recompute the measures")
     loaded = load_protocol_text(run.protocol_text, str(Path(run_dir) / "protocol.yaml"))
-    swept = list(run.manifest.get("swept", loaded.swept_names))
-    varied = list(run.manifest.get("varied", loaded.varied_names))
+    manifest = run.manifest
+    swept = loaded.swept_names if manifest.swept is None else manifest.swept
+    varied = loaded.varied_names if manifest.varied is None else manifest.varied
     rows, notes = [], []
     for index in indexes:
         row, status, reason = _row(run, loaded, index, varied, recorded.get(index))
         rows.append(row)
         if status == "aborted":
             notes.append(f"trial {index}: {reason}")
-    expected = run.manifest.get("n_trials")
-    if isinstance(expected, int) and len(rows) < expected:
+    expected = manifest.n_trials
+    if expected is not None and len(rows) < expected:
         notes.append(f"{len(rows)} of {expected} trials have data; the rest never started")
     path = Path(run_dir) / "summary.csv"
     text = summary_text(rows, summary_columns(swept, loaded.model.measures, varied))

@@ -17,6 +17,7 @@ import pandas as pd
 
 # re-exported: report code reads a run through this module
 from softgrip_lab.core.names import FINGERS
+from softgrip_lab.data.manifest import FingerRecord
 from softgrip_lab.report.view import COMPLETED, RunView, is_missing, load_view  # noqa: F401
 
 DEFAULT_E_TR_DEG: dict[str, float] = {"F1": 3.88, "F2": 4.71}
@@ -331,6 +332,11 @@ def triangle_abs_errors(view: RunView) -> dict[str, np.ndarray]:
     return {f: np.concatenate(p) if p else np.empty(0) for f, p in pieces.items()}
 
 
+def _manifest_thresholds(fingers: Mapping[str, FingerRecord] | None) -> dict[str, Any]:
+    """The ``{finger: {e_tr_deg}}`` a manifest recorded, shaped as a protocol's ``fingers:``."""
+    return {f: {"e_tr_deg": r.e_tr_deg} for f, r in (fingers or {}).items()}
+
+
 def contact_thresholds(view: RunView) -> tuple[dict[str, float], dict[str, str]]:
     """The configured e_tr (deg) per finger and where each came from.
 
@@ -340,13 +346,8 @@ def contact_thresholds(view: RunView) -> tuple[dict[str, float], dict[str, str]]
     values: dict[str, float] = {}
     source: dict[str, str] = {}
     candidates = [
-        ("manifest", view.manifest.get("fingers")),
-        (
-            "manifest rig",
-            (view.manifest.get("rig") or {}).get("fingers")
-            if isinstance(view.manifest.get("rig"), dict)
-            else None,
-        ),
+        ("manifest", _manifest_thresholds(view.manifest.fingers)),
+        ("manifest rig", _manifest_thresholds(view.manifest.rig.fingers)),
         ("protocol", (view.protocol or {}).get("fingers")),
     ]
     for f in FINGERS:

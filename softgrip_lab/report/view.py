@@ -6,7 +6,6 @@ human note in :attr:`RunView.notes` instead of an exception.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -17,8 +16,9 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.errors import ConfigError, SglabError
 from softgrip_lab.core.userfile import read_user_text
+from softgrip_lab.data.manifest import MANIFEST_NAME, RunManifest, read_manifest
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant, read_samples
 from softgrip_lab.data.writer import trial_dir
 
@@ -36,7 +36,7 @@ class RunView:
     """What a run directory holds, read tolerantly; ``notes`` says what is missing."""
 
     dir: Path
-    manifest: dict[str, Any]
+    manifest: RunManifest
     protocol: dict[str, Any] | None
     swept: list[str]
     measures: list[str]
@@ -121,7 +121,7 @@ def load_view(run_dir: Path | str) -> RunView:
     protocol = _read_protocol(run, notes)
     indexes = _trial_indexes(run)
     has_summary = (run / "summary.csv").is_file()
-    if not manifest and protocol is None and not indexes and not has_summary:
+    if manifest.is_blank and protocol is None and not indexes and not has_summary:
         raise ConfigError(
             f"not a run directory: {run} has no manifest.json, protocol.yaml, summary.csv or trials/"
         )
@@ -144,21 +144,16 @@ def load_view(run_dir: Path | str) -> RunView:
     return view
 
 
-def _read_manifest(run: Path, notes: list[str]) -> dict[str, Any]:
-    """manifest.json as a dict; {} with a note when missing or bad."""
-    path = run / "manifest.json"
-    if not path.is_file():
+def _read_manifest(run: Path, notes: list[str]) -> RunManifest:
+    """manifest.json; a blank one with a note when missing or bad."""
+    if not (run / MANIFEST_NAME).is_file():
         notes.append("manifest.json is missing: no run metadata (status, seed, times)")
-        return {}
+        return RunManifest()
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        return read_manifest(run)
+    except SglabError as exc:  # corrupt, too large, not UTF-8: the report goes on without it
         notes.append(f"manifest.json is unreadable ({exc}): no run metadata")
-        return {}
-    if not isinstance(data, dict):
-        notes.append("manifest.json is not a JSON object: no run metadata")
-        return {}
-    return data
+        return RunManifest()
 
 
 def _read_protocol(run: Path, notes: list[str]) -> dict[str, Any] | None:
@@ -197,14 +192,13 @@ def _read_summary(run: Path, notes: list[str]) -> pd.DataFrame:
 
 
 def _varied(
-    manifest: Mapping[str, Any], protocol: Mapping[str, Any] | None, summary: pd.DataFrame
+    manifest: RunManifest, protocol: Mapping[str, Any] | None, summary: pd.DataFrame
 ) -> list[str]:
     """The varied parameter names: the manifest's, else the protocol's ``vary.parameters``,
     else the summary.csv columns between ``repeat`` and ``status`` with a dot in their name (a
     varied path has one, a parameter name cannot)."""
-    varied = manifest.get("varied")
-    if isinstance(varied, list):
-        return [str(v) for v in varied]
+    if manifest.varied is not None:
+        return list(manifest.varied)
     vary = (protocol or {}).get("vary")
     params = vary.get("parameters") if isinstance(vary, dict) else None
     if isinstance(params, dict) or protocol is not None:
@@ -216,16 +210,15 @@ def _varied(
 
 
 def _swept(
-    manifest: Mapping[str, Any],
+    manifest: RunManifest,
     protocol: Mapping[str, Any] | None,
     summary: pd.DataFrame,
     varied: Sequence[str] = (),
 ) -> list[str]:
     """The swept parameter names: the manifest's, else the protocol's sweep grid, else the
     summary.csv columns between ``repeat`` and ``status`` (its layout) but the drawn ones."""
-    swept = manifest.get("swept")
-    if isinstance(swept, list):
-        return [str(s) for s in swept]
+    if manifest.swept is not None:
+        return list(manifest.swept)
     sweep = (protocol or {}).get("sweep")
     grid = sweep.get("grid") if isinstance(sweep, dict) else None
     if isinstance(grid, dict):
@@ -383,16 +376,16 @@ def _loaded_protocol(view: RunView) -> Any:
 
 def _note_run_state(view: RunView) -> None:
     """Notes on an unfinished run and on trials that never started."""
-    status = view.manifest.get("status")
+    status = view.manifest.status
     if status == "running":
         view.note(
             "the manifest says 'running': the run was killed or is still going; "
             "this report covers what is on disk"
         )
     elif status == "aborted":
-        view.note(f"the run was aborted: {view.manifest.get('reason') or 'no reason recorded'}")
-    expected = view.manifest.get("n_trials")
-    if isinstance(expected, int) and len(view.summary) < expected:
+        view.note(f"the run was aborted: {view.manifest.reason or 'no reason recorded'}")
+    expected = view.manifest.n_trials
+    if expected is not None and len(view.summary) < expected:
         view.note(f"{len(view.summary)} of {expected} trials have data; the rest never started")
     elif not view.trial_indexes and view.summary.empty:
         view.note("no trial has data")

@@ -11,9 +11,6 @@ be. The run directory's lock is taken before the checks and held to the end: one
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import os
 import shutil
 from dataclasses import dataclass, field
@@ -22,9 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.core.userfile import read_user_text
-from softgrip_lab.data.manifest_check import check_manifest
+from softgrip_lab.data.manifest import ExecutorRecord, ResumeRecord, RunManifest, read_manifest
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock
+from softgrip_lab.data.summary import read_recorded
 from softgrip_lab.data.writer import RunWriter, format_field, trial_dir
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol
 from softgrip_lab.rig.rigfile import RigFile, load_rig
@@ -40,9 +37,6 @@ from softgrip_lab.run.runner import (
 )
 from softgrip_lab.trial.operator import require_operator
 
-SUMMARY_MAX_BYTES = 1 << 28
-"""Largest summary.csv a resume reads (bytes): far above the longest sweep allowed."""
-
 
 @dataclass
 class ResumePlan:
@@ -53,7 +47,7 @@ class ResumePlan:
     """
 
     run_dir: Path
-    manifest: dict[str, Any]
+    manifest: RunManifest
     loaded: LoadedProtocol
     rig: RigFile
     done_rows: list[dict[str, Any]]
@@ -81,39 +75,20 @@ def lost_line(row: dict[str, Any]) -> str:
     return f"trial {row['trial']}: {str(row.get('reason', '')).removeprefix(INFRA_PREFIX)}"
 
 
-def _manifest(run_dir: Path) -> dict[str, Any]:
-    path = run_dir / "manifest.json"
-    where = f"--resume {run_dir}"
-    text = read_user_text(path, "run manifest")
-    try:
-        manifest = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(
-            f"{path}:{exc.lineno}:{exc.colno}: manifest.json is corrupt: bad JSON: {exc.msg}"
-        ) from exc
-    return check_manifest(manifest, where)
-
-
 def _done_rows(run_dir: Path, loaded: LoadedProtocol, seed: int) -> list[dict[str, Any]]:
     """summary.csv rows as written (text kept as is, so the rewrite is byte-identical), each
     checked against the trial it claims to be: a row that is not one of this run's trials,
     or is there twice, would mix data."""
-    path = run_dir / "summary.csv"
-    if not path.exists():
-        return []
-    text = read_user_text(path, "summary table", max_bytes=SUMMARY_MAX_BYTES)
-    if not text.endswith("\n"):  # a line cut by kill -9: that trial is not done
-        text = text[: text.rfind("\n") + 1]
-    reader = csv.DictReader(io.StringIO(text, newline=""))
-    expected = columns_of(loaded)
-    if text and reader.fieldnames != expected:
+    recorded = read_recorded(run_dir)
+    path, expected = recorded.path, columns_of(loaded)
+    if recorded.columns is not None and recorded.columns != expected:
         raise ConfigError(
             f"{path}:1: summary.csv is corrupt: its columns "
-            f"{reader.fieldnames} are not this protocol's {expected}"
+            f"{recorded.columns} are not this protocol's {expected}"
         )
     points = {tp.index: tp for tp in loaded.trials(seed)}
     rows: dict[int, dict[str, Any]] = {}
-    for line, row in enumerate(reader, start=2):
+    for line, row in recorded.rows:
         index = _row_trial(path, line, row, points)
         if index in rows:
             raise ConfigError(
@@ -160,10 +135,10 @@ def _same(what: str, path: str, recorded: str | None, now: str) -> None:
         )
 
 
-def _rig_of(manifest: dict[str, Any]) -> RigFile:
-    path = manifest.get("rig", {}).get("path")
+def _rig_of(manifest: RunManifest) -> RigFile:
+    path = manifest.rig.path
     rig = RigFile() if path in (None, "<built-in sim>") else load_rig(path)[0]
-    _same("rig", str(path), manifest.get("rig_sha256"), rig_sha256(rig))
+    _same("rig", str(path), manifest.rig_sha256, rig_sha256(rig))
     return rig
 
 
@@ -184,10 +159,10 @@ def plan_resume(run_dir: Path, retry_failed: bool = False) -> ResumePlan:
 
 
 def _plan(run_dir: Path, legacy: bool, lock: RunLock, retry_failed: bool) -> ResumePlan:
-    manifest = _manifest(run_dir)
-    if legacy and manifest.get("status") == "running" and _owner_alive(manifest):
-        raise ConfigError(f"--resume {run_dir}: the run is still running (pid {manifest['pid']})")
-    path = manifest.get("protocol_path")
+    manifest = read_manifest(run_dir, f"--resume {run_dir}", checksums=True)
+    if legacy and manifest.status == "running" and _owner_alive(manifest):
+        raise ConfigError(f"--resume {run_dir}: the run is still running (pid {manifest.pid})")
+    path = manifest.protocol_path
     if not path or not Path(path).is_file():
         hint = (
             ""
@@ -195,15 +170,15 @@ def _plan(run_dir: Path, legacy: bool, lock: RunLock, retry_failed: bool) -> Res
             else (" (the run recorded it relative to the folder it started in: resume from there)")
         )
         raise ConfigError(f"--resume {run_dir}: the protocol {path} is no longer there{hint}")
-    loaded = load_protocol(path, manifest.get("overrides") or {})
-    _same("protocol", path, manifest.get("protocol_sha256"), loaded.sha256)
+    loaded = load_protocol(path, manifest.overrides or {})
+    _same("protocol", path, manifest.protocol_sha256, loaded.sha256)
     rig = _rig_of(manifest)
-    if manifest.get("n_trials", loaded.n_trials) != loaded.n_trials:
+    if manifest.n_trials is not None and manifest.n_trials != loaded.n_trials:
         raise ConfigError(
             f"--resume {run_dir}: manifest.json field 'n_trials' = "
-            f"{manifest['n_trials']}, but the protocol has {loaded.n_trials} trials"
+            f"{manifest.n_trials}, but the protocol has {loaded.n_trials} trials"
         )
-    seed = int(manifest.get("seed", 0))
+    seed = manifest.seed
     done = _done_rows(run_dir, loaded, seed)
     lost = [r for r in done if is_infrastructure(r.get("reason"))]
     if retry_failed:
@@ -223,10 +198,10 @@ def _plan(run_dir: Path, legacy: bool, lock: RunLock, retry_failed: bool) -> Res
     return ResumePlan(run_dir, manifest, loaded, rig, done, todo, lost, retry_failed, lock)
 
 
-def _owner_alive(manifest: dict[str, Any]) -> bool:
+def _owner_alive(manifest: RunManifest) -> bool:
     """True when the process that started the run still exists on this machine."""
-    pid = manifest.get("pid")
-    if not isinstance(pid, int):
+    pid = manifest.pid
+    if pid is None:
         return False
     try:
         os.kill(pid, 0)
@@ -276,24 +251,22 @@ def resume_run(plan: ResumePlan, options: RunOptions) -> Run:
         except BaseException:
             lock.release()
             raise
-        resumes = [
-            *plan.manifest.get("resumed", []),
-            {
-                "at_utc": datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
-                "previous_status": plan.manifest.get("status"),
-                "trials_left": len(plan.todo),
-                "set_aside": moved,
-                "retried": [r["trial"] for r in plan.lost] if plan.retry_failed else [],
-            },
-        ]
+        resume = ResumeRecord(
+            at_utc=datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z"),
+            previous_status=plan.manifest.status,
+            trials_left=len(plan.todo),
+            set_aside=moved,
+            retried=[r["trial"] for r in plan.lost] if plan.retry_failed else [],
+        )
         writer.update_manifest(
-            resumed=resumes, executor={"kind": options.executor, "workers": executor.workers}
+            resumed=[*(plan.manifest.resumed or []), resume],
+            executor=ExecutorRecord(kind=options.executor, workers=executor.workers),
         )
         return RunExecutor(
             loaded,
             rig,
             writer,
-            int(plan.manifest.get("seed", 0)),
+            plan.manifest.seed,
             executor,
             options.observer,
             plan.done_rows,

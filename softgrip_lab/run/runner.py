@@ -14,6 +14,7 @@ import pandas as pd
 from softgrip_lab.core.errors import ConfigError, DiskFull, RunInterrupted, VentFailed
 from softgrip_lab.core.interrupts import checkpoint, deferred_signals
 from softgrip_lab.core.version import __version__
+from softgrip_lab.data.manifest import ExecutorRecord, FingerRecord, RigRecord, RunManifest
 from softgrip_lab.data.manifest_check import absolute, manifest_checksums
 from softgrip_lab.data.reader import read_csv_tolerant
 from softgrip_lab.data.summary import summary_columns
@@ -70,13 +71,13 @@ class Run:
     """A finished (or stopped) run: its directory, manifest and summary table."""
 
     dir: Path
-    manifest: dict[str, Any]
+    manifest: RunManifest
     summary: pd.DataFrame
 
     @property
     def status(self) -> str:
         """completed | failed | aborted."""
-        return str(self.manifest.get("status"))
+        return str(self.manifest.status)
 
 
 def make_executor(
@@ -282,24 +283,27 @@ def _create_run(
         claim.release()
         raise
     writer.write_protocol(loaded.resolved_yaml())
-    fields = {
-        "protocol": loaded.name,
-        "protocol_path": absolute(loaded.path),
-        "protocol_sha256": loaded.sha256,
-        "overrides": dict(ProtocolRecipe.of(loaded).overrides),
-        "rig": {**rig_summary(rig), "path": absolute(rig_path)},
-        "rig_sha256": rig_sha256(rig),
-        "seed": opts.seed,
-        "version": __version__,
-        "parameters": loaded.parameters,
-        "swept": loaded.swept_names,
-        "varied": loaded.varied_names,
-        "n_trials": loaded.n_trials,
-        "fingers": {f: s.model_dump() for f, s in finger_settings(rig, loaded.model).items()},
-        "warnings": warnings,
-        "executor": {"kind": opts.executor, "workers": workers},
-    }
-    writer.start_manifest(**fields, checksums=manifest_checksums(fields))
+    head = RunManifest(
+        protocol=loaded.name,
+        protocol_path=absolute(loaded.path),
+        protocol_sha256=loaded.sha256,
+        overrides=dict(ProtocolRecipe.of(loaded).overrides),
+        rig=RigRecord.model_validate({**rig_summary(rig), "path": absolute(rig_path)}),
+        rig_sha256=rig_sha256(rig),
+        seed=opts.seed,
+        version=__version__,
+        parameters=loaded.parameters,
+        swept=list(loaded.swept_names),
+        varied=list(loaded.varied_names),
+        n_trials=loaded.n_trials,
+        fingers={
+            f: FingerRecord.model_validate(s.model_dump())
+            for f, s in finger_settings(rig, loaded.model).items()
+        },
+        warnings=warnings,
+        executor=ExecutorRecord(kind=opts.executor, workers=workers),
+    )
+    writer.start_manifest(head.updated(checksums=manifest_checksums(head.to_json_dict())))
     for warning in warnings:
         print(warning, file=sys.stderr)
     return writer
@@ -321,7 +325,7 @@ def start_and_drive(
         return drive(runner, loaded, todo)
     except BaseException as exc:
         executor.close()
-        if runner is None or runner.writer.manifest.get("status") != "running":
+        if runner is None or runner.writer.manifest.status != "running":
             raise
         if isinstance(exc, (KeyboardInterrupt, RunInterrupted)):
             raise _aborted(runner, exc) from None

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from softgrip_lab.core.columns import FORCE_COLUMNS, SAMPLE_COLUMNS
-from softgrip_lab.data import FLUSH_INTERVAL_S, RunWriter, writer
+from softgrip_lab.data import FLUSH_INTERVAL_S, RunManifest, RunWriter, writer
 from softgrip_lab.data.forces_csv import as_stored, format_block
 from softgrip_lab.data.measures import evaluate_measures
 from softgrip_lab.data.reader import load_run, read_csv_tolerant
@@ -95,7 +95,7 @@ def test_forces_stream_and_flush_like_samples(tmp_path: Path, monkeypatch) -> No
 
 def test_load_run_reads_forces_and_copes_with_runs_without_them(tmp_path: Path) -> None:
     run = RunWriter(tmp_path)
-    run.start_manifest(protocol="p")
+    run.start_manifest(RunManifest(protocol="p"))
     with run.trial(0, SAMPLE_COLUMNS) as trial:
         trial.append_forces(np.array([[0.0, 1.0, -2.0, 0.5], [0.001, 3.0, 4.0, 0.0]]))
     (tmp_path / "trials" / "001").mkdir()

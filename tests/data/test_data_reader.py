@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.data import RunWriter, load_run
+from softgrip_lab.data import RunManifest, RunWriter, load_run
 
 COLUMNS = ["t_s", "step", "F1_y_deg", "F1_mode", "F1_contact", "n", "note"]
 
@@ -41,7 +41,7 @@ def _rows(n: int, seed: int = 0) -> list[tuple[object, ...]]:
 def _write_run(run_dir: Path, rows: list[tuple[object, ...]]) -> RunWriter:
     run = RunWriter(run_dir, utcnow=lambda: pd.Timestamp("2024-05-01T12:00:00Z").to_pydatetime())
     run.write_protocol("name: demo\n")
-    run.start_manifest(protocol="demo", seed=1, ts=0.1)
+    run.start_manifest(RunManifest(protocol="demo", seed=1, ts=0.1))
     with run.trial(0, COLUMNS) as trial:
         trial.event("step_start", 0.0, index=0, kind="ramp")
         for row in rows:
@@ -60,7 +60,7 @@ def test_round_trip_values_and_types(tmp_path: Path) -> None:
     _write_run(tmp_path, rows)
     data = load_run(str(tmp_path))
     assert data.dir == tmp_path
-    assert data.manifest["status"] == "completed" and data.manifest["ts"] == 0.1
+    assert data.manifest.status == "completed" and data.manifest.ts == 0.1
     assert data.trial_indexes == [0]
     assert data.protocol_text == "name: demo\n"
     df = data.samples(0)
@@ -121,9 +121,9 @@ def test_not_a_run_directory(tmp_path: Path) -> None:
 
 
 def test_partial_run_without_summary_or_trials(tmp_path: Path) -> None:
-    RunWriter(tmp_path).start_manifest(protocol="p")
+    RunWriter(tmp_path).start_manifest(RunManifest(protocol="p"))
     data = load_run(tmp_path)
-    assert data.manifest["status"] == "running"
+    assert data.manifest.status == "running"
     assert data.summary.empty and data.trial_indexes == [] and data.protocol_text is None
     with pytest.raises(ConfigError, match="no trial 0"):
         data.samples(0)
@@ -189,9 +189,9 @@ def test_bad_manifest_json_is_a_config_error(tmp_path: Path) -> None:
 _KILLED_WRITER = """
 import sys, time
 from pathlib import Path
-from softgrip_lab.data import RunWriter
+from softgrip_lab.data import RunManifest, RunWriter
 run = RunWriter(Path(sys.argv[1]))
-run.start_manifest(protocol="killed")
+run.start_manifest(RunManifest(protocol="killed"))
 trial = run.trial(0, ["k", "x", "label"])
 trial.event("step_start", 0.0, index=0)
 print("ready", flush=True)
@@ -217,7 +217,7 @@ def test_kill_9_loses_at_most_about_a_second(tmp_path: Path) -> None:
             proc.send_signal(signal.SIGKILL)
             proc.wait()
     data = load_run(tmp_path)
-    assert data.manifest["status"] == "running"
+    assert data.manifest.status == "running"
     assert data.events(0) == [{"t_s": 0.0, "event": "step_start", "index": 0}]
     df = data.samples(0)
     # Rows flushed during the last ~FLUSH_INTERVAL_S survive, so well over a second's worth.

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from softgrip_lab.data import FLUSH_INTERVAL_S, RunWriter, format_field, writer
+from softgrip_lab.data import FLUSH_INTERVAL_S, RunManifest, RunWriter, format_field, writer
 
 COLUMNS = ["t_s", "step", "F1_y_deg", "F1_mode", "F1_contact", "n"]
 
@@ -243,7 +243,7 @@ def _manifest(run_dir: Path) -> dict[str, object]:
 
 def test_manifest_lifecycle(tmp_path: Path) -> None:
     run = RunWriter(tmp_path, utcnow=_ticking(datetime(2024, 5, 1, 12, tzinfo=UTC)))
-    run.start_manifest(protocol="light_touch", sha256="ab" * 32, seed=3, ts=0.1)
+    run.start_manifest(RunManifest(protocol="light_touch", sha256="ab" * 32, seed=3, ts=0.1))
     assert _manifest(tmp_path) == {
         "protocol": "light_touch",
         "sha256": "ab" * 32,
@@ -258,29 +258,30 @@ def test_manifest_lifecycle(tmp_path: Path) -> None:
     run.update_manifest(seed=4, trials_done=1)
     run.finish("aborted", "operator pressed Ctrl-C", trials_done=2)
     m = _manifest(tmp_path)
+    # the model's fields in its order, then the keys it does not know, as given
     assert list(m) == [
         "protocol",
-        "sha256",
         "seed",
-        "ts",
         "pid",
         "start_utc",
         "end_utc",
         "status",
         "reason",
         "trials_done",
+        "sha256",
+        "ts",
     ]
     assert m["seed"] == 4 and m["trials_done"] == 2
     assert m["end_utc"] == "2024-05-01T12:00:01.000Z"
     assert (m["status"], m["reason"]) == ("aborted", "operator pressed Ctrl-C")
-    assert run.manifest == m
+    assert run.manifest.to_json_dict() == m
 
 
 def test_manifest_is_pretty_and_floats_round_trip(tmp_path: Path) -> None:
     run = RunWriter(tmp_path)
-    run.start_manifest(a=0.1 + 0.2, b=1e-17, c=np.float64(2 / 3))
+    run.start_manifest(RunManifest(a=0.1 + 0.2, b=1e-17, c=np.float64(2 / 3)))
     text = (tmp_path / "manifest.json").read_text()
-    assert text.startswith('{\n  "a": 0.30000000000000004,\n')
+    assert text.startswith('{\n  "') and '\n  "a": 0.30000000000000004,\n' in text
     m = _manifest(tmp_path)
     assert (m["a"], m["b"], m["c"]) == (0.1 + 0.2, 1e-17, 2 / 3)
     assert m["start_utc"].endswith("Z")
@@ -302,7 +303,7 @@ def test_manifest_default_clock_is_utc_now(tmp_path: Path) -> None:
 def test_reserved_manifest_keys_are_refused(tmp_path: Path, key: str) -> None:
     run = RunWriter(tmp_path)
     with pytest.raises(ValueError, match=key):
-        run.start_manifest(**{key: "x"})
+        run.start_manifest(RunManifest(**{key: "running" if key == "status" else "x"}))
     run.start_manifest()
     with pytest.raises(ValueError, match=key):
         run.update_manifest(**{key: "x"})

@@ -110,7 +110,7 @@ def test_thresholds_and_the_calibration_file_round_trip(identified, run_sglab, t
         assert loaded.plant_model(f).source == str(run.dir)  # the checks use it
     assert loaded.fingers["F2"].e_tr_deg == data["fingers"]["F2"]["e_tr_deg"]
     used = run_protocol(ROOT / "protocols" / "light_touch.yaml", rig=rig, out=tmp_path / "lt")
-    assert used.manifest["fingers"]["F2"]["e_tr_deg"] == data["fingers"]["F2"]["e_tr_deg"]
+    assert (used.manifest.fingers or {})["F2"].e_tr_deg == data["fingers"]["F2"]["e_tr_deg"]
 
 
 UNSTABLE = """name: greedy
@@ -140,7 +140,7 @@ def test_marginal_gains_warn(tmp_path) -> None:
     path = tmp_path / "edgy.yaml"
     path.write_text(UNSTABLE.replace("2.5", "1.85"))
     run = run_protocol(path, out=tmp_path / "run")
-    assert any("F1 force loop" in w and "marginal" in w for w in run.manifest["warnings"])
+    assert any("F1 force loop" in w and "marginal" in w for w in run.manifest.warnings)
 
 
 def test_design_command_prints_the_papers_numbers(run_sglab, tmp_path) -> None:

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from softgrip_lab.core.errors import ConfigError, DiskFull
+from softgrip_lab.data.manifest import ExecutorRecord
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.run.runner import RunOptions, run_loaded
@@ -48,7 +49,7 @@ def test_worker_processes_give_byte_identical_data(run_files, serial_run, tmp_pa
         options=RunOptions(seed=7, workers=2),
     )
     assert run.status == "completed"
-    assert run.manifest["executor"] == {"kind": "local", "workers": 2}
+    assert run.manifest.executor == ExecutorRecord(kind="local", workers=2)
     assert run_files(tmp_path / "run") == run_files(serial_run)
 
 
@@ -111,7 +112,7 @@ def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     assert status == {0: "completed", 1: "failed", 2: "completed", 3: "completed"}
     reason = run.summary["reason"][1]
     assert reason == "infrastructure failure: worker process died during the trial (exit code -9)"
-    assert run.status == "failed" and run.manifest["reason"] == "1 of 4 trials did not complete"
+    assert run.status == "failed" and run.manifest.reason == "1 of 4 trials did not complete"
     assert observer.finished == [1, 2, 3, 4]  # the progress bar counts every trial
     assert (tmp_path / "run" / "trials" / "002" / "samples.csv").is_file()
 
@@ -127,10 +128,7 @@ def test_on_failure_stop_starts_no_new_trial_after_a_failure(tmp_path) -> None:
     )
     # both workers had a trial when the first failed; no third one was handed out
     assert len(run.summary) == 2 and run.status == "failed"
-    assert (
-        "on_failure: stop" in run.manifest["reason"]
-        and "4 trials not run" in run.manifest["reason"]
-    )
+    assert "on_failure: stop" in run.manifest.reason and "4 trials not run" in run.manifest.reason
 
 
 def test_hardware_rigs_refuse_parallel_trials(tmp_path) -> None:
@@ -170,7 +168,7 @@ def test_a_robustness_study_draws_per_trial_and_parallel_runs_match(run_files, t
     assert run_files(tmp_path / "w1") == run_files(tmp_path / "w2")
     summary = runs[1].summary
     assert len(summary) == 12 and set(summary["status"]) == {"completed"}
-    assert runs[1].manifest["varied"] == ["sim.finger_object_mu_kinetic", "object.x_mm"]
+    assert runs[1].manifest.varied == ["sim.finger_object_mu_kinetic", "object.x_mm"]
     # the draws reached the twin: each sample ran at its own friction and position
     x = summary["object.x_mm"]
     assert x.between(-4, 4).all() and x.nunique() >= 2
@@ -199,7 +197,7 @@ def test_a_fault_naming_a_trial_hits_that_trial_only(tmp_path, workers) -> None:
         5: "completed",
     }
     assert "status" in run.summary["reason"][3] and "t = 1.00 s" in run.summary["reason"][3]
-    assert run.manifest["rig"]["faults"] == [
+    assert run.manifest.rig.faults == [
         {"device": "loadcell", "fault": "status_fault", "at_s": 1.0, "trials": [3]}
     ]
 
@@ -239,7 +237,7 @@ def test_run_protocol_takes_workers(run_files, serial_run, tmp_path) -> None:
     path = tmp_path / "short_sweep.yaml"
     path.write_text(SWEEP)
     run = run_protocol(path, out=tmp_path / "run", seed=7, workers=2)
-    assert run.manifest["executor"] == {"kind": "local", "workers": 2}
+    assert run.manifest.executor == ExecutorRecord(kind="local", workers=2)
     assert run_files(tmp_path / "run") == run_files(serial_run)
 
 

@@ -155,8 +155,8 @@ def test_fault(device: str, fault: str, tmp_path: Path, worlds: list[SimWorld]) 
         return
     run = _run(tmp_path, device, fault, "continue")
     assert list(run.summary["status"]) == ["aborted"] * 3
-    assert run.manifest["status"] == "failed"
-    assert run.manifest["reason"] == "3 of 3 trials did not complete"
+    assert run.manifest.status == "failed"
+    assert run.manifest.reason == "3 of 3 trials did not complete"
     for i, world in enumerate(worlds):
         _check_trial(run.dir / "trials" / f"{i:03d}", world, device, fault)
 
@@ -171,9 +171,9 @@ def test_on_failure_stop(device: str, fault: str, tmp_path: Path) -> None:
         return
     run = _run(tmp_path, device, fault, "stop")
     assert list(run.summary["status"]) == ["aborted"]
-    assert run.manifest["status"] == "failed"
-    assert run.manifest["reason"].startswith("stopped after trial 0 aborted (on_failure: stop)")
-    assert run.manifest["reason"].endswith("; 2 trials not run")
+    assert run.manifest.status == "failed"
+    assert run.manifest.reason.startswith("stopped after trial 0 aborted (on_failure: stop)")
+    assert run.manifest.reason.endswith("; 2 trials not run")
     assert not (run.dir / "trials" / "001").exists()
 
 

@@ -46,7 +46,7 @@ def test_light_touch_on_real_drivers_matches_pure_simulation(bench, tmp_path) ->
         loaded, bench.rig(SIM), "hil", tmp_path / "hil", seed=0, operator=lambda message: None
     )
     sim = run_loaded(loaded, SIM, "sim", tmp_path / "sim", seed=0)
-    assert hil.status == sim.status == "completed", hil.manifest["reason"]
+    assert hil.status == sim.status == "completed", hil.manifest.reason
     a, b = _contacts(hil.dir), _contacts(sim.dir)
     assert set(a) == set(b) == {"F1", "F2"}
     for f in a:
@@ -54,7 +54,7 @@ def test_light_touch_on_real_drivers_matches_pure_simulation(bench, tmp_path) ->
     for m in ("F1_contact_force_N", "grasp_force_N"):
         assert hil.summary[m][0] < 0.1
     assert bench.board.duties() == {"F1": 0.0, "F2": 0.0}  # vented at the end
-    assert hil.manifest["rig"]["clock"] == "realtime"
+    assert hil.manifest.rig.clock == "realtime"
     assert bench.ft.commands  # the driver really spoke RDT to the emulated Net F/T
 
 

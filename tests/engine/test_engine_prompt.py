@@ -99,7 +99,7 @@ def test_every_tick_runs_on_time_while_a_prompt_waits(tmp_path) -> None:
 
     base = _run(head + f"  - kind: wait\n    duration_s: {wait}\n" + tail, tmp_path / "base")
     run = _run(head + "  - kind: prompt\n    message: Ready?\n" + tail, tmp_path / "ask", operator)
-    assert base.status == run.status == "completed", run.manifest["reason"]
+    assert base.status == run.status == "completed", run.manifest.reason
     assert asked == ["Ready?"]
     s, events = _trial(run.dir)
     during = s[s["step"] == 2]
@@ -112,7 +112,7 @@ def test_every_tick_runs_on_time_while_a_prompt_waits(tmp_path) -> None:
     answered = next(e for e in events if e["event"] == "prompt_answered")
     assert answered["waited_s"] >= (ticks - 1) * RT.Ts_s  # real-time ticks are never early
     # lateness as without a prompt (the old loop woke 1.5 s late, then ran 15 ticks back to back)
-    t, t0 = run.manifest["timing"], base.manifest["timing"]
+    t, t0 = run.manifest.timing, base.manifest.timing
     assert t["missed_deadlines"] <= t0["missed_deadlines"] + 3, (t, t0)
     assert t["max_lateness_ms"] <= t0["max_lateness_ms"] + 750, (t, t0)
     assert VALVES[-1].last == "vent"

@@ -88,9 +88,9 @@ def test_resume_after_ctrl_c_redoes_the_cut_trial_and_matches_a_whole_run(
     assert run_files(out) == run_files(uninterrupted)
     # the cut trial's partial data is kept aside, not deleted
     assert (out / "interrupted" / "002-1" / "samples.csv").is_file()
-    resumed = run.manifest["resumed"]
-    assert resumed[0]["previous_status"] == "aborted" and resumed[0]["trials_left"] == 4
-    assert resumed[0]["set_aside"] == ["interrupted/002-1"]
+    resumed = run.manifest.resumed or []
+    assert resumed[0].previous_status == "aborted" and resumed[0].trials_left == 4
+    assert resumed[0].set_aside == ["interrupted/002-1"]
 
 
 def test_resume_with_workers_matches_too(run_files, protocol, tmp_path, uninterrupted) -> None:

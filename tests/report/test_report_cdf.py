@@ -9,6 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
+from softgrip_lab.data.manifest import RunManifest
 from softgrip_lab.data.writer import RunWriter
 from softgrip_lab.report import stats as S
 from softgrip_lab.report import write_reports
@@ -84,7 +85,7 @@ def _write_run(run_dir: Path, manifest_fingers: dict | None = None) -> dict[str,
     writer = RunWriter(run_dir)
     writer.write_protocol(PROTOCOL)
     extra = {"fingers": manifest_fingers} if manifest_fingers else {}
-    writer.start_manifest(protocol="tri", swept=[], n_trials=3, **extra)
+    writer.start_manifest(RunManifest(protocol="tri", swept=[], n_trials=3, **extra))
     expected: dict[str, list[float]] = {"F1": [], "F2": []}
     for index, status in enumerate(["completed", "completed", "failed"]):
         with writer.trial(index, SAMPLE_COLUMNS) as tw:

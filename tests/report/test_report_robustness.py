@@ -18,6 +18,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy import stats as scipy_stats
 
+from softgrip_lab.data.manifest import RunManifest
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.writer import RunWriter
 from softgrip_lab.report import robustness as R
@@ -85,7 +86,7 @@ def make_run(run_dir: Path, common: bool = True, manifest_varied: bool = True) -
     writer.write_protocol(PROTOCOL)
     extra = {"varied": VARIED} if manifest_varied else {}
     writer.start_manifest(
-        protocol="robust", swept=["mu"], n_trials=len(MUS) * SAMPLES, seed=3, **extra
+        RunManifest(protocol="robust", swept=["mu"], n_trials=len(MUS) * SAMPLES, seed=3, **extra)
     )
     writer.write_summary(_rows(common), summary_columns(["mu"], MEASURES, VARIED))
     writer.finish("failed", "2 trials failed", trials_done=len(MUS) * SAMPLES)
@@ -321,7 +322,7 @@ def test_rows_rebuilt_from_events_carry_the_draws(tmp_path: Path) -> None:
     """Killed before summary.csv: each trial's draws come back from its trial_start event."""
     writer = RunWriter(tmp_path / "run")
     writer.write_protocol(PROTOCOL)
-    writer.start_manifest(protocol="robust", swept=["mu"], varied=VARIED, n_trials=3)
+    writer.start_manifest(RunManifest(protocol="robust", swept=["mu"], varied=VARIED, n_trials=3))
     for i in range(3):
         with writer.trial(i, ["t_s"]) as tw:
             tw.event(

@@ -20,6 +20,7 @@ from numpy.testing import assert_allclose
 
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.data.manifest import RigRecord, RunManifest
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.writer import RunWriter
 from softgrip_lab.report import stats as S
@@ -184,15 +185,17 @@ def make_run(run_dir: Path, partial: str | None = None) -> Path:
     writer = RunWriter(run_dir, utcnow=_clock)
     writer.write_protocol(PROTOCOL)
     writer.start_manifest(
-        protocol="synth",
-        protocol_path="synth.yaml",
-        protocol_sha256="ab" * 32,
-        rig={"name": "synthetic", "Ts_s": 0.1, "clock": "simulated"},
-        seed=7,
-        version="0.1.0",
-        parameters={"mu": 0},
-        swept=["mu"],
-        n_trials=9,
+        RunManifest(
+            protocol="synth",
+            protocol_path="synth.yaml",
+            protocol_sha256="ab" * 32,
+            rig=RigRecord(name="synthetic", Ts_s=0.1, clock="simulated"),
+            seed=7,
+            version="0.1.0",
+            parameters={"mu": 0},
+            swept=["mu"],
+            n_trials=9,
+        )
     )
     for i in TRIALS:
         _write_trial(writer, i, truncate=partial is not None and i == 8)
@@ -570,7 +573,7 @@ def test_manifest_only(tmp_path: Path) -> None:
     """Killed before the first trial wrote anything."""
     writer = RunWriter(tmp_path / "run", utcnow=_clock)
     writer.write_protocol(PROTOCOL)
-    writer.start_manifest(protocol="synth", swept=["mu"], n_trials=9)
+    writer.start_manifest(RunManifest(protocol="synth", swept=["mu"], n_trials=9))
     notes = write_reports(tmp_path / "run")
     assert "0 of 9 trials have data; the rest never started" in notes
     assert "no completed trial: no fit figures" in notes

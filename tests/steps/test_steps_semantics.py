@@ -231,8 +231,8 @@ steps:
     assert list(run.summary["status"]) == statuses
     assert run.status == "failed"
     if policy == "stop":
-        assert "stopped after trial 0 failed (on_failure: stop)" in run.manifest["reason"]
-        assert "1 trials not run" in run.manifest["reason"]
+        assert "stopped after trial 0 failed (on_failure: stop)" in run.manifest.reason
+        assert "1 trials not run" in run.manifest.reason
 
 
 DOWN = """
@@ -257,7 +257,7 @@ steps:
 
 def test_a_ramp_goes_down_to_a_target_below_the_present_bending(run_text, exact_rig) -> None:
     run = run_text(DOWN, exact_rig)
-    assert run.status == "completed", run.manifest["reason"]
+    assert run.status == "completed", run.manifest.reason
     s, ev = _trial(run)
     t0 = _event(ev, "step_start", id="down")["t_s"]
     falling = s[(s["t_s"] > t0) & (s["t_s"] <= t0 + 2.5)]
