@@ -27,7 +27,7 @@ import numpy as np
 from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.core.extras import optional_module
 from softgrip_lab.core.names import FINGERS
-from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.devices.driver_registry import DriverEnv, register_driver
 from softgrip_lab.vision.config import (
     CameraBendingSpec,
     CameraSettings,
@@ -304,7 +304,7 @@ class CameraBending:
 
 
 @register_driver("bending", "camera")
-def camera_bending(spec: dict[str, Any], env: Any) -> CameraBending:
+def camera_bending(spec: dict[str, Any], env: DriverEnv) -> CameraBending:
     """Bending from a camera, a video file or an image sequence (``camera:``, ``vision:``)."""
     cfg = parse_spec(CameraBendingSpec, spec, "devices.bending")
     opencv()  # the install hint before anything opens

@@ -7,7 +7,9 @@ A third-party package adds a driver by declaring, in its ``pyproject.toml``::
 
 where ``make_valves(spec, env)`` returns an object implementing the role's interface in
 :mod:`softgrip_lab.core.interfaces`. ``spec`` is the rig file's device entry (a dict with
-``driver`` and the driver's own settings); ``env`` gives the clock, the seed and the scene.
+``driver`` and the driver's own settings); ``env`` (a :class:`DriverEnv`) gives the trial's
+clock and seed; the twin's drivers also get the rig, the scene and the simulated world
+(:class:`softgrip_lab.sim.drivers.SimEnv`).
 """
 
 from __future__ import annotations
@@ -15,23 +17,50 @@ from __future__ import annotations
 from collections.abc import Callable
 from importlib import import_module
 from importlib.metadata import entry_points
-from typing import Any, Literal
+from pathlib import Path
+from typing import Any, Literal, Protocol, TypeVar
 
 from softgrip_lab.core.errors import SglabError
+from softgrip_lab.core.interfaces import Clock
 
 Role = Literal["bending", "valves", "loadcell", "arm"]
 ROLES: tuple[Role, ...] = ("bending", "valves", "loadcell", "arm")
 ENTRY_POINT_GROUP = "softgrip_lab.devices"
-Factory = Callable[[dict[str, Any], Any], Any]
+
+
+class DriverEnv(Protocol):
+    """What the rig assembly hands every driver factory (``rig.assembly.RigEnv`` is one)."""
+
+    @property
+    def clock(self) -> Clock:
+        """The trial's clock (trial time, restarting at 0 when the trial starts)."""
+        ...
+
+    @property
+    def seed(self) -> int:
+        """The trial's seed: a driver's own noise streams derive from it."""
+        ...
+
+    @property
+    def record_dir(self) -> Path | None:
+        """Where a rendering device records its frames (``--record-video``), else None."""
+        ...
+
+
+Factory = Callable[[dict[str, Any], DriverEnv], object]
+"""``factory(spec, env) -> device``: a driver of one role."""
+# A factory that asks for more of the env than DriverEnv (the twin's SimEnv, a layer above)
+# is registered too: the env param is left open here, the assembly's RigEnv satisfies both.
+_F = TypeVar("_F", bound=Callable[[dict[str, Any], Any], object])
 
 _DRIVERS: dict[tuple[str, str], Factory] = {}
 _loaded = False
 
 
-def register_driver(role: Role, name: str) -> Callable[[Factory], Factory]:
+def register_driver(role: Role, name: str) -> Callable[[_F], _F]:
     """Decorator: register ``factory(spec, env) -> device`` as driver ``name`` for ``role``."""
 
-    def deco(factory: Factory) -> Factory:
+    def deco(factory: _F) -> _F:
         _DRIVERS[(role, name)] = factory
         return factory
 

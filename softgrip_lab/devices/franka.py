@@ -56,7 +56,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from softgrip_lab.core.errors import ConfigError, DeviceError
-from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.devices.driver_registry import DriverEnv, register_driver
 
 AXES = {
     "+X": (0, 1.0),
@@ -256,7 +256,7 @@ class FrankyArm:
 
 
 @register_driver("arm", "franky")
-def franky_arm(spec: dict[str, Any], env: Any) -> FrankyArm:
+def franky_arm(spec: dict[str, Any], env: DriverEnv) -> FrankyArm:
     """Factory for rig files: ``arm: {driver: franky, host: ..., dynamics_factor, stop_force_N}``."""
     if "host" not in spec:
         raise ConfigError("devices.arm (franky): missing 'host' (the FCI IP address of the arm)")

@@ -29,6 +29,7 @@ from softgrip_lab.devices.loadcell.streaming import (
 )
 from softgrip_lab.sim import fault_symptoms as txt
 from softgrip_lab.sim.arm import ArmMotion, Vec3
+from softgrip_lab.sim.env import SimEnv
 from softgrip_lab.sim.force_stream import TwinSamples
 from softgrip_lab.sim.world import SimWorld
 
@@ -298,31 +299,31 @@ class StubArm:
 
 
 @register_driver("bending", "sim")
-def sim_bending(spec: dict[str, Any], env: Any) -> SimBending:
+def sim_bending(spec: dict[str, Any], env: SimEnv) -> SimBending:
     """Bending from the simulated fingers (with the twin's camera noise)."""
     return SimBending(env.world())
 
 
 @register_driver("valves", "sim")
-def sim_valves(spec: dict[str, Any], env: Any) -> SimValves:
+def sim_valves(spec: dict[str, Any], env: SimEnv) -> SimValves:
     """Valves that drive the simulated fingers' plant."""
     return SimValves(env.world())
 
 
 @register_driver("loadcell", "sim")
-def sim_loadcell(spec: dict[str, Any], env: Any) -> SimLoadCell:
+def sim_loadcell(spec: dict[str, Any], env: SimEnv) -> SimLoadCell:
     """The net force of the simulated fingers on the object, with sensor noise."""
     return SimLoadCell(env.world())
 
 
 @register_driver("arm", "sim")
-def sim_arm(spec: dict[str, Any], env: Any) -> SimArm:
+def sim_arm(spec: dict[str, Any], env: SimEnv) -> SimArm:
     """An arm that moves the simulated object."""
     return SimArm(env.world())
 
 
 @register_driver("arm", "stub")
-def stub_arm(spec: dict[str, Any], env: Any) -> SimArm | StubArm:
+def stub_arm(spec: dict[str, Any], env: SimEnv) -> SimArm | StubArm:
     """No real arm: on a simulated rig it drags the simulated object, else it integrates time."""
     if env.has_world:
         return SimArm(env.world())

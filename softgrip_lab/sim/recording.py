@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from softgrip_lab.core.errors import DeviceError
+from softgrip_lab.sim.env import SimEnv
 from softgrip_lab.sim.render import RenderScene, render_frame
 
 
@@ -70,15 +71,17 @@ class RecordedBending:
 _RECORD_SEED_TAG = 0x5EE1CB  # the video's own noise stream, apart from the twin's and the camera's
 
 
-def recorded(sensor: Any, env: Any) -> RecordedBending:
+def recorded(sensor: Any, env: SimEnv) -> RecordedBending:
     """The twin's bending ``sensor`` filmed into ``<env.record_dir>/camera.avi`` at 1/Ts."""
     from softgrip_lab.sim.render import scene_from_params
 
+    if env.record_dir is None:  # the assembly films only for --record-video
+        raise ValueError("recorded(): the env has no record_dir to write camera.avi into")
     obj = env.scene
     scene = scene_from_params(
         env.rig.sim, (obj.x_mm, obj.y_mm, obj.radius_mm) if obj.present else None
     )
     rng = np.random.default_rng(np.random.SeedSequence([int(env.seed) % 2**63, _RECORD_SEED_TAG]))
     return RecordedBending(
-        sensor, env.world(), scene, rng, Path(env.record_dir) / "camera.avi", 1.0 / env.rig.Ts_s
+        sensor, env.world(), scene, rng, env.record_dir / "camera.avi", 1.0 / env.rig.Ts_s
     )

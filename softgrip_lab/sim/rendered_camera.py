@@ -16,6 +16,7 @@ import numpy as np
 from softgrip_lab.core.errors import DeviceError
 from softgrip_lab.devices.camera import measure_frame, opencv
 from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.sim.env import SimEnv
 from softgrip_lab.vision.config import SimCameraBendingSpec, VisionSettings, parse_spec
 
 if TYPE_CHECKING:  # OpenCV and the renderer (which needs it) load when the driver is built
@@ -86,7 +87,7 @@ class RenderedBending:
 
 
 @register_driver("bending", "sim_camera")
-def sim_camera_bending(spec: dict[str, Any], env: Any) -> RenderedBending:
+def sim_camera_bending(spec: dict[str, Any], env: SimEnv) -> RenderedBending:
     """Bending of the simulated fingers measured on rendered frames (noise and blur)."""
     cfg = parse_spec(SimCameraBendingSpec, spec, "devices.bending")
     opencv()  # the install hint before anything renders
@@ -98,7 +99,7 @@ def sim_camera_bending(spec: dict[str, Any], env: Any) -> RenderedBending:
         env.rig.sim, cylinder, noise_sigma=cfg.noise_sigma, blur_sigma_px=cfg.blur_sigma_px
     )
     seed = np.random.SeedSequence([int(env.seed) % 2**63, _RENDER_SEED_TAG])
-    record = getattr(env, "record_dir", None)
+    record = env.record_dir
     return RenderedBending(
         env.world(),
         scene,

@@ -12,6 +12,7 @@ from typing import Any
 
 from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.sim.drivers import SimArm, SimBending, SimValves
+from softgrip_lab.sim.env import SimEnv
 
 BOARDS: list[RecordingValves] = []
 """Every recording board made since the last :func:`clear`, oldest first."""
@@ -80,17 +81,17 @@ def clear() -> None:
 
 
 @register_driver("valves", "standin_recording")
-def _valves(spec: dict[str, Any], env: Any) -> RecordingValves:
+def _valves(spec: dict[str, Any], env: SimEnv) -> RecordingValves:
     return RecordingValves(env.world())
 
 
 @register_driver("bending", "standin_high")
-def _bending(spec: dict[str, Any], env: Any) -> HighBending:
+def _bending(spec: dict[str, Any], env: SimEnv) -> HighBending:
     return HighBending(env.world(), float(spec["offset_deg"]), float(spec.get("at_s", 0.0)))
 
 
 @register_driver("arm", "standin_runaway")
-def _arm(spec: dict[str, Any], env: Any) -> RunawayArm:
+def _arm(spec: dict[str, Any], env: SimEnv) -> RunawayArm:
     return RunawayArm(
         env.world(), float(spec.get("speed_factor", 1.0)), float(spec.get("distance_factor", 1.0))
     )

@@ -28,6 +28,7 @@ from typing import Any
 from softgrip_lab.core import interrupts
 from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.sim.drivers import SimValves
+from softgrip_lab.sim.env import SimEnv
 
 _ARMED: dict[str, Any] = {}
 _COUNTS: Counter[str] = Counter()
@@ -103,7 +104,7 @@ class SignalValves(SimValves):
 
 
 @register_driver("valves", "signal_valves")
-def _signal_valves(spec: dict[str, Any], env: Any) -> SignalValves:
+def _signal_valves(spec: dict[str, Any], env: SimEnv) -> SignalValves:
     log = spec.get("log")
     return SignalValves(env.world(), Path(log) if log else None)
 

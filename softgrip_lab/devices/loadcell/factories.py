@@ -14,7 +14,7 @@ from collections.abc import Callable
 from typing import Any
 
 from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.devices.driver_registry import DriverEnv, register_driver
 
 _COMMON = {
     "driver": None,
@@ -107,14 +107,14 @@ class Spec:
         return tuple(float(v) for v in items)  # type: ignore[return-value]
 
 
-def _trial_clock_of(env: Any) -> Callable[[], float] | None:
+def _trial_clock_of(env: DriverEnv | None) -> Callable[[], float] | None:
     """The engine's clock: forces.csv times its samples on it. Never the clock staleness is
     judged on (``time.monotonic``): the trial clock restarts at 0 when the trial starts."""
     clock = getattr(env, "clock", None)
     return None if clock is None else clock.now
 
 
-def _common(s: Spec, env: Any) -> dict[str, Any]:
+def _common(s: Spec, env: DriverEnv | None) -> dict[str, Any]:
     return {
         "max_age_s": s.positive("max_age_s"),
         "clock": time.monotonic,
@@ -164,7 +164,7 @@ def _finish(device: Any, bias: bool, n_samples: int = 32) -> Any:
 
 
 @register_driver("loadcell", "netft_can")
-def make_netft_can(spec: dict[str, Any], env: Any) -> Any:
+def make_netft_can(spec: dict[str, Any], env: DriverEnv) -> Any:
     """ATI Net F/T polled over its CAN port (python-can)."""
     s = Spec(spec, "netft_can")
     settings = {
@@ -179,7 +179,7 @@ def make_netft_can(spec: dict[str, Any], env: Any) -> Any:
 
 
 @register_driver("loadcell", "netcanoem")
-def make_netcanoem(spec: dict[str, Any], env: Any) -> Any:
+def make_netcanoem(spec: dict[str, Any], env: DriverEnv) -> Any:
     """ATI NETCANOEM transducer board over CAN (python-can); bias on the host."""
     s = Spec(spec, "netcanoem")
     calibration = None if s.values["calibration"] is None else s.integer("calibration", 0, 15)
@@ -195,7 +195,7 @@ def make_netcanoem(spec: dict[str, Any], env: Any) -> Any:
 
 
 @register_driver("loadcell", "netft_udp")
-def make_netft_udp(spec: dict[str, Any], env: Any) -> Any:
+def make_netft_udp(spec: dict[str, Any], env: DriverEnv) -> Any:
     """ATI Net F/T streaming RDT over UDP (Ethernet)."""
     s = Spec(spec, "netft_udp")
     settings = {

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.core.names import did_you_mean
-from softgrip_lab.devices.driver_registry import register_driver
+from softgrip_lab.devices.driver_registry import DriverEnv, register_driver
 from softgrip_lab.devices.valveboard.protocol import WATCHDOG_MS_MAX, WATCHDOG_MS_MIN
 
 if TYPE_CHECKING:
@@ -101,7 +101,7 @@ def options_from_spec(spec: dict[str, Any]) -> dict[str, Any]:
 
 
 @register_driver("valves", "board")
-def make_valve_board(spec: dict[str, Any], env: Any) -> ValveBoard:
+def make_valve_board(spec: dict[str, Any], env: DriverEnv) -> ValveBoard:
     """The softgrip valve board on a serial port (see docs/valve-board-protocol.md)."""
     options = options_from_spec(spec)
     from softgrip_lab.devices.valveboard.driver import ValveBoard
