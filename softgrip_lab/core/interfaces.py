@@ -7,9 +7,9 @@ Fingers are named ``"F1"`` and ``"F2"``. Units: degrees, percent duty, newtons, 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,3 +112,19 @@ class Clock(Protocol):
 
 
 TickListener = Callable[[float], None]
+
+
+class TrialSink(Protocol):
+    """Where a trial's tick loop writes: one sample row per tick, and events.
+
+    ``data.writer.TrialWriter`` streams them to disk, ``data.memory.MemoryTrialWriter`` keeps
+    them (``sglab plan``); one that also has ``append_forces(block)`` gets the load-cell samples.
+    """
+
+    def append(self, row: Sequence[Any]) -> None:
+        """One sample row, values in the samples.csv column order."""
+        ...
+
+    def event(self, kind: str, t_s: float, /, **data: Any) -> None:
+        """One event at trial time ``t_s`` (an events.jsonl line)."""
+        ...

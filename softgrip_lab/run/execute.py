@@ -17,6 +17,7 @@ import numpy as np
 
 from softgrip_lab.core.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
 from softgrip_lab.core.errors import DiskFull, RunInterrupted
+from softgrip_lab.core.interfaces import TrialSink
 from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
@@ -93,7 +94,9 @@ class TrialResult:
 
 
 def execute_trial(
-    job: TrialJob, operator: Operator | None = None, observe: Any = None
+    job: TrialJob,
+    operator: Operator | None = None,
+    observe: Callable[[TrialWriter], TrialSink] | None = None,
 ) -> TrialResult:
     """Run one trial into its folder and compute its measures from what was written.
 

@@ -15,16 +15,19 @@ import multiprocessing as mp
 import os
 import sys
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import wait
 from multiprocessing.process import BaseProcess
 from typing import Any, Protocol
 
 from softgrip_lab.core.errors import DiskFull
-from softgrip_lab.data.writer import trial_dir
+from softgrip_lab.core.interfaces import TrialSink
+from softgrip_lab.data.writer import TrialWriter, trial_dir
 from softgrip_lab.devices.driver_registry import drivers
+from softgrip_lab.protocol.loader import TrialPoint
 from softgrip_lab.run.execute import TrialJob, TrialResult, execute_trial, lost_trial
 from softgrip_lab.run.worker import PARENT_ENDS, worker_main
+from softgrip_lab.trial.loop import Operator
 
 #: A worker that dies before it starts a trial (it never made the trial's folder) hands the
 #: trial to a fresh worker, up to this many times.
@@ -109,7 +112,11 @@ class InlineExecutor:
 
     workers = 1
 
-    def __init__(self, operator: Any = None, observe: Any = None) -> None:
+    def __init__(
+        self,
+        operator: Operator | None = None,
+        observe: Callable[[TrialPoint], Callable[[TrialWriter], TrialSink]] | None = None,
+    ) -> None:
         self.operator, self.observe = operator, observe
 
     def start(self) -> None:

@@ -19,7 +19,7 @@ from softgrip_lab.data.manifest_check import absolute, manifest_checksums
 from softgrip_lab.data.reader import read_csv_tolerant
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
-from softgrip_lab.data.writer import FinalStatus, RunWriter, claim_run_dir
+from softgrip_lab.data.writer import FinalStatus, RunWriter, TrialWriter, claim_run_dir
 from softgrip_lab.preflight.design_gate import preflight
 from softgrip_lab.preflight.limit_gate import load_checked
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
@@ -47,7 +47,7 @@ class RunObserver(Protocol):
 class _ObservedWriter:
     """A trial writer that also reports step starts to an observer (samples pass straight on)."""
 
-    def __init__(self, tw: Any, tp: TrialPoint, observer: RunObserver) -> None:
+    def __init__(self, tw: TrialWriter, tp: TrialPoint, observer: RunObserver) -> None:
         self.append = tw.append  # the hot path: no extra call per tick
         self.append_forces = tw.append_forces
         self.dir = tw.dir
@@ -122,7 +122,7 @@ class RunExecutor:
         observer: RunObserver | None = None,
         done_rows: Sequence[Mapping[str, Any]] = (),
         record_video: bool = False,
-        fault: Any = None,
+        fault: Callable[[TrialWriter, int], None] | None = None,
     ) -> None:
         self.loaded, self.rig, self.writer, self.seed = loaded, rig, writer, seed
         self.executor, self.observer = executor, observer
@@ -210,7 +210,7 @@ class RunOptions:
     operator: Operator | None = None
     observer: RunObserver | None = None
     record_video: bool = False
-    fault: Any = None
+    fault: Callable[[TrialWriter, int], None] | None = None
     """A test's fault injection, carried by every trial job (see :class:`TrialJob`)."""
 
 

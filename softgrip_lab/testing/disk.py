@@ -12,7 +12,8 @@ import errno
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+
+from softgrip_lab.data.writer import TrialWriter
 
 
 @dataclass(frozen=True)
@@ -23,7 +24,7 @@ class DiskFillsUp:
     rows: int = 10
     vent_log: str | None = None
 
-    def __call__(self, writer: Any, index: int) -> None:
+    def __call__(self, writer: TrialWriter, index: int) -> None:
         """Arm the fault on ``writer`` when it writes trial ``trial``."""
         if index != self.trial:
             return

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from softgrip_lab.data.writer import TrialWriter
+
 LONG_AND_SHORT = """
 name: long_and_short
 parameters: {hold_s: 1}
@@ -77,7 +79,7 @@ class StallsMidTrial:
     rows: int = 20
     limit_s: float = 120.0
 
-    def __call__(self, writer: Any, index: int) -> None:
+    def __call__(self, writer: TrialWriter, index: int) -> None:
         """Arm the stall on ``writer`` when it writes trial ``trial``."""
         if index != self.trial:
             return

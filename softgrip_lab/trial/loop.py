@@ -24,7 +24,7 @@ from softgrip_lab.core.errors import (
     TrialFailed,
     VentFailed,
 )
-from softgrip_lab.core.interfaces import Arm
+from softgrip_lab.core.interfaces import Arm, TrialSink
 from softgrip_lab.core.interrupts import deferred_signals
 from softgrip_lab.core.names import FINGERS
 from softgrip_lab.protocol.models import ProtocolBase
@@ -202,7 +202,9 @@ class TrialOutcome:
 class TickLoop:
     """The tick loop of one trial on an assembled rig."""
 
-    def __init__(self, rig: Rig, protocol: ProtocolBase, writer: Any, operator: Operator | None):
+    def __init__(
+        self, rig: Rig, protocol: ProtocolBase, writer: TrialSink, operator: Operator | None
+    ):
         gains = gains_for(rig.config, protocol)
         settings = finger_settings(rig.config, protocol)
         self.rig = rig
@@ -282,7 +284,7 @@ class TickLoop:
 
 
 def run_trial(
-    rig: Rig, protocol: ProtocolBase, writer: Any, operator: Operator | None = None
+    rig: Rig, protocol: ProtocolBase, writer: TrialSink, operator: Operator | None = None
 ) -> TrialOutcome:
     """Run one trial to its end; failures are recorded, interrupts and vent failures re-raised
     after venting."""
