@@ -14,11 +14,12 @@ import pandas as pd
 from softgrip_lab.core.errors import ConfigError, DiskFull, RunInterrupted, VentFailed
 from softgrip_lab.core.interrupts import checkpoint, deferred_signals
 from softgrip_lab.core.version import __version__
+from softgrip_lab.data.manifest import ExecutorRecord, FingerRecord, RigRecord, RunManifest
 from softgrip_lab.data.manifest_check import absolute, manifest_checksums
 from softgrip_lab.data.reader import read_csv_tolerant
 from softgrip_lab.data.summary import summary_columns
 from softgrip_lab.data.summary_stream import SummaryStream
-from softgrip_lab.data.writer import FinalStatus, RunWriter, claim_run_dir
+from softgrip_lab.data.writer import FinalStatus, RunWriter, TrialWriter, claim_run_dir
 from softgrip_lab.preflight.design_gate import preflight
 from softgrip_lab.preflight.limit_gate import load_checked
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
@@ -46,7 +47,7 @@ class RunObserver(Protocol):
 class _ObservedWriter:
     """A trial writer that also reports step starts to an observer (samples pass straight on)."""
 
-    def __init__(self, tw: Any, tp: TrialPoint, observer: RunObserver) -> None:
+    def __init__(self, tw: TrialWriter, tp: TrialPoint, observer: RunObserver) -> None:
         self.append = tw.append  # the hot path: no extra call per tick
         self.append_forces = tw.append_forces
         self.dir = tw.dir
@@ -70,13 +71,13 @@ class Run:
     """A finished (or stopped) run: its directory, manifest and summary table."""
 
     dir: Path
-    manifest: dict[str, Any]
+    manifest: RunManifest
     summary: pd.DataFrame
 
     @property
     def status(self) -> str:
         """completed | failed | aborted."""
-        return str(self.manifest.get("status"))
+        return str(self.manifest.status)
 
 
 def make_executor(
@@ -121,7 +122,7 @@ class RunExecutor:
         observer: RunObserver | None = None,
         done_rows: Sequence[Mapping[str, Any]] = (),
         record_video: bool = False,
-        fault: Any = None,
+        fault: Callable[[TrialWriter, int], None] | None = None,
     ) -> None:
         self.loaded, self.rig, self.writer, self.seed = loaded, rig, writer, seed
         self.executor, self.observer = executor, observer
@@ -209,7 +210,7 @@ class RunOptions:
     operator: Operator | None = None
     observer: RunObserver | None = None
     record_video: bool = False
-    fault: Any = None
+    fault: Callable[[TrialWriter, int], None] | None = None
     """A test's fault injection, carried by every trial job (see :class:`TrialJob`)."""
 
 
@@ -282,24 +283,27 @@ def _create_run(
         claim.release()
         raise
     writer.write_protocol(loaded.resolved_yaml())
-    fields = {
-        "protocol": loaded.name,
-        "protocol_path": absolute(loaded.path),
-        "protocol_sha256": loaded.sha256,
-        "overrides": dict(ProtocolRecipe.of(loaded).overrides),
-        "rig": {**rig_summary(rig), "path": absolute(rig_path)},
-        "rig_sha256": rig_sha256(rig),
-        "seed": opts.seed,
-        "version": __version__,
-        "parameters": loaded.parameters,
-        "swept": loaded.swept_names,
-        "varied": loaded.varied_names,
-        "n_trials": loaded.n_trials,
-        "fingers": {f: s.model_dump() for f, s in finger_settings(rig, loaded.model).items()},
-        "warnings": warnings,
-        "executor": {"kind": opts.executor, "workers": workers},
-    }
-    writer.start_manifest(**fields, checksums=manifest_checksums(fields))
+    head = RunManifest(
+        protocol=loaded.name,
+        protocol_path=absolute(loaded.path),
+        protocol_sha256=loaded.sha256,
+        overrides=dict(ProtocolRecipe.of(loaded).overrides),
+        rig=RigRecord.model_validate({**rig_summary(rig), "path": absolute(rig_path)}),
+        rig_sha256=rig_sha256(rig),
+        seed=opts.seed,
+        version=__version__,
+        parameters=loaded.parameters,
+        swept=list(loaded.swept_names),
+        varied=list(loaded.varied_names),
+        n_trials=loaded.n_trials,
+        fingers={
+            f: FingerRecord.model_validate(s.model_dump())
+            for f, s in finger_settings(rig, loaded.model).items()
+        },
+        warnings=warnings,
+        executor=ExecutorRecord(kind=opts.executor, workers=workers),
+    )
+    writer.start_manifest(head.updated(checksums=manifest_checksums(head.to_json_dict())))
     for warning in warnings:
         print(warning, file=sys.stderr)
     return writer
@@ -321,7 +325,7 @@ def start_and_drive(
         return drive(runner, loaded, todo)
     except BaseException as exc:
         executor.close()
-        if runner is None or runner.writer.manifest.get("status") != "running":
+        if runner is None or runner.writer.manifest.status != "running":
             raise
         if isinstance(exc, (KeyboardInterrupt, RunInterrupted)):
             raise _aborted(runner, exc) from None
