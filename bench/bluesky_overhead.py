@@ -47,12 +47,13 @@ from softgrip_lab.core.clock import SimClock
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.names import FINGERS
 from softgrip_lab.data.writer import TrialWriter
-from softgrip_lab.protocol.loader import load_protocol_text
+from softgrip_lab.protocol.loader import TrialPoint, load_protocol_text
 from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.rig.assembly import build_rig, scene_of
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.sim.world import build_sim_world
 from softgrip_lab.trial.loop import run_trial
+from softgrip_lab.trial.spec import derive_spec
 
 SLOPE_DEG_S, TO_DEG, TIMEOUT_S = 4.0, 60.0, 60.0
 PROTOCOL = f"""
@@ -64,6 +65,7 @@ steps:
   - {{kind: release, finger: F1}}
 """
 RIG = RigFile()
+POINT = TrialPoint(0, 0, 0, {})  # one unswept trial
 BENCH_ENV = Path(__file__).resolve().parent / "bluesky"
 Trials = Callable[[list[int], Path | None], list[tuple[int, float]]]
 
@@ -91,7 +93,7 @@ def ours_trials(protocol: ProtocolBase) -> Trials:
         for seed in seeds:
             rig = build_rig(RIG, protocol.object, seed)
             writer: Any = TrialWriter(out / f"{seed:03d}", SAMPLE_COLUMNS) if out else NullWriter()
-            outcome = run_trial(rig, protocol, writer)
+            outcome = run_trial(rig, derive_spec(RIG, protocol, POINT, seed), writer)
             if out:
                 writer.close()
             if outcome.status != "completed":

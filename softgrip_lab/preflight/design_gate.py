@@ -24,7 +24,7 @@ from softgrip_lab.protocol.points import shown
 from softgrip_lab.protocol.source import load_yaml
 from softgrip_lab.rig.rigfile import RigFile, sample_time_mismatches
 from softgrip_lab.trial.draws import check_variation
-from softgrip_lab.trial.loop import gains_for
+from softgrip_lab.trial.spec import sweep_gains
 
 LOOP_GAINS = {"tracking": ("K_t", "z_t"), "force": ("K_f", "z_f")}
 
@@ -71,16 +71,12 @@ def _gain_sets(
 ) -> dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]]:
     """Each distinct gain set the sweep gives the controller -> (its swept values, the
     protocol's overrides there); a sweep of a gain is checked at each of its values, once."""
-    sets: dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]] = {}
     raw = loaded.doc.data.get("controller")
-    if isinstance(raw, dict) and any(isinstance(v, bool) for v in raw.values()):
-        raw = None  # ``K_t: true`` is reported as no number, not checked as a gain of 1
-    for combo, controller in loaded.variants(("controller",)) if raw is not None else ():
-        protocol = loaded.model.model_copy(update={"controller": controller})
-        sets.setdefault(gains_for(rig, protocol), (combo, controller.model_dump(exclude_none=True)))
-    return sets or {
-        gains_for(rig, loaded.model): ({}, loaded.model.controller.model_dump(exclude_none=True))
-    }
+    # ``K_t: true`` is reported as no number, not checked as a gain of 1
+    swept = raw is not None and not (
+        isinstance(raw, dict) and any(isinstance(v, bool) for v in raw.values())
+    )
+    return sweep_gains(loaded, rig, swept)
 
 
 def design_problems(

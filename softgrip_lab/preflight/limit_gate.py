@@ -235,7 +235,7 @@ def _planar_pulls(loaded: LoadedProtocol, i: int, rig: RigFile, rig_path: str) -
 
 def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[Problem]:
     """Every limit a protocol loosens or goes beyond, at every sweep point (the duty ceiling is
-    clamped to the duty limit instead: see :func:`~softgrip_lab.trial.loop.gains_for`)."""
+    clamped to the duty limit instead: see :attr:`~softgrip_lab.trial.spec.TrialSpec.gains`)."""
     variants = list(loaded.variants(("limits",))) or [({}, ProtocolLimits())]
     found = list(_loosened(loaded, variants, rig, rig_path))
     raw = loaded.doc.data.get("steps")

@@ -23,7 +23,7 @@ from softgrip_lab.core.interrupts import deferred_signals
 from softgrip_lab.core.names import FINGERS, did_you_mean
 from softgrip_lab.devices.driver_registry import ROLES, driver_names, drivers
 from softgrip_lab.protocol.models import ObjectSpec
-from softgrip_lab.rig.fault_injection import EventLog, FaultInjector, arm_faults
+from softgrip_lab.rig.fault_injection import EventLog, FaultInjector, FaultResolver, arm_faults
 from softgrip_lab.rig.rigfile import DriverSpec, RigFile
 from softgrip_lab.sim.arm import Vec3, axis_vector
 from softgrip_lab.sim.substeps import checked_rate
@@ -56,9 +56,32 @@ def scene_of(obj: ObjectSpec | None) -> Scene:
 ACTIVE_RIGS: list[Rig] = []
 """Rigs whose devices are open: what an emergency vent (a second Ctrl-C) vents."""
 
-WORLD_HOOKS: list[Callable[[SimWorld], None]] = []
-"""Called with every simulated world when it is created (hardware-in-the-loop emulators attach
-to the trial's world this way)."""
+WorldHook = Callable[[SimWorld], None]
+
+
+@dataclass(frozen=True)
+class RigHooks:
+    """What a caller in this process hands the rig's assembly (a hardware-in-the-loop bench,
+    a test): ``world`` hooks are called with each trial's simulated world when it is created
+    (the emulators attach to it); ``fault_resolvers`` find the fault target of the emulator a
+    rig-file device entry points at (see :class:`softgrip_lab.testing.hil.HilBench`)."""
+
+    world: tuple[WorldHook, ...] = ()
+    fault_resolvers: tuple[FaultResolver, ...] = ()
+
+    def __bool__(self) -> bool:
+        """True when there is any hook."""
+        return bool(self.world or self.fault_resolvers)
+
+    def __add__(self, other: RigHooks) -> RigHooks:
+        """Both sets of hooks, these first."""
+        return RigHooks(
+            (*self.world, *other.world), (*self.fault_resolvers, *other.fault_resolvers)
+        )
+
+
+NO_HOOKS = RigHooks()
+"""No hooks: what a run outside the tests uses."""
 
 
 @dataclass
@@ -71,6 +94,8 @@ class RigEnv:
     scene: Scene
     record_dir: Path | None = None
     """Where a rendering device records its frames (``sglab run --record-video``)."""
+    hooks: RigHooks = NO_HOOKS
+    """Called with the world when it is created (:attr:`RigHooks.world`)."""
     _world: SimWorld | None = None
 
     def world(self) -> SimWorld:
@@ -85,7 +110,7 @@ class RigEnv:
                 self.clock,
                 force_rate_hz(self.rig),
             )
-            for hook in WORLD_HOOKS:
+            for hook in self.hooks.world:
                 hook(self._world)
         return self._world
 
@@ -309,23 +334,23 @@ def build_rig(
     seed: int,
     record_dir: Path | None = None,
     trial: int | None = None,
+    hooks: RigHooks = NO_HOOKS,
 ) -> Rig:
     """Open every device of the rig for one trial (simulated devices share one world).
 
     ``trial`` (the trial's index) selects the rig's faults that name trials; without it only
-    the faults injected in every trial apply.
+    the faults injected in every trial apply. ``hooks``: see :class:`RigHooks`.
     """
     clock = SimClock() if config.simulated else RealTimeClock()
-    env = RigEnv(config, clock, seed, scene_of(obj), record_dir)
+    env = RigEnv(config, clock, seed, scene_of(obj), record_dir, hooks)
     specs = {role: _spec(config, role) for role in ROLES}
     made: dict[str, Any] = {}
     try:
         for role in ROLES:
             made[role] = _make(role, specs[role], env)
         _filmed(made, specs, env)
-        faults = arm_faults(
-            config.faults, trial, made, {role: spec.model_dump() for role, spec in specs.items()}
-        )
+        dumped: dict[str, Mapping[str, Any]] = {r: spec.model_dump() for r, spec in specs.items()}
+        faults = arm_faults(config.faults, trial, made, dumped, hooks.fault_resolvers)
     except BaseException:  # a device that failed to open must not leave the others open
         for dev in made.values():
             with contextlib.suppress(Exception):

@@ -1,7 +1,7 @@
 """Injecting a trial's faults: the devices that can show them, and the injector on the clock.
 
 A fault's target is the device itself when it takes faults (the twin's devices), else the
-emulator a registered resolver finds behind a real driver
+emulator a resolver handed to the rig's assembly finds behind a real driver
 (:class:`softgrip_lab.testing.hil.HilBench`).
 The injector is a clock listener: on each tick it ends the faults that are over and starts the
 ones due, and writes each start and end as a ``fault`` event.
@@ -33,9 +33,8 @@ class FaultTarget(Protocol):
 
 
 FaultResolver = Callable[[str, Mapping[str, Any]], FaultTarget | None]
-FAULT_RESOLVERS: list[FaultResolver] = []
-"""Emulator benches register here: given a role and its rig-file device entry, the fault target
-of the emulator that entry points at, else None (see :class:`softgrip_lab.testing.hil.HilBench`)."""
+"""An emulator bench's: given a role and its rig-file device entry, the fault target of the
+emulator that entry points at, else None (see :class:`softgrip_lab.testing.hil.HilBench`)."""
 EventLog = Callable[..., None]
 
 
@@ -99,18 +98,20 @@ def arm_faults(
     trial: int | None,
     devices: Mapping[str, Any],
     specs: Mapping[str, Mapping[str, Any]],
+    resolvers: Sequence[FaultResolver] = (),
 ) -> FaultInjector | None:
     """The injector of one trial's faults on its opened devices; None when there are none.
 
-    ``devices`` and ``specs`` are by role. A device that can take no injected fault (a real
-    driver with no emulator behind it) is a :class:`ConfigError` naming the schedule entry.
+    ``devices`` and ``specs`` are by role; ``resolvers`` find the emulator behind a real
+    driver. A device that can take no injected fault (a real driver with no emulator behind
+    it) is a :class:`ConfigError` naming the schedule entry.
     """
     armed = []
     for i, fault in enumerate(faults):
         if not fault.applies_to(trial):
             continue
         role = ROLE[fault.device]
-        target = _target(role, devices[role], specs[role])
+        target = _target(role, devices[role], specs[role], resolvers)
         if target is None:
             raise ConfigError(
                 f"faults[{i}] ({fault.device}: {fault.fault}): devices.{role} (driver "
@@ -121,10 +122,12 @@ def arm_faults(
     return FaultInjector(armed) if armed else None
 
 
-def _target(role: str, device: Any, spec: Mapping[str, Any]) -> FaultTarget | None:
+def _target(
+    role: str, device: Any, spec: Mapping[str, Any], resolvers: Sequence[FaultResolver]
+) -> FaultTarget | None:
     if isinstance(device, FaultTarget):
         return device
-    for resolve in FAULT_RESOLVERS:
+    for resolve in resolvers:
         target = resolve(role, spec)
         if target is not None:
             return target

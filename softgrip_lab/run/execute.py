@@ -1,42 +1,34 @@
 """One trial as a self-contained job: what a worker process (or Dask worker) needs to run it.
 
-A job carries the protocol's text and overrides rather than the loaded protocol (whose model
-class is built at run time and cannot be pickled); each process loads it once and caches it.
-The trial's data go straight into ``<run dir>/trials/NNN/``; only the summary row, the outcome
-and the timing figures travel back.
+A job carries the trial's resolved :class:`~softgrip_lab.trial.spec.TrialSpec` (picklable):
+the worker validates nothing again. The trial's data go straight into
+``<run dir>/trials/NNN/``; only the summary row, the outcome and the timing figures travel back.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from softgrip_lab.core.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import DiskFull, RunInterrupted
 from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.summary import summary_row
 from softgrip_lab.data.writer import TrialWriter, trial_dir
-from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
-from softgrip_lab.rig.assembly import build_rig
-from softgrip_lab.rig.rigfile import RigFile
-from softgrip_lab.trial.draws import apply_variation, varied_values
-from softgrip_lab.trial.loop import Operator, TrialOutcome, gains_for, run_trial
-
-
-def trial_seed(run_seed: int, index: int) -> int:
-    """The seed of trial ``index``: from the run seed and the index only, never execution order."""
-    return int(np.random.SeedSequence([run_seed, index]).generate_state(1)[0])
+from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
+from softgrip_lab.rig.assembly import NO_HOOKS, RigHooks, build_rig
+from softgrip_lab.trial.loop import Operator, TrialOutcome, run_trial
+from softgrip_lab.trial.spec import TrialSpec
+from softgrip_lab.trial.spec import trial_seed as trial_seed  # where callers found it before
 
 
 @dataclass(frozen=True)
 class ProtocolRecipe:
-    """How to load a protocol again in another process: its text, path and ``--set`` values."""
+    """How to load a protocol again: its text, path and ``--set`` values (the manifest's)."""
 
     text: str
     path: str
@@ -51,36 +43,24 @@ class ProtocolRecipe:
             for k, v in loaded.parameters.items()
             if k in loaded.pinned or (k not in loaded.grid and declared.get(k) != v)
         }
-        recipe = cls(loaded.text, loaded.path, tuple(sorted(changed.items())))
-        _LOADED[recipe] = loaded  # this process needs no second validation
-        return recipe
-
-    def load(self) -> LoadedProtocol:
-        """The loaded protocol (validated once per process)."""
-        loaded = _LOADED.get(self)
-        if loaded is None:
-            if len(_LOADED) >= 8:
-                _LOADED.clear()
-            loaded = _LOADED[self] = load_protocol_text(self.text, self.path, dict(self.overrides))
-        return loaded
-
-
-_LOADED: dict[ProtocolRecipe, LoadedProtocol] = {}
+        return cls(loaded.text, loaded.path, tuple(sorted(changed.items())))
 
 
 @dataclass(frozen=True)
 class TrialJob:
-    """Everything one trial needs, picklable."""
+    """Everything one trial needs, picklable: its spec and where its data go."""
 
-    recipe: ProtocolRecipe
-    rig: RigFile
+    spec: TrialSpec
     run_dir: str
-    run_seed: int
-    point: TrialPoint
     record_video: bool = False
     #: A test's fault injection (``softgrip_lab.testing``): called with the trial's writer and
     #: index in the process that runs the trial, before the trial starts.
     fault: Callable[[TrialWriter, int], None] | None = None
+
+    @property
+    def point(self) -> TrialPoint:
+        """The trial's point (index, sweep values, repeat, draws)."""
+        return self.spec.point
 
 
 @dataclass
@@ -93,23 +73,17 @@ class TrialResult:
 
 
 def execute_trial(
-    job: TrialJob, operator: Operator | None = None, observe: Any = None
+    job: TrialJob, operator: Operator | None = None, observe: Any = None, hooks: RigHooks = NO_HOOKS
 ) -> TrialResult:
     """Run one trial into its folder and compute its measures from what was written.
 
-    ``observe(writer)`` may wrap the trial writer (the progress display's step reports).
+    ``observe(writer)`` may wrap the trial writer (the progress display's step reports);
+    ``hooks`` reach the rig's assembly (in this process only: a test's HIL bench).
     """
-    loaded = job.recipe.load()
-    tp = job.point
-    rig_file, protocol = apply_variation(job.rig, loaded.resolve(tp.values), tp.varied)
-    varied = varied_values(rig_file, protocol)
-    seed = trial_seed(job.run_seed, tp.index)
+    spec, tp = job.spec, job.spec.point
     folder = trial_dir(job.run_dir, tp.index)
-    drawn = {"sample": tp.sample, "varied": varied} if varied else {}
-    force_measures = any(
-        getattr(m, "signal", None) in FORCE_SIGNALS for m in protocol.measures.values()
-    )
-    with TrialWriter(folder, SAMPLE_COLUMNS, keep_forces=force_measures) as raw:
+    drawn = {"sample": tp.sample, "varied": dict(spec.varied)} if spec.varied else {}
+    with TrialWriter(folder, SAMPLE_COLUMNS, keep_forces=spec.force_measures) as raw:
         if job.fault is not None:
             job.fault(raw, tp.index)
         tw = observe(raw) if observe else raw
@@ -118,29 +92,30 @@ def execute_trial(
             0.0,
             trial=tp.index,
             repeat=tp.repeat,
-            seed=seed,
+            seed=spec.seed,
             values=tp.values,
             **drawn,
         )
         try:
             rig = build_rig(
-                rig_file,
-                protocol.object,
-                seed,
+                spec.rig,
+                spec.protocol.object,
+                spec.seed,
                 record_dir=folder if job.record_video else None,
                 trial=tp.index,
+                hooks=hooks,
             )
         except RunInterrupted as exc:  # before the tick loop: no valve was commanded yet
             tw.event("trial_end", 0.0, status="aborted", reason=str(exc), dropouts={})
             raise
-        outcome = run_trial(rig, protocol, tw, operator)
+        outcome = run_trial(rig, spec, tw, operator)
     measures = evaluate_measures(
-        protocol.measures,
+        spec.protocol.measures,
         read_csv_tolerant(folder / "samples.csv"),
         read_jsonl_tolerant(folder / "events.jsonl"),
-        protocol.steps,  # type: ignore[attr-defined]
-        gains_for(rig_file, protocol).d_bias_pct,
-        raw.forces() if force_measures else None,  # as forces.csv reads back, kept in memory
+        spec.protocol.steps,  # type: ignore[attr-defined]
+        spec.gains.d_bias_pct,
+        raw.forces() if spec.force_measures else None,  # as forces.csv reads back, in memory
         # a trial that did not complete explains its empty windows itself
         warn=(
             event_appender(folder / "events.jsonl", outcome.duration_s)
@@ -148,7 +123,7 @@ def execute_trial(
             else None
         ),
     )
-    return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
+    return TrialResult(tp.index, _row(tp, outcome, measures, dict(spec.varied)), outcome)
 
 
 #: How the reason of a trial lost to the infrastructure (a worker that died, a full disk)
@@ -193,11 +168,25 @@ def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:
     """The result of a trial whose worker died or raised: failed, no measures. ``infra``: the
     infrastructure lost it (the reason says so, and ``--retry-failed`` may redo it)."""
     reason = INFRA_PREFIX + reason if infra else reason
-    tp, loaded = job.point, job.recipe.load()
-    measures = dict.fromkeys(loaded.model.measures, math.nan)
-    varied = dict.fromkeys(loaded.varied_names, math.nan)  # the worker's draws came not back
+    protocol = job.spec.protocol
+    varied = protocol.vary.parameters if protocol.vary else {}
+    return _failed(job.point, reason, protocol.measures, varied)
+
+
+def unresolved_trial(loaded: LoadedProtocol, tp: TrialPoint, exc: Exception) -> TrialResult:
+    """The result of a trial that could not be resolved (its draws make an invalid rig): failed
+    with the reason a worker gives a trial that raised, no measures."""
+    reason = f"worker error: {type(exc).__name__}: {exc}"
+    return _failed(tp, reason, loaded.model.measures, loaded.varied_names)
+
+
+def _failed(
+    tp: TrialPoint, reason: str, measures: Iterable[str], varied: Iterable[str]
+) -> TrialResult:
+    """A failed trial's result, its measures and draws NaN (none came back)."""
     outcome = TrialOutcome("failed", reason, 0.0, {})
-    return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
+    nan_measures, nan_varied = dict.fromkeys(measures, math.nan), dict.fromkeys(varied, math.nan)
+    return TrialResult(tp.index, _row(tp, outcome, nan_measures, nan_varied), outcome)
 
 
 def _row(

@@ -23,6 +23,7 @@ from typing import Any, Protocol
 from softgrip_lab.core.errors import DiskFull
 from softgrip_lab.data.writer import trial_dir
 from softgrip_lab.devices.driver_registry import drivers
+from softgrip_lab.rig.assembly import NO_HOOKS, RigHooks
 from softgrip_lab.run.execute import TrialJob, TrialResult, execute_trial, lost_trial
 from softgrip_lab.run.worker import PARENT_ENDS, worker_main
 
@@ -109,8 +110,8 @@ class InlineExecutor:
 
     workers = 1
 
-    def __init__(self, operator: Any = None, observe: Any = None) -> None:
-        self.operator, self.observe = operator, observe
+    def __init__(self, operator: Any = None, observe: Any = None, hooks: RigHooks = NO_HOOKS):
+        self.operator, self.observe, self.hooks = operator, observe, hooks
 
     def start(self) -> None:
         """Nothing to start."""
@@ -121,9 +122,8 @@ class InlineExecutor:
     def run(self, jobs: Iterable[TrialJob]) -> Iterator[TrialResult]:
         """Run each job here; exceptions (interrupts, vent failures) propagate."""
         for job in jobs:
-            yield execute_trial(
-                job, self.operator, self.observe(job.point) if self.observe else None
-            )
+            observe = self.observe(job.point) if self.observe else None
+            yield execute_trial(job, self.operator, observe, self.hooks)
 
 
 class ProcessExecutor:

@@ -20,9 +20,8 @@ from softgrip_lab.preflight.design_gate import preflight
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
 from softgrip_lab.rig.assembly import build_rig
 from softgrip_lab.rig.rigfile import RigDevices, RigFile
-from softgrip_lab.run.execute import trial_seed
-from softgrip_lab.trial.draws import apply_variation, varied_values
-from softgrip_lab.trial.loop import gains_for, run_trial
+from softgrip_lab.trial.loop import run_trial
+from softgrip_lab.trial.spec import TrialResolver, TrialSpec
 
 
 @dataclass(frozen=True)
@@ -112,22 +111,22 @@ def _spans(events: list[dict[str, Any]]) -> list[StepSpan]:
     return [StepSpan(i, label(e), e["t_s"], ends.get(i)) for i, e in sorted(starts.items())]
 
 
-def rehearse_trial(loaded: LoadedProtocol, twin: RigFile, tp: TrialPoint, seed: int) -> PointPlan:
-    """Run one trial on the twin, in memory, as the run would: its draws and its seed."""
-    rig_file, protocol = apply_variation(twin, loaded.resolve(tp.values), tp.varied)
+def rehearse_trial(spec: TrialSpec) -> PointPlan:
+    """Run one trial (resolved on the twin) on the twin, in memory, as the run would: its
+    draws and its seed."""
+    tp, protocol = spec.point, spec.protocol
     writer = MemoryTrialWriter(SAMPLE_COLUMNS)
-    rig = build_rig(rig_file, protocol.object, trial_seed(seed, tp.index))
-    outcome = run_trial(rig, protocol, writer)
+    rig = build_rig(spec.rig, protocol.object, spec.seed)
+    outcome = run_trial(rig, spec, writer)
     contacts = [(e["finger"], e["t_s"]) for e in writer.events if e["event"] == "contact"]
     measures = evaluate_measures(
         protocol.measures,
         writer.samples(),
         writer.events,
         protocol.steps,  # type: ignore[attr-defined]
-        gains_for(rig_file, protocol).d_bias_pct,
+        spec.gains.d_bias_pct,
         writer.forces(),
     )
-    varied = varied_values(rig_file, protocol) if tp.varied else {}
     return PointPlan(
         tp.values,
         outcome.status,
@@ -139,7 +138,7 @@ def rehearse_trial(loaded: LoadedProtocol, twin: RigFile, tp: TrialPoint, seed: 
         tp.point,
         tp.index,
         tp.sample,
-        varied,
+        dict(spec.varied) if tp.varied else {},
     )
 
 
@@ -165,10 +164,8 @@ def plan_protocol(
     """Check the protocol as a run would (same gates), then rehearse ``draws`` trials per sweep
     point on the rig's twin. Raises ValidationFailed or ConfigError where the run would."""
     warnings = preflight(loaded, rig, rig_path)
-    twin = twin_of(rig)
-    points = [
-        rehearse_trial(loaded, twin, tp, seed) for tp in rehearsed_trials(loaded, seed, draws)
-    ]
+    resolve = TrialResolver(loaded, twin_of(rig), seed)
+    points = [rehearse_trial(resolve(tp)) for tp in rehearsed_trials(loaded, seed, draws)]
     prompts = sum(s.kind == "prompt" for s in loaded.model.steps)  # type: ignore[attr-defined]
     return Plan(
         loaded.name,

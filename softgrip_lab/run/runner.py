@@ -22,12 +22,13 @@ from softgrip_lab.data.writer import FinalStatus, RunWriter, claim_run_dir
 from softgrip_lab.preflight.design_gate import preflight
 from softgrip_lab.preflight.limit_gate import load_checked
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
-from softgrip_lab.rig.assembly import close_open_rigs
+from softgrip_lab.rig.assembly import NO_HOOKS, RigHooks, close_open_rigs
 from softgrip_lab.rig.rigfile import RigFile, load_rig, rig_summary
-from softgrip_lab.run.execute import ProtocolRecipe, TrialJob
+from softgrip_lab.run.execute import ProtocolRecipe, TrialJob, TrialResult, unresolved_trial
 from softgrip_lab.run.pool import Executor, InlineExecutor, ProcessExecutor
-from softgrip_lab.trial.loop import Operator, TrialOutcome, finger_settings
+from softgrip_lab.trial.loop import Operator, TrialOutcome
 from softgrip_lab.trial.operator import require_operator
+from softgrip_lab.trial.spec import TrialResolver, finger_settings
 
 
 class RunObserver(Protocol):
@@ -86,10 +87,17 @@ def make_executor(
     rig: RigFile,
     operator: Operator | None,
     observer: RunObserver | None,
+    hooks: RigHooks = NO_HOOKS,
 ) -> Executor:
-    """The executor asked for on the command line; hardware rigs run one trial at a time."""
+    """The executor asked for on the command line; hardware rigs run one trial at a time, and
+    so do runs given ``hooks`` (they act in this process)."""
     if workers < 1:
         raise ConfigError(f"--workers {workers}: needs at least 1 worker")
+    if hooks and (workers > 1 or executor != "local"):
+        raise ConfigError(
+            f"--workers {workers} --executor {executor}: the run's rig hooks (a test bench's) "
+            "act in this process; run its trials with --workers 1 --executor local"
+        )
     if not rig.simulated and (workers > 1 or executor != "local"):
         asked = f"--workers {workers}" + (f" --executor {executor}" if executor != "local" else "")
         raise ConfigError(
@@ -105,7 +113,7 @@ def make_executor(
     if workers > 1:
         return ProcessExecutor(workers)
     wrap = (lambda tp: lambda tw: _ObservedWriter(tw, tp, observer)) if observer else None
-    return InlineExecutor(operator, wrap)
+    return InlineExecutor(operator, wrap, hooks)
 
 
 class RunExecutor:
@@ -136,6 +144,7 @@ class RunExecutor:
             "ticks": 0,
         }
         self._stop: str | None = None
+        self._unresolved: list[TrialResult] = []
 
     @property
     def rows(self) -> list[dict[str, Any]]:
@@ -143,17 +152,21 @@ class RunExecutor:
         return self.summary.sorted_rows()
 
     def _jobs(self, todo: Sequence[TrialPoint]) -> Iterator[TrialJob]:
-        """The trials' jobs, until a failure under ``on_failure: stop``."""
-        recipe = ProtocolRecipe.of(self.loaded)
+        """The trials' jobs, each resolved once into its spec, until a failure under
+        ``on_failure: stop``; a trial that cannot be resolved fails on its own."""
+        resolve = TrialResolver(self.loaded, self.rig, self.seed)
         for tp in todo:
             if self._stop is not None:
                 return
             checkpoint("trial")
             if self.observer:
                 self.observer.trial_started(tp)
-            yield TrialJob(
-                recipe, self.rig, str(self.writer.dir), self.seed, tp, self.record_video, self.fault
-            )
+            try:
+                spec = resolve(tp)
+            except Exception as exc:  # noqa: BLE001 - its draws make an invalid rig: that trial's
+                self._unresolved.append(unresolved_trial(self.loaded, tp, exc))
+                continue
+            yield TrialJob(spec, str(self.writer.dir), self.record_video, self.fault)
 
     def _merge_timing(self, timing: Mapping[str, float | int]) -> None:
         """Worst trial's lateness figures; counts summed over trials."""
@@ -175,17 +188,27 @@ class RunExecutor:
         todo = list(self.loaded.trials(self.seed)) if todo is None else list(todo)
         points = {tp.index: tp for tp in todo}
         for result in self.executor.run(self._jobs(todo)):
-            tp, outcome = points[result.index], result.outcome
-            self.summary.append(result.row)
-            self._merge_timing(outcome.timing)
-            if self.observer:
-                self.observer.trial_finished(tp, outcome, len(self.summary.rows))
-            if outcome.status != "completed" and self.on_failure() == "stop" and self._stop is None:
-                self._stop = (
-                    f"trial {tp.index} {outcome.status} (on_failure: stop): {outcome.reason}"
-                )
+            self._take(points[result.index], result)
+            self._take_unresolved(points)
+        self._take_unresolved(points)
         self.summary.finalize()
         return self._status()
+
+    def _take_unresolved(self, points: Mapping[int, TrialPoint]) -> None:
+        """Record the trials that failed before a job could be made of them."""
+        while self._unresolved:
+            result = self._unresolved.pop(0)
+            self._take(points[result.index], result)
+
+    def _take(self, tp: TrialPoint, result: TrialResult) -> None:
+        """Record one trial's result; under ``on_failure: stop`` a failure starts no more."""
+        outcome = result.outcome
+        self.summary.append(result.row)
+        self._merge_timing(outcome.timing)
+        if self.observer:
+            self.observer.trial_finished(tp, outcome, len(self.summary.rows))
+        if outcome.status != "completed" and self.on_failure() == "stop" and self._stop is None:
+            self._stop = f"trial {tp.index} {outcome.status} (on_failure: stop): {outcome.reason}"
 
     def _status(self) -> tuple[FinalStatus, str | None]:
         rows = self.summary.rows.values()
@@ -211,6 +234,8 @@ class RunOptions:
     record_video: bool = False
     fault: Any = None
     """A test's fault injection, carried by every trial job (see :class:`TrialJob`)."""
+    hooks: RigHooks = NO_HOOKS
+    """A test bench's hooks into the rig's assembly (see :class:`RigHooks`): in this process."""
 
 
 def rig_sha256(rig: RigFile) -> str:
@@ -229,16 +254,18 @@ def run_loaded(
     root: Path = Path("reports"),
     record_video: bool = False,
     options: RunOptions | None = None,
+    hooks: RigHooks = NO_HOOKS,
 ) -> Run:
-    """Run a validated protocol on a rig; the run directory records everything."""
+    """Run a validated protocol on a rig; the run directory records everything. ``hooks``
+    (without ``options``): a test bench's, see :class:`RigHooks`."""
     opts = options or RunOptions(
-        seed, operator=operator, observer=observer, record_video=record_video
+        seed, operator=operator, observer=observer, record_video=record_video, hooks=hooks
     )
     if opts.record_video and not rig.simulated:
         raise ConfigError("--record-video renders the simulated fingers: it needs a simulated rig")
     require_operator(loaded, rig, opts.operator)
     executor = make_executor(
-        opts.workers, opts.executor, opts.scheduler, rig, opts.operator, opts.observer
+        opts.workers, opts.executor, opts.scheduler, rig, opts.operator, opts.observer, opts.hooks
     )
     executor.start()  # worker processes come up while the checks run
     try:

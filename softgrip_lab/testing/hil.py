@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.devices.loadcell.streaming import GAMMA_RANGE
-from softgrip_lab.rig.assembly import WORLD_HOOKS
-from softgrip_lab.rig.fault_injection import FAULT_RESOLVERS, FaultTarget
+from softgrip_lab.rig.assembly import RigHooks
+from softgrip_lab.rig.fault_injection import FaultTarget
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.sim import fault_symptoms as sim_faults
 from softgrip_lab.sim.world import SimWorld
@@ -87,7 +87,8 @@ class NetFTFaults:
 
 
 class HilBench:
-    """Emulated valve board and Net F/T, wired to whichever simulated world is running."""
+    """Emulated valve board and Net F/T, wired to the simulated world of each trial of a run
+    that is handed the bench's :attr:`hooks`."""
 
     def __init__(self, watchdog_ms: int = 300) -> None:
         self.world: SimWorld | None = None
@@ -101,8 +102,8 @@ class HilBench:
             wrench_source=self._wrench,
             rate_hz=500.0,
         )
-        WORLD_HOOKS.append(self.attach)
-        FAULT_RESOLVERS.append(self.fault_target)
+        self.hooks = RigHooks(world=(self.attach,), fault_resolvers=(self.fault_target,))
+        """What a run on this bench hands the rig's assembly (``run_loaded(..., hooks=)``)."""
 
     def fault_target(self, role: str, spec: Mapping[str, Any]) -> FaultTarget | None:
         """The emulator behind a rig-file device entry, if it is one of this bench's."""
@@ -155,14 +156,10 @@ class HilBench:
         return RigFile.model_validate(data)
 
     def close(self) -> None:
-        """Stop the emulators and detach (once; a second call does nothing)."""
+        """Stop the emulators (once; a second call does nothing)."""
         if getattr(self, "_closed", False):
             return
         self._closed = True
-        if self.attach in WORLD_HOOKS:
-            WORLD_HOOKS.remove(self.attach)
-        if self.fault_target in FAULT_RESOLVERS:
-            FAULT_RESOLVERS.remove(self.fault_target)
         self.board.close()
         self.ft.close()
         shutil.rmtree(self._dir, ignore_errors=True)

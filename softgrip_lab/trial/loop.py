@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from softgrip_lab.control.finger import FingerController, FingerOutput
-from softgrip_lab.control.settings import ControllerGains, FingerSettings
 from softgrip_lab.core.errors import (
     DeviceError,
     LimitExceeded,
@@ -27,28 +26,12 @@ from softgrip_lab.core.errors import (
 from softgrip_lab.core.interfaces import Arm
 from softgrip_lab.core.interrupts import deferred_signals
 from softgrip_lab.core.names import FINGERS
-from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.rig.assembly import Reading, Rig
-from softgrip_lab.rig.hard_limits import DropoutCounter, LimitChecker, effective_limits
-from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.rig.hard_limits import DropoutCounter, LimitChecker
 from softgrip_lab.steps.base import StepRun
 from softgrip_lab.trial.operator import Operator, OperatorAnswer
 from softgrip_lab.trial.rt import collect_in_slack, quiet_gc
-
-
-def gains_for(rig: RigFile, protocol: ProtocolBase) -> ControllerGains:
-    """The rig's controller gains with the protocol's overrides applied; the duty ceiling within
-    the duty limit (the rig's, or the protocol's tighter one)."""
-    overrides = protocol.controller.model_dump(exclude_none=True)
-    gains = {**rig.controller.model_dump(), **overrides}
-    ceiling = effective_limits(rig.limits, protocol).max_duty_pct
-    gains["duty_max_pct"] = min(gains["duty_max_pct"], ceiling)
-    return ControllerGains.model_validate(gains)
-
-
-def finger_settings(rig: RigFile, protocol: ProtocolBase) -> dict[str, FingerSettings]:
-    """Per-finger settings: the rig's, replaced by the protocol's where it gives them."""
-    return {f: protocol.fingers.get(f, own) for f, own in rig.fingers.items()}
+from softgrip_lab.trial.spec import TrialSpec
 
 
 @dataclass
@@ -200,21 +183,19 @@ class TrialOutcome:
 
 
 class TickLoop:
-    """The tick loop of one trial on an assembled rig."""
+    """The tick loop of one trial (its resolved spec) on an assembled rig."""
 
-    def __init__(self, rig: Rig, protocol: ProtocolBase, writer: Any, operator: Operator | None):
-        gains = gains_for(rig.config, protocol)
-        settings = finger_settings(rig.config, protocol)
+    def __init__(self, rig: Rig, spec: TrialSpec, writer: Any, operator: Operator | None):
         self.rig = rig
         self.writer = writer
-        self.fingers = {f: FingerController(gains, settings[f]) for f in FINGERS}
+        self.fingers = {f: FingerController(spec.gains, spec.fingers[f]) for f in FINGERS}
         self.ctx = TrialContext(rig, self.fingers, writer.event, operator)
-        self.steps = StepRunner(protocol.steps, self.ctx)  # type: ignore[attr-defined]
+        self.steps = StepRunner(spec.protocol.steps, self.ctx)  # type: ignore[attr-defined]
         self.timing = TickTiming()
         self._modes = dict.fromkeys(FINGERS, "idle")
         self._obj0 = (math.nan, math.nan)
         self.dropouts = DropoutCounter(rig.config.limits.max_dropout_ticks)
-        self.limits = LimitChecker(effective_limits(rig.config.limits, protocol))
+        self.limits = LimitChecker(spec.limits)
         self._append_forces = getattr(writer, "append_forces", None)  # forces.csv
         rig.attach_log(writer.event)
 
@@ -282,11 +263,11 @@ class TickLoop:
 
 
 def run_trial(
-    rig: Rig, protocol: ProtocolBase, writer: Any, operator: Operator | None = None
+    rig: Rig, spec: TrialSpec, writer: Any, operator: Operator | None = None
 ) -> TrialOutcome:
-    """Run one trial to its end; failures are recorded, interrupts and vent failures re-raised
-    after venting."""
-    loop = TickLoop(rig, protocol, writer, operator)
+    """Run one trial (its resolved spec, on the rig built from it) to its end; failures are
+    recorded, interrupts and vent failures re-raised after venting."""
+    loop = TickLoop(rig, spec, writer, operator)
     reason: str | None
     status, reason = "aborted", "stopped by an unexpected exit"  # SystemExit and the like
     try:

@@ -22,7 +22,7 @@ import pytest
 from softgrip_lab.core.errors import ConfigError, ValidationFailed, VentFailed
 from softgrip_lab.devices.driver_registry import register_driver
 from softgrip_lab.protocol.loader import load_protocol_text
-from softgrip_lab.rig.assembly import WORLD_HOOKS, build_rig
+from softgrip_lab.rig.assembly import NO_HOOKS, RigHooks, build_rig
 from softgrip_lab.rig.fault_schedule import FAULT_KINDS, parse_fault_spec, with_faults
 from softgrip_lab.rig.rigfile import RigFile, load_rig_text
 from softgrip_lab.run.runner import Run, run_loaded
@@ -91,20 +91,20 @@ def test_every_fault_kind_has_an_expectation() -> None:
 def worlds() -> Iterator[list[SimWorld]]:
     """The twin's world of every trial, in order (the public world hook)."""
     seen: list[SimWorld] = []
-    WORLD_HOOKS.append(seen.append)
     yield seen
-    WORLD_HOOKS.remove(seen.append)
 
 
 def _events(trial_dir: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in (trial_dir / "events.jsonl").read_text().splitlines()]
 
 
-def _run(tmp_path: Path, device: str, fault: str, policy: str) -> Run:
+def _run(
+    tmp_path: Path, device: str, fault: str, policy: str, worlds: list[SimWorld] | None = None
+) -> Run:
     rig = with_faults(RigFile(), [f"{device}:{fault}@{AT_S}"])
-    return run_loaded(
-        load_protocol_text(PROTOCOL.format(policy=policy)), rig, "sim", tmp_path / "run", seed=0
-    )
+    hooks = RigHooks(world=(worlds.append,)) if worlds is not None else NO_HOOKS
+    text = load_protocol_text(PROTOCOL.format(policy=policy))
+    return run_loaded(text, rig, "sim", tmp_path / "run", seed=0, hooks=hooks)
 
 
 def _check_trial(trial_dir: Path, world: SimWorld, device: str, fault: str) -> None:
@@ -143,7 +143,7 @@ def test_fault(device: str, fault: str, tmp_path: Path, worlds: list[SimWorld]) 
     exp = EXPECT[(device, fault)]
     if not exp.vent_confirmed:
         with pytest.raises(VentFailed, match="venting the valves failed"):
-            _run(tmp_path, device, fault, "continue")
+            _run(tmp_path, device, fault, "continue", worlds)
         manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
         assert manifest["status"] == "failed" and "VentFailed" in manifest["reason"]
         assert not (tmp_path / "run" / "trials" / "001").exists()  # stopped whatever the policy
@@ -153,7 +153,7 @@ def test_fault(device: str, fault: str, tmp_path: Path, worlds: list[SimWorld]) 
             in _events(tmp_path / "run" / "trials" / "000")[-1]["reason"]
         )
         return
-    run = _run(tmp_path, device, fault, "continue")
+    run = _run(tmp_path, device, fault, "continue", worlds)
     assert list(run.summary["status"]) == ["aborted"] * 3
     assert run.manifest["status"] == "failed"
     assert run.manifest["reason"] == "3 of 3 trials did not complete"
@@ -394,7 +394,8 @@ def _run_to_the_fault(
         run_dir, raised = folder / f"run{attempt}", None
         rig = with_faults(bench.rig(), [f"{device}:{fault}@{HIL_AT_S}"])
         try:
-            run_loaded(load_protocol_text(HIL_PROTOCOL), rig, "hil", run_dir, seed=0)
+            text = load_protocol_text(HIL_PROTOCOL)
+            run_loaded(text, rig, "hil", run_dir, seed=0, hooks=bench.hooks)
         except VentFailed as exc:
             raised = exc
         events = _events(run_dir / "trials" / "000")
@@ -461,7 +462,9 @@ def test_on_hil_the_sweep_goes_on_with_continue_and_each_trial_meets_the_fault(
 ) -> None:
     rig = with_faults(bench.rig(), ["valves:watchdog_trip@0.5"])
     text = HIL_PROTOCOL.replace("name: hil_faulty", "name: hil_faulty\non_failure: continue")
-    run = run_loaded(load_protocol_text(text), rig, "hil", tmp_path / "run", seed=0)
+    run = run_loaded(
+        load_protocol_text(text), rig, "hil", tmp_path / "run", seed=0, hooks=bench.hooks
+    )
     assert list(run.summary["status"]) == ["aborted", "aborted"]
     assert bench.board.events().count("watchdog tripped") == 2
     assert bench.board.duties() == {"F1": 0.0, "F2": 0.0}

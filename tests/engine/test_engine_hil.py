@@ -13,7 +13,7 @@ import pytest
 
 from softgrip_lab.core.errors import VentFailed
 from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
-from softgrip_lab.rig.assembly import WORLD_HOOKS
+from softgrip_lab.rig.assembly import RigHooks
 from softgrip_lab.rig.rigfile import load_rig
 from softgrip_lab.run.runner import run_loaded
 from softgrip_lab.testing.hil import HilBench
@@ -43,7 +43,13 @@ def test_light_touch_on_real_drivers_matches_pure_simulation(bench, tmp_path) ->
     loaded = load_protocol(ROOT / "protocols" / "light_touch.yaml", FAST)
     # the operator confirms light_touch's prompt at once (a real rig needs someone to)
     hil = run_loaded(
-        loaded, bench.rig(SIM), "hil", tmp_path / "hil", seed=0, operator=lambda message: None
+        loaded,
+        bench.rig(SIM),
+        "hil",
+        tmp_path / "hil",
+        seed=0,
+        operator=lambda message: None,
+        hooks=bench.hooks,
     )
     sim = run_loaded(loaded, SIM, "sim", tmp_path / "sim", seed=0)
     assert hil.status == sim.status == "completed", hil.manifest["reason"]
@@ -83,15 +89,16 @@ def _run_to_the_pull(bench: HilBench, text: str, folder: Path, attempts: int = 3
     aborted first: the scenario never happened) is run again. The run directory."""
     for attempt in range(attempts):
         hook = CablePuller(bench, at_s=2.0)
-        WORLD_HOOKS.append(hook)
+        hooks = bench.hooks + RigHooks(world=(hook,))
         run_dir = folder / f"run{attempt}"
         try:
-            run_loaded(load_protocol_text(text), bench.rig(SIM), "hil", run_dir, seed=0)
+            run_loaded(
+                load_protocol_text(text), bench.rig(SIM), "hil", run_dir, seed=0, hooks=hooks
+            )
         except VentFailed as exc:
             assert f"watchdog vents within {WATCHDOG_MS} ms" in str(exc), exc
             return run_dir
         finally:
-            WORLD_HOOKS.remove(hook)
             hook.stop.set()
         reason = json.loads((run_dir / "manifest.json").read_text())["reason"]
         # the cable was pulled and yet a vent was confirmed: that is the failure under test

@@ -508,8 +508,10 @@ def test_a_write_error_other_than_a_full_disk_is_still_one_trials_failure(
 ) -> None:
     """Only ENOSPC/EDQUOT stop the run: any other OSError in a worker is that trial's."""
     from softgrip_lab.run.execute import TrialJob, full_disk
+    from softgrip_lab.trial.spec import resolve_trial
 
-    job = TrialJob(None, RigFile(), str(tmp_path), 0, next(iter(load_protocol(protocol).trials(0))))  # type: ignore[arg-type]
+    loaded = load_protocol(protocol)
+    job = TrialJob(resolve_trial(loaded, RigFile(), next(iter(loaded.trials(0))), 0), str(tmp_path))
     assert full_disk(OSError(errno.EIO, "I/O error"), job) is None
     assert full_disk(ValueError("no"), job) is None
     full = full_disk(OSError(errno.ENOSPC, "No space left on device", "x.png"), job)

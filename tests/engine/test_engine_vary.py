@@ -10,7 +10,7 @@ from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.data.measures import evaluate_measures
 from softgrip_lab.data.memory import MemoryTrialWriter
-from softgrip_lab.protocol.loader import load_protocol, load_protocol_text
+from softgrip_lab.protocol.loader import TrialPoint, load_protocol, load_protocol_text
 from softgrip_lab.rig.assembly import build_rig
 from softgrip_lab.rig.rigfile import RigFile, load_rig
 from softgrip_lab.trial.draws import (
@@ -20,6 +20,7 @@ from softgrip_lab.trial.draws import (
     varied_values,
 )
 from softgrip_lab.trial.loop import run_trial
+from softgrip_lab.trial.spec import derive_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBUST = ROOT / "protocols" / "pullout_robustness.yaml"
@@ -131,7 +132,8 @@ def test_shipped_robustness_protocol_fits_the_shipped_twin() -> None:
 
 def _peak(rig: RigFile, protocol, seed: int = 11) -> tuple[float, MemoryTrialWriter]:
     writer = MemoryTrialWriter(SAMPLE_COLUMNS)
-    outcome = run_trial(build_rig(rig, protocol.object, seed), protocol, writer)
+    spec = derive_spec(rig, protocol, TrialPoint(0, 0, 0, {}), seed)
+    outcome = run_trial(build_rig(rig, protocol.object, seed), spec, writer)
     assert outcome.status == "completed", outcome.reason
     measures = evaluate_measures(protocol.measures, writer.samples(), writer.events, protocol.steps)
     return measures["peak_pullout_N"], writer
