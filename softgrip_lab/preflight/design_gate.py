@@ -19,6 +19,7 @@ from softgrip_lab.control.settings import ControllerGains
 from softgrip_lab.core.errors import Problem, SglabError, ValidationFailed
 from softgrip_lab.core.names import FINGERS
 from softgrip_lab.preflight.limit_gate import limit_problems
+from softgrip_lab.preflight.sweep_view import sweep_view
 from softgrip_lab.protocol.loader import LoadedProtocol
 from softgrip_lab.protocol.points import shown
 from softgrip_lab.protocol.source import load_yaml
@@ -84,6 +85,7 @@ def design_problems(
 ) -> tuple[list[Problem], list[str]]:
     """(errors, warnings) of both loops of both fingers with the protocol's effective gains, at
     every distinct gain set of the sweep (the point named when the sweep sets a gain)."""
+    loaded = sweep_view(loaded)  # the gates below share each part's resolutions
     # a rig file's mismatches are refused, located, when it loads; a rig built in Python is here
     errors = [Problem(rig_path, 1, 1, m) for _, m in sample_time_mismatches(rig)]
     if errors:
@@ -104,6 +106,7 @@ def design_problems(
 def preflight(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[str]:
     """The checks before anything runs (``sglab run`` and ``sglab plan``): raise ValidationFailed
     for unstable loops and broken limits, ConfigError for unusable draws; return the warnings."""
+    loaded = sweep_view(loaded)  # a protocol load_checked gave: checked there already
     errors, warnings = design_problems(loaded, rig, rig_path)
     if errors:
         raise ValidationFailed(errors)

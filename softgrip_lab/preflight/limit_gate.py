@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.core.errors import Problem, ValidationFailed
+from softgrip_lab.preflight.sweep_view import sweep_view
 from softgrip_lab.preflight.trial_gate import trial_problems
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
@@ -278,6 +279,7 @@ def checked_protocol(
         loaded, problems = draft_of(exc), list(exc.problems)
     if loaded is None:
         return None, problems, []
+    loaded = sweep_view(loaded)  # what the run checks again: each part validated once
     errors, warnings = design_problems(loaded, rig, rig_path)
     drawn = (
         [loaded.doc.problem(("vary",), m) for m in variation_problems(rig, loaded)]
