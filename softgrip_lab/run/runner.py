@@ -93,16 +93,16 @@ def make_executor(
     so do runs given ``hooks`` (they act in this process)."""
     if workers < 1:
         raise ConfigError(f"--workers {workers}: needs at least 1 worker")
-    if hooks and (workers > 1 or executor != "local"):
-        raise ConfigError(
-            f"--workers {workers} --executor {executor}: the run's rig hooks (a test bench's) "
-            "act in this process; run its trials with --workers 1 --executor local"
-        )
     if not rig.simulated and (workers > 1 or executor != "local"):
         asked = f"--workers {workers}" + (f" --executor {executor}" if executor != "local" else "")
         raise ConfigError(
             f"{asked}: rig '{rig.name}' runs on hardware "
             "(clock: realtime); it has one gripper, so its trials run one at a time in this process"
+        )
+    if hooks and (workers > 1 or executor != "local"):
+        raise ConfigError(
+            f"--workers {workers} --executor {executor}: the run's rig hooks (a test bench's) "
+            "act in this process; run its trials with --workers 1 --executor local"
         )
     if executor == "dask":
         from softgrip_lab.run.dask_executor import DaskExecutor
