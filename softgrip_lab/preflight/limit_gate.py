@@ -6,6 +6,8 @@ Every point is covered without visiting the points: a step field and a limit eac
 on the swept parameters they reference, so a step asks too much somewhere iff, for some values
 of the parameters both share, its largest value over its own distinct resolutions exceeds the
 smallest effective limit over the limit's (the other parameters vary freely on the grid).
+Zipped or listed parameters are tied together: where a step and a limit reference parameters
+of one zip (or of the listed points), they are compared at the points' combinations of them.
 """
 
 from __future__ import annotations
@@ -186,11 +188,22 @@ def _beyond(
     """The first value of ``field`` (what, where, limit) beyond the effective limit, if any."""
     what, name, key = field
     limit_names = set(variants[0][0]) if variants else set()
-    shared = tuple(n for n in values[0][0] if n in limit_names) if values else ()
-    low = _lowest(variants, rig, key, shared)
-    for k, (value, combo) in _highest(values, shared).items():
-        if k in low and value > low[k][0]:
-            limit, where = low[k]
+    step_names = tuple(values[0][0]) if values else ()
+    shared = tuple(n for n in step_names if n in limit_names)
+    # zipped or listed names tie values together: compare at the points' combinations of them
+    tied = loaded.space.linked(step_names, limit_names)
+    mine = tuple(n for n in tied if n in step_names)
+    theirs = tuple(n for n in tied if n in limit_names)
+    low = _lowest(variants, rig, key, theirs)
+    high = _highest(values, mine)
+    keys = (
+        [(k, k) for k in high]
+        if set(tied) == set(shared)
+        else [(_key(c, mine), _key(c, theirs)) for c in loaded.space.combos(tied)]
+    )
+    for k_high, k_low in keys:
+        if k_high in high and k_low in low and high[k_high][0] > low[k_low][0]:
+            (value, combo), (limit, where) = high[k_high], low[k_low]
             line, col = loaded.doc.locate(("steps", i, name))
             return Problem(
                 loaded.path,

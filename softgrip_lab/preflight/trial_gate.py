@@ -11,7 +11,6 @@ values could go beyond the smallest limit at all.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -20,7 +19,7 @@ from typing import Any
 from softgrip_lab.core.errors import Problem
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol
-from softgrip_lab.protocol.points import distinct, references, shown
+from softgrip_lab.protocol.points import references, shown
 from softgrip_lab.rig.rigfile import RigLimits
 
 TIMED = frozenset({"wait", "prbs", "hold", "triangle", "pull"})
@@ -70,8 +69,7 @@ def _table(loaded: LoadedProtocol, loc: tuple[str | int, ...], raw: Any) -> _Tab
 
 def _points(loaded: LoadedProtocol, tables: Sequence[_Table]) -> Iterator[dict[str, Any]]:
     names = [n for n in loaded.grid if any(n in t.refs for t in tables)]
-    for combo in itertools.product(*(distinct(loaded.grid[n]) for n in names)):
-        yield dict(zip(names, combo))
+    yield from loaded.space.combos(names)  # the points' combinations: zipped values not crossed
 
 
 def _limit(limits: ProtocolLimits | None, rig: RigLimits, key: str) -> float:

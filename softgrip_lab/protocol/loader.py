@@ -7,9 +7,9 @@ whole protocol (at its defaults and at every sweep point) has validated.
 from __future__ import annotations
 
 import hashlib
-import itertools
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +26,15 @@ from softgrip_lab.protocol.models import ProtocolBase, protocol_model
 from softgrip_lab.protocol.points import UNSUBSTITUTED, part_type, point_problems, variants
 from softgrip_lab.protocol.points import substitute as _substitute
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
-from softgrip_lab.protocol.sweeps import count_problems, grid_problems, name_problems, sweep_grid
+from softgrip_lab.protocol.sweep_checks import shape_problems
+from softgrip_lab.protocol.sweep_space import SweepSpace
+from softgrip_lab.protocol.sweeps import (
+    count_problems,
+    grid_problems,
+    name_problems,
+    reserved_columns,
+    sweep_space,
+)
 from softgrip_lab.protocol.vary import vary_problems
 
 MAX_TRIALS = 100_000
@@ -78,17 +86,24 @@ class LoadedProtocol:
     text: str
     doc: SourceDoc
     parameters: dict[str, Any]
-    grid: dict[str, list[Any]]
+    space: SweepSpace
+    """The sweep's points (grid x zip x points), without the pinned parameters."""
     repeats: int
     model: ProtocolBase = field(repr=False)
     pinned: dict[str, Any] = field(default_factory=dict)
     """Swept parameters pinned to one value by an override (still reported per trial)."""
 
+    @cached_property
+    def grid(self) -> dict[str, list[Any]]:
+        """Each swept parameter's values point by point within its part of the sweep (a grid
+        parameter's values, a zipped list, a listed parameter at each listed point)."""
+        return self.space.columns
+
     @property
     def swept_names(self) -> list[str]:
-        """Every parameter the protocol sweeps, pinned ones included, in declaration order."""
-        declared = self.model.sweep.grid if self.model.sweep else {}
-        return [n for n in declared if n in self.grid or n in self.pinned]
+        """Every parameter the protocol sweeps, pinned ones included, in declaration order
+        (the grid's, the zip's, then the listed points')."""
+        return [n for n in declared_swept(self.model) if n in self.grid or n in self.pinned]
 
     @property
     def name(self) -> str:
@@ -101,12 +116,10 @@ class LoadedProtocol:
         return hashlib.sha256(self.text.encode()).hexdigest()
 
     def points(self) -> list[dict[str, Any]]:
-        """The grid points of the sweep (one empty point when nothing is swept)."""
-        names = list(self.grid)
-        combos = itertools.product(*self.grid.values())
-        return [
-            {n: {**self.pinned, **dict(zip(names, c))}[n] for n in self.swept_names} for c in combos
-        ]
+        """The sweep points, grid outermost, then the zip, then the listed points (one empty
+        point when nothing is swept)."""
+        names = self.swept_names
+        return [{n: {**self.pinned, **p}[n] for n in names} for p in self.space.points()]
 
     @property
     def varied_names(self) -> list[str]:
@@ -132,10 +145,7 @@ class LoadedProtocol:
     @property
     def n_trials(self) -> int:
         """How many trials the sweep has: points x samples x repeats."""
-        n = self.repeats * self.samples
-        for values in self.grid.values():
-            n *= len(values)
-        return n
+        return len(self.space) * self.repeats * self.samples
 
     def resolve(self, values: Mapping[str, Any] | None = None) -> ProtocolBase:
         """The protocol with parameters (defaults, overrides, then ``values``) substituted."""
@@ -148,7 +158,7 @@ class LoadedProtocol:
         """(swept values, validated value) of each distinct resolution of one part of the
         protocol (``("limits",)``, ``("steps", 2)``, ``("object",)``) over the whole sweep:
         each combination of the swept values the part references, once."""
-        return variants(self.doc.data, protocol_model(), loc, self.parameters, self.grid)
+        return variants(self.doc.data, protocol_model(), loc, self.parameters, self.space)
 
     def resolved_yaml(self) -> str:
         """The protocol as run, as YAML (protocol.yaml): overrides applied, fixed parameters
@@ -159,9 +169,21 @@ class LoadedProtocol:
         out: dict[str, Any] = {"name": data.pop("name", self.name)}
         out["parameters"] = dict(self.parameters)
         if self.grid or self.repeats > 1:
-            out["sweep"] = {"grid": dict(self.grid), "repeats": self.repeats}
+            sweep: dict[str, Any] = {"grid": self.space.section("grid")}
+            for kind in ("zip", "points"):
+                if any(b.kind == kind for b in self.space.blocks):
+                    sweep[kind] = self.space.section(kind)  # type: ignore[arg-type]
+            out["sweep"] = {**sweep, "repeats": self.repeats}
         out.update(data)
         return yaml.safe_dump(out, sort_keys=False, allow_unicode=True)
+
+
+def declared_swept(model: ProtocolBase) -> list[str]:
+    """The names the model's sweep varies: the grid's, the zip's, then the listed points'."""
+    sweep = model.sweep
+    if sweep is None:
+        return []
+    return list(dict.fromkeys([*sweep.grid, *sweep.zip, *(n for p in sweep.points for n in p)]))
 
 
 def _validate(
@@ -245,21 +267,22 @@ def _inspect(
     model, problems = _validate(doc, params)
     problems += semantic_problems(doc)
     base = model if model is not None else _draft(doc, params)
-    swept = [n for n in (base.sweep.grid if base.sweep else {}) if n not in overrides]
+    swept = [n for n in declared_swept(base) if n not in overrides]
     if model is not None or "object" not in doc.data or base.object is not None:
         # (an invalid object: would read as "the protocol has no object" to vary)
         problems += vary_problems(doc, base, swept)
     problems += name_problems(doc)
-    counted = count_problems(doc, base, overrides, MAX_TRIALS)
-    problems += counted
-    grid = {} if counted else sweep_grid(base, overrides, MAX_TRIALS)
-    problems += grid_problems(doc, base, grid)
+    shaped = shape_problems(doc, reserved_columns(doc.data))
+    counted = [] if shaped else count_problems(doc, base, overrides, MAX_TRIALS)
+    problems += shaped + counted
+    space = SweepSpace() if shaped or counted else sweep_space(base, overrides, MAX_TRIALS)
+    problems += grid_problems(doc, base, space.section("grid"))
     repeats = base.sweep.repeats if base.sweep else 1
-    pinned = {k: v for k, v in overrides.items() if base.sweep and k in base.sweep.grid}
-    loaded = LoadedProtocol(path, text, doc, params, grid, repeats, base, pinned)
-    if grid and not counted:
+    pinned = {k: v for k, v in overrides.items() if k in declared_swept(base)}
+    loaded = LoadedProtocol(path, text, doc, params, space, repeats, base, pinned)
+    if space.names:
         problems += point_problems(
-            doc, protocol_model(), params, grid, lambda values: _validate(doc, values)[1]
+            doc, protocol_model(), params, space, lambda values: _validate(doc, values)[1]
         )
     return loaded, sorted(dict.fromkeys(problems), key=lambda p: (p.line, p.col))
 

@@ -63,10 +63,21 @@ class SweepRange(_Model):
 
 
 class Sweep(_Model):
-    """A grid over declared parameters (cartesian product) and a number of repeats per point."""
+    """The sweep points, grid x zip x points (the grid outermost, the listed points innermost),
+    and a number of repeats per point."""
 
     grid: dict[str, list[Scalar] | SweepRange] = Field(
         default_factory=dict, description="Values per swept parameter; several give the product."
+    )
+    zip: dict[str, list[Scalar]] = Field(
+        default_factory=dict,
+        description="Equal-length value lists varied together: point k takes the k-th value "
+        "of each; crossed with the grid.",
+    )
+    points: list[dict[str, Scalar]] = Field(
+        default_factory=list,
+        description="Explicit points, each a mapping of the same parameters to values; "
+        "crossed with the grid and the zip.",
     )
     repeats: int = Field(1, ge=1, le=10_000, description="Trials per grid point.")
 
@@ -205,7 +216,9 @@ class ProtocolBase(_Model):
     parameters: dict[str, Scalar] = Field(
         default_factory=dict, description="Named values with defaults, used as ${name} in steps."
     )
-    sweep: Sweep | None = Field(None, description="Grid of parameter values and repeats.")
+    sweep: Sweep | None = Field(
+        None, description="Grid, zipped lists and listed points of parameter values, and repeats."
+    )
     vary: Vary | None = Field(
         None,
         description="Twin and object parameters drawn from distributions, `samples` "

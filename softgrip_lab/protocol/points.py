@@ -1,7 +1,8 @@
 """Every sweep point validated, fast: each part of a protocol once per distinct resolution.
 
 A part is one step, one measure, or one other top-level section. It depends only on the swept
-parameters it references, so it takes at most the product of *their* value counts, not the
+parameters it references, so it takes at most the distinct combinations *their* values take
+at the sweep's points (for grid parameters, the product of their value counts), not the
 number of sweep points: a grid ``v: [10, 50]`` x ``k: 0..1999`` validates a pull step that uses
 ``${v}`` twice, not 4,000 times. Each distinct resolution is validated once, against the part's
 own type (a pydantic ``TypeAdapter``), and walked for booleans given as numbers; a resolution
@@ -10,7 +11,6 @@ that fails is then located by validating the whole protocol at one point that ha
 
 from __future__ import annotations
 
-import itertools
 import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -21,6 +21,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from softgrip_lab.core.errors import Problem
 from softgrip_lab.core.strict import bool_message, bools_in
+from softgrip_lab.protocol.sweep_space import SweepSpace, as_space
 
 REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
 WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")
@@ -31,6 +32,8 @@ UNSWEPT = frozenset({"vary"})
 """Sections that may not refer to a swept parameter at all (a problem of its own)."""
 
 Loc = tuple[str | int, ...]
+Sweep = SweepSpace | Mapping[str, Sequence[Any]]
+"""The sweep's points, or a grid of them as ``{name: values}``."""
 Validate = Callable[[Mapping[str, Any]], list[Problem]]
 
 
@@ -144,11 +147,10 @@ def distinct(values: Sequence[Any]) -> list[Any]:
     return list({(type(v), v): v for v in values}.values())
 
 
-def combos(part: Part, grid: Mapping[str, Sequence[Any]]) -> Iterator[dict[str, Any]]:
-    """Every distinct combination of the values of the swept names the part references."""
-    columns = [distinct(grid[n]) for n in part.refs]
-    for combo in itertools.product(*columns):
-        yield dict(zip(part.refs, combo))
+def combos(part: Part, grid: Sweep) -> Iterator[dict[str, Any]]:
+    """Every distinct combination of the values the swept names the part references take at
+    the sweep's points (zipped and listed values are not crossed)."""
+    return as_space(grid).combos(part.refs)
 
 
 def resolve_part(part: Part, params: Mapping[str, Any], combo: Mapping[str, Any]) -> Any:
@@ -193,7 +195,7 @@ def _scan(
     part: Part,
     model: type,
     params: Mapping[str, Any],
-    grid: Mapping[str, Sequence[Any]],
+    grid: SweepSpace,
     data: Mapping[str, Any],
 ) -> dict[tuple, _Failure]:
     """Validate every distinct resolution of ``part``; failures grouped by how they fail."""
@@ -237,7 +239,7 @@ def point_problems(
     doc: Any,
     model: type,
     params: Mapping[str, Any],
-    grid: Mapping[str, Sequence[Any]],
+    grid: Sweep,
     validate: Validate,
 ) -> list[Problem]:
     """Problems of the protocol at every sweep point, each at the first values that show it.
@@ -247,8 +249,9 @@ def point_problems(
     """
     at_defaults = {str(p) for p in validate(params)}
     found: dict[str, Problem] = {}
-    for part in parts(doc.data, list(grid)):
-        for key, failure in _scan(part, model, params, grid, doc.data).items():
+    space = as_space(grid)
+    for part in parts(doc.data, space.names):
+        for key, failure in _scan(part, model, params, space, doc.data).items():
             suffix = _at(failure.combo, failure.more, part)
             if key[0] == "bool":
                 p = doc.problem(key[1], key[2] + suffix)
@@ -265,7 +268,7 @@ def variants(
     model: type,
     loc: Loc,
     params: Mapping[str, Any],
-    grid: Mapping[str, Sequence[Any]],
+    grid: Sweep,
 ) -> Iterator[tuple[dict[str, Any], Any]]:
     """(combination, validated value) of every distinct resolution of the part at ``loc`` that
     validates; one ``({}, value)`` when it references nothing swept."""
@@ -281,9 +284,10 @@ def variants(
             )
         )
     used = references(node)
-    part = Part(loc, node, tuple(n for n in grid if n in used))
+    space = as_space(grid)
+    part = Part(loc, node, tuple(n for n in space.names if n in used))
     adapter = part_type(model, loc)[0]
-    for combo in combos(part, grid):
+    for combo in combos(part, space):
         try:
             yield combo, adapter.validate_python(resolve_part(part, params, combo))
         except ValidationError:

@@ -14,6 +14,8 @@ from typing import Any
 from softgrip_lab.core.errors import Problem
 from softgrip_lab.protocol.models import ProtocolBase, SweepRange
 from softgrip_lab.protocol.source import SourceDoc
+from softgrip_lab.protocol.sweep_checks import swept_names
+from softgrip_lab.protocol.sweep_space import Block, SweepSpace
 
 RESERVED = ("trial", "repeat", "status", "reason")
 """summary.csv's own columns (``sample`` too, with a ``vary:`` section)."""
@@ -39,6 +41,17 @@ def _sizes(doc: SourceDoc, entries: Mapping[str, list[Any] | SweepRange]) -> Ite
             )
 
 
+def _blocks(model: ProtocolBase, pinned: Collection[str]) -> list[tuple[str, int]]:
+    """(how the message names it, size) of the zip and the listed points, unless pinned away."""
+    sweep, out = model.sweep, []
+    if sweep is not None and any(n not in pinned for n in sweep.zip):
+        names = ", ".join(n for n in sweep.zip if n not in pinned)
+        out.append((f"zipped values of {names}", len(next(iter(sweep.zip.values())))))
+    if sweep is not None and any(n not in pinned for p in sweep.points for n in p):
+        out.append(("listed points", len(sweep.points)))
+    return out
+
+
 def count_problems(
     doc: SourceDoc, model: ProtocolBase, pinned: Collection[str], max_trials: int
 ) -> list[Problem]:
@@ -47,24 +60,27 @@ def count_problems(
     found = list(_sizes(doc, entries))
     repeats = model.sweep.repeats if model.sweep is not None else 1
     samples = model.vary.samples if model.vary is not None else 1
-    counts = [_count(spec) for spec in entries.values()]
+    blocks = _blocks(model, pinned)
+    counts = [_count(spec) for spec in entries.values()] + [n for _, n in blocks]
     if found or 0 in counts:  # an empty list is reported by the cross-reference checks
         return found
     points = math.prod(counts)
     trials = points * repeats * samples
     if trials <= max_trials:
         return found
-    biggest = max(entries, key=lambda n: _count(entries[n]))
-    spec = entries[biggest]
     if math.isinf(points):
+        biggest = max(entries, key=lambda n: _count(entries[n]))
         return [
             doc.problem(
                 ("sweep", "grid", biggest),
-                f"sweep.grid.{biggest}: the range {spec} "
+                f"sweep.grid.{biggest}: the range {entries[biggest]} "
                 f"has too many values to count; the limit is {max_trials} trials",
             )
         ]
-    shown = " x ".join(f"{_count(s):.0f} values of {n}" for n, s in entries.items())
+    shown = " x ".join(
+        [f"{_count(s):.0f} values of {n}" for n, s in entries.items()]
+        + [f"{n} {what}" for what, n in blocks]
+    )
     if model.vary is None:
         message = (
             f"sweep: {shown} x {repeats} repeat(s) = {trials:.0f} trials exceed the "
@@ -79,6 +95,27 @@ def count_problems(
             f"of {max_trials} trials",
         )
     ]
+
+
+def sweep_space(model: ProtocolBase, pinned: Collection[str], max_trials: int) -> SweepSpace:
+    """The sweep's points (grid x zip x points) without the parameters pinned by ``--set``;
+    empty when it has no points or more than ``max_trials`` (:func:`count_problems` says so),
+    and only for a sweep whose zip and points have no problem (:func:`shape_problems`)."""
+    grid = sweep_grid(model, pinned, max_trials)
+    sweep = model.sweep
+    if sweep is None or (not grid and _entries(model, pinned)):
+        return SweepSpace.of_grid(grid)
+    blocks = list(SweepSpace.of_grid(grid).blocks)
+    if sweep.zip:
+        names = tuple(sweep.zip)
+        blocks.append(Block("zip", names, tuple(zip(*sweep.zip.values()))))
+    if sweep.points:
+        names = tuple(dict.fromkeys(n for p in sweep.points for n in p))
+        blocks.append(
+            Block("points", names, tuple(tuple(p[n] for n in names) for p in sweep.points))
+        )
+    space = SweepSpace(tuple(blocks)).without(pinned)
+    return space if len(space) <= max_trials else SweepSpace()
 
 
 def sweep_grid(
@@ -122,22 +159,28 @@ def _keys(data: Any, *path: str) -> list[str]:
 
 
 def _clash(
-    name: str, reserved: Collection[str], grid: Collection[str], varied: Collection[str]
+    name: str, reserved: Collection[str], swept: Collection[str], varied: Collection[str]
 ) -> str | None:
     if name == "":
         return "needs a name, not ''"
     if name in reserved:
         return f"is a column summary.csv has of its own ({', '.join(reserved)})"
-    if name in grid:
+    if name in swept:
         return "is also a swept parameter"
     return "is also a varied parameter" if name in varied else None
+
+
+def reserved_columns(data: Mapping[str, Any]) -> tuple[str, ...]:
+    """summary.csv's own columns for this protocol (``sample`` too, with a ``vary:`` section)."""
+    return (*RESERVED, "sample") if isinstance(data.get("vary"), dict) else RESERVED
 
 
 def name_problems(doc: SourceDoc) -> list[Problem]:
     """Swept parameters and measures whose names summary.csv already has, or that are empty."""
     data = doc.data
     grid, varied = _keys(data, "sweep", "grid"), _keys(data, "vary", "parameters")
-    reserved = (*RESERVED, "sample") if isinstance(data.get("vary"), dict) else RESERVED
+    reserved = reserved_columns(data)
+    swept = swept_names(data)
     found = []
     if "" in _keys(data, "parameters"):
         found.append(
@@ -157,7 +200,7 @@ def name_problems(doc: SourceDoc) -> list[Problem]:
                 )
             )
     for name in _keys(data, "measures"):
-        clash = _clash(name, reserved, grid, varied)
+        clash = _clash(name, reserved, swept, varied)
         if clash is not None:
             found.append(
                 doc.problem(
