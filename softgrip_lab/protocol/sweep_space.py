@@ -36,10 +36,12 @@ class Block:
 
     def project(self, names: Sequence[str]) -> list[tuple[Any, ...]]:
         """The distinct rows restricted to ``names`` (a subset of the block's), in row order."""
+        if tuple(names) == self.names and len(names) == 1:  # a grid parameter: the common case
+            return list({(type(r[0]), r[0]): r for r in self.rows}.values())  # as distinct()
         at = [self.names.index(n) for n in names]
         seen: dict[tuple, tuple[Any, ...]] = {}
         for row in self.rows:
-            cut = tuple(row[i] for i in at)
+            cut = tuple([row[i] for i in at])
             seen.setdefault(_key(cut), cut)
         return list(seen.values())
 
@@ -83,8 +85,13 @@ class SweepSpace:
             for b in self.blocks
             if (names := [n for n in b.names if n in wanted])
         ]
+        order = [n for names, _ in parts for n in names]
+        if order == [n for n in refs if n in wanted and n in order]:  # already in refs' order
+            for rows in itertools.product(*(p[1] for p in parts)):
+                yield dict(zip(order, itertools.chain.from_iterable(rows)))
+            return
         for rows in itertools.product(*(p[1] for p in parts)):
-            found = {n: v for (names, _), row in zip(parts, rows) for n, v in zip(names, row)}
+            found = dict(zip(order, itertools.chain.from_iterable(rows)))
             yield {n: found[n] for n in refs if n in found}
 
     def linked(self, one: Collection[str], other: Collection[str]) -> tuple[str, ...]:
