@@ -4,6 +4,9 @@ combined point (never a product of the names' values) is validated and limit-che
 
 from __future__ import annotations
 
+import random
+import re
+
 import pytest
 import yaml
 
@@ -259,3 +262,53 @@ def test_combos_project_the_real_points() -> None:
     ]
     assert list(space.combos([])) == [{}]
     assert len(space) == 6 and space.columns["a"] == [1, 1, 2]
+
+
+FORMS = {  # field text -> its value at a point
+    "${a}": lambda p: p["a"],
+    "${b}0": lambda p: 10 * p["b"],
+    "${a}${b}": lambda p: 10 * p["a"] + p["b"],
+    "${c}${d}": lambda p: 10 * p["c"] + p["d"],
+    "${d}0": lambda p: 10 * p["d"],
+    "45": lambda p: 45,
+}
+
+
+def _random_sweep(rng: random.Random) -> str:
+    """a and b zipped, c on the grid, d listed (or a, b, d listed and c zipped)."""
+    n = rng.randint(1, 5)
+    a, b = ([rng.randint(1, 9) for _ in range(n)] for _ in range(2))
+    c = sorted({rng.randint(1, 9) for _ in range(3)})
+    d = [rng.randint(1, 9) for _ in range(rng.randint(1, 4))]
+    if rng.random() < 0.5:
+        return f"  grid: {{c: {c}}}\n  zip: {{a: {a}, b: {b}}}\n  points: " + str(
+            [{"d": v} for v in d]
+        ).replace("'", "")
+    points = [{"a": x, "b": y, "d": rng.choice(d)} for x, y in zip(a, b)]
+    return f"  zip: {{c: {c}}}\n  points: " + str(points).replace("'", "")
+
+
+def test_the_limit_gate_agrees_with_brute_force_over_every_combined_point() -> None:
+    rng = random.Random(15)
+    refused = 0
+    for _ in range(60):
+        speed, limit = rng.choice(list(FORMS)), rng.choice(list(FORMS))
+        text = (
+            "name: p\nparameters: {a: 1, b: 1, c: 1, d: 1}\nsweep:\n"
+            + _random_sweep(rng)
+            + f"\nlimits: {{max_arm_speed_mm_s: '{limit}'}}\n"
+            "object: {radius_mm: 20, x_mm: 0, y_mm: 62.5, mount: arm}\nsteps:\n"
+            f"  - {{kind: pull, axis: -Y, speed_mm_s: '{speed}', distance_mm: 10}}\n"
+        )
+        loaded = load_protocol_text(text, "p.yaml")
+        over = [p for p in loaded.points() if FORMS[speed](p) > FORMS[limit](p)]
+        problems = [str(p) for p in limit_problems(loaded, RigFile(), "rig.yaml")]
+        assert bool(problems) == bool(over), (text, problems, over)
+        if problems:  # the pair it names is one a point really has
+            value, bound = re.search(
+                r"= (\S+) exceeds the limit of (\S+) mm/s", problems[0]
+            ).groups()
+            pairs = {(FORMS[speed](p), FORMS[limit](p)) for p in over}
+            assert (float(value), float(bound)) in {(float(v), float(w)) for v, w in pairs}
+            refused += 1
+    assert 10 < refused < 50  # both outcomes are exercised
