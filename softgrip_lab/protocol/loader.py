@@ -27,9 +27,10 @@ from softgrip_lab.protocol.points import UNSUBSTITUTED, part_type, point_problem
 from softgrip_lab.protocol.points import substitute as _substitute
 from softgrip_lab.protocol.source import SourceDoc, load_yaml
 from softgrip_lab.protocol.sweep_checks import shape_problems
-from softgrip_lab.protocol.sweep_space import SweepSpace
+from softgrip_lab.protocol.sweep_space import Kind, SweepSpace
 from softgrip_lab.protocol.sweeps import (
     count_problems,
+    declared_swept,
     grid_problems,
     name_problems,
     reserved_columns,
@@ -170,20 +171,13 @@ class LoadedProtocol:
         out["parameters"] = dict(self.parameters)
         if self.grid or self.repeats > 1:
             sweep: dict[str, Any] = {"grid": self.space.section("grid")}
-            for kind in ("zip", "points"):
+            kinds: tuple[Kind, ...] = ("zip", "points")
+            for kind in kinds:
                 if any(b.kind == kind for b in self.space.blocks):
-                    sweep[kind] = self.space.section(kind)  # type: ignore[arg-type]
+                    sweep[kind] = self.space.section(kind)
             out["sweep"] = {**sweep, "repeats": self.repeats}
         out.update(data)
         return yaml.safe_dump(out, sort_keys=False, allow_unicode=True)
-
-
-def declared_swept(model: ProtocolBase) -> list[str]:
-    """The names the model's sweep varies: the grid's, the zip's, then the listed points'."""
-    sweep = model.sweep
-    if sweep is None:
-        return []
-    return list(dict.fromkeys([*sweep.grid, *sweep.zip, *(n for p in sweep.points for n in p)]))
 
 
 def _validate(

@@ -41,6 +41,14 @@ def _sizes(doc: SourceDoc, entries: Mapping[str, list[Any] | SweepRange]) -> Ite
             )
 
 
+def declared_swept(model: ProtocolBase) -> list[str]:
+    """The names the model's sweep varies: the grid's, the zip's, then the listed points'."""
+    sweep = model.sweep
+    if sweep is None:
+        return []
+    return list(dict.fromkeys([*sweep.grid, *sweep.zip, *(n for p in sweep.points for n in p)]))
+
+
 def _blocks(model: ProtocolBase, pinned: Collection[str]) -> list[tuple[str, int]]:
     """(how the message names it, size) of the zip and the listed points, unless pinned away."""
     sweep, out = model.sweep, []
