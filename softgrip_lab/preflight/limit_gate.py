@@ -34,6 +34,7 @@ STEP_FIELDS = {
     "distance_mm": "max_arm_travel_mm",
     "to_deg": "max_bending_deg",
     "from_deg": "max_bending_deg",
+    "bending_deg": "max_bending_deg",
 }
 
 #: step kind -> (what, its value from a resolved step, the limit): values no one field holds

@@ -31,7 +31,8 @@ class Answer(Protocol):
 
 
 class StepContext(Protocol):
-    """What a running step may touch: the fingers' controllers, the arm, the clock, the log."""
+    """What a running step may touch: the fingers' controllers, the samples, the arm, the clock,
+    the log."""
 
     simulated: bool
     Ts_s: float
@@ -47,6 +48,11 @@ class StepContext(Protocol):
 
     def bending(self, name: str) -> float:
         """The latest bending measurement of a finger (deg); NaN when missing."""
+        ...
+
+    def signal(self, column: str) -> float:
+        """This tick's value of a numeric sample column (its ``samples.csv`` row, the force
+        columns from the latest load-cell reading); NaN when missing."""
         ...
 
     @property

@@ -1,4 +1,4 @@
-"""Step kinds that command the fingers: ramp, triangle, wait_for_contact, hold, release."""
+"""Step kinds that command the fingers: ramp, move_to, triangle, wait_for_contact, hold, release."""
 
 from __future__ import annotations
 
@@ -74,6 +74,74 @@ class RampStep(Step):
             ref = Ramp.toward(start, self.slope_deg_s, ctx.now, self.to_deg)
             ctx.finger(f).start_reference(ref, ctx.now, self.detect_contact)
         yield from ()
+
+
+@register_step
+class MoveToStep(Step):
+    """Ramp a finger up or down to ``bending_deg`` and block until its measured bending is there
+    (within ``tolerance_deg``); ``both``: until both fingers are."""
+
+    kind: Literal["move_to"] = "move_to"
+    finger: FingerSel = Field(description="Finger(s) to move: F1, F2 or both (waits for both).")
+    bending_deg: float = Field(
+        ge=0,
+        le=120,
+        description="Bending to go to (deg), above or below where the finger is; the reference "
+        "holds it once there.",
+        json_schema_extra={"unit": "deg"},
+    )
+    slope_deg_s: float = Field(
+        gt=0,
+        le=20,
+        description="Speed of the bending reference toward bending_deg (deg/s).",
+        json_schema_extra={"unit": "deg/s"},
+    )
+    tolerance_deg: float = Field(
+        1,
+        gt=0,
+        le=20,
+        description="How close the measured bending must come to bending_deg (deg).",
+        json_schema_extra={"unit": "deg"},
+    )
+    timeout_s: float = Field(
+        gt=0,
+        le=600,
+        description="Fail the trial if the finger(s) are not within tolerance_deg by then (s).",
+        json_schema_extra={"unit": "s"},
+    )
+
+    def run(self, ctx: StepContext) -> StepRun:
+        """Give each finger its ramp (the contact detector off), then wait until all are there."""
+        fingers = fingers_of(self.finger)
+        for f in fingers:
+            _check_not_in_force(ctx, f, "move_to")
+            ref = Ramp.toward(_start_point(ctx, f), self.slope_deg_s, ctx.now, self.bending_deg)
+            ctx.finger(f).start_reference(ref, ctx.now, False)
+        t_end = ctx.now + self.timeout_s
+        while True:
+            away = [f for f in fingers if not self._within(ctx.bending(f))]
+            if not away:
+                return
+            if ctx.now >= t_end - 1e-9:
+                raise TrialFailed(self._timeout_reason(ctx, away))
+            yield
+
+    def _within(self, y: float) -> bool:
+        """Whether a measured bending is within tolerance of the target (NaN: not known to be)."""
+        return abs(y - self.bending_deg) <= self.tolerance_deg + 1e-9
+
+    def _timeout_reason(self, ctx: StepContext, away: list[str]) -> str:
+        """Which fingers did not get there, where they were, the target and the tolerance."""
+        where = ", ".join(
+            f"{f} with no bending measurement"
+            if math.isnan(ctx.bending(f))
+            else f"{f} at {ctx.bending(f):.2f} deg"
+            for f in away
+        )
+        return (
+            f"move_to: {where}, not within tolerance_deg = {self.tolerance_deg:g} deg of "
+            f"bending_deg = {self.bending_deg:g} deg within timeout_s = {self.timeout_s:g} s"
+        )
 
 
 @register_step

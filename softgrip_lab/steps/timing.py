@@ -1,13 +1,15 @@
-"""Step kinds about time, the operator and the arm: wait, prompt, pull."""
+"""Step kinds about time, signals, the operator and the arm: wait, wait_until, prompt, pull."""
 
 from __future__ import annotations
 
 import math
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator, model_validator
 
+from softgrip_lab.core.columns import NUMERIC_COLUMNS, SAMPLE_COLUMNS
 from softgrip_lab.core.errors import TrialFailed
+from softgrip_lab.core.names import did_you_mean
 from softgrip_lab.steps.base import Step, StepContext, StepRun, wait_ticks
 from softgrip_lab.steps.step_registry import register_step
 
@@ -26,6 +28,105 @@ class WaitStep(Step):
     def run(self, ctx: StepContext) -> StepRun:
         """Yield until the duration has passed."""
         yield from wait_ticks(ctx, self.duration_s)
+
+
+@register_step
+class WaitUntilStep(Step):
+    """Block until a sample or force column has been above (or below) a value for ``for_s``."""
+
+    kind: Literal["wait_until"] = "wait_until"
+    signal: str = Field(
+        description="The column to watch: any numeric samples.csv column (F1_y_deg, F_N, "
+        "obj_disp_mm, ...; see the sample columns below), read once per tick.",
+    )
+    above: float | None = Field(
+        None,
+        description="Wait until the signal is above this (strictly), in the signal's unit "
+        "(deg, N, mm, %, s: the column name's suffix); give above or below.",
+    )
+    below: float | None = Field(
+        None,
+        description="Wait until the signal is below this (strictly), in the signal's unit; "
+        "give above or below.",
+    )
+    for_s: float = Field(
+        0,
+        ge=0,
+        le=3600,
+        description="How long the condition must hold without a break (s); 0: the first tick "
+        "it holds.",
+        json_schema_extra={"unit": "s"},
+    )
+    timeout_s: float = Field(
+        gt=0,
+        le=3600,
+        description="Fail the trial if the condition has not held for for_s by then (s).",
+        json_schema_extra={"unit": "s"},
+    )
+
+    @field_validator("signal")
+    @classmethod
+    def _known_column(cls, name: str) -> str:
+        if name in NUMERIC_COLUMNS:
+            return name
+        if name in SAMPLE_COLUMNS:
+            raise ValueError(f"signal '{name}' is text (a mode name), not a number")
+        hint = did_you_mean(name, sorted(NUMERIC_COLUMNS)) or (
+            f"; one of: {', '.join(c for c in SAMPLE_COLUMNS if c in NUMERIC_COLUMNS)}"
+        )
+        raise ValueError(f"unknown signal '{name}'{hint}")
+
+    @model_validator(mode="after")
+    def _one_condition(self) -> WaitUntilStep:
+        given = [n for n in ("above", "below") if getattr(self, n) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                f"give exactly one of above, below (got {' and '.join(given) or 'neither'})"
+            )
+        if self.for_s > self.timeout_s:
+            raise ValueError(
+                f"for_s = {self.for_s:g} s is longer than timeout_s = {self.timeout_s:g} s: "
+                "the condition could never hold long enough"
+            )
+        return self
+
+    def holds(self, value: float) -> bool:
+        """Whether one reading meets the condition (NaN, a missing reading, never does)."""
+        if self.above is not None:
+            return value > self.above
+        return self.below is not None and value < self.below
+
+    def run(self, ctx: StepContext) -> StepRun:
+        """Yield once per tick until the condition has held for ``for_s``; fail at the timeout."""
+        t_end = ctx.now + self.timeout_s - 1e-9
+        since: float | None = None  # the tick from which the condition has held without a break
+        while True:
+            value = ctx.signal(self.signal)
+            since = (ctx.now if since is None else since) if self.holds(value) else None
+            if since is not None and ctx.now - since >= self.for_s - 1e-9:
+                return
+            if ctx.now >= t_end:
+                raise TrialFailed(self._timeout_reason(value))
+            yield
+
+    def _timeout_reason(self, value: float) -> str:
+        """What was waited for, for how long, and where the signal was last, with units."""
+        op, bound = (">", self.above) if self.above is not None else ("<", self.below)
+        unit = column_unit(self.signal)
+        held = f" for for_s = {self.for_s:g} s" if self.for_s else ""
+        last = "no value" if math.isnan(value) else f"last value: {value:g}{unit}"
+        return (
+            f"wait_until: {self.signal} {op} {bound:g}{unit} did not hold{held} within "
+            f"timeout_s = {self.timeout_s:g} s ({last})"
+        )
+
+
+def column_unit(column: str) -> str:
+    """`` unit`` of a sample column, from its name's suffix (``""`` for step and contact)."""
+    for suffix, unit in (("_deg", "deg"), ("_pct", "%"), ("_mm", "mm"), ("_N", "N"), ("_s", "s")):
+        if column.endswith(suffix):
+            return f" {unit}"
+    return ""
 
 
 @register_step

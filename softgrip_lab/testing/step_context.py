@@ -4,9 +4,10 @@ Written from the step contract in ``softgrip_lab.steps.base``, not from the tick
 is at ``t = k * Ts_s``; on every tick the fingers' controllers first take that tick's bending
 (the background of every step), then the current step's generator is advanced once. A step
 that returns without yielding ends within the tick it started in, and the next step starts in
-that same tick. The test scripts what the context reads (bending per finger, the arm's motion,
-the operator's answers, the tick period) and reads back what the step commanded (each finger's
-reference, mode, duty and mu, the arm's moves and stops, the events it logged).
+that same tick. The test scripts what the context reads (bending per finger, the other sample
+columns, the arm's motion, the operator's answers, the tick period) and reads back what the step
+commanded (each finger's reference, mode, duty and mu, the arm's moves and stops, the events it
+logged).
 mypy checks the fake against the StepContext Protocol where :meth:`FakeStepContext.run` passes
 it to ``Step.run``.
 """
@@ -20,6 +21,7 @@ from typing import Any
 
 from softgrip_lab.control.finger import FingerController, FingerOutput, Mode
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
+from softgrip_lab.core.columns import FINGER_FIELDS
 from softgrip_lab.core.names import FINGERS
 from softgrip_lab.steps.base import Step, StepRun
 
@@ -163,7 +165,9 @@ class FakeStepContext:
 
     ``bending`` scripts each finger (default 0 deg); the fingers' controllers are the real ones
     (gains and e_tr as given, else the paper's), so contact detection, force mode and the
-    duty clamps behave as on a rig. Tick 0 has been read when the context is made.
+    duty clamps behave as on a rig. ``signals`` scripts other sample columns (``F_N``,
+    ``obj_disp_mm``, ...) the same way; an unscripted one reads NaN. Tick 0 has been read when
+    the context is made.
     """
 
     def __init__(
@@ -176,6 +180,7 @@ class FakeStepContext:
         e_tr_deg: Mapping[str, float] = PAPER_E_TR_DEG,
         arm: FakeArm | None = None,
         answers: Sequence[ScriptedAnswer] = (),
+        signals: Mapping[str, Bending] | None = None,
     ) -> None:
         self.simulated = simulated
         self.Ts_s = Ts_s
@@ -184,6 +189,7 @@ class FakeStepContext:
             for f in FINGERS
         }
         self.script: dict[str, Bending] = {**dict.fromkeys(FINGERS, 0.0), **(bending or {})}
+        self.signals: dict[str, Bending] = dict(signals or {})
         self.fake_arm = arm or FakeArm()
         self.events: list[dict[str, Any]] = []
         self.prompts: list[str] = []
@@ -207,6 +213,18 @@ class FakeStepContext:
     def bending(self, name: str) -> float:
         """This tick's scripted bending of ``name`` (deg); NaN when missing."""
         return self._y[name]
+
+    def signal(self, column: str) -> float:
+        """This tick's value of a sample column: ``t_s``, a finger's column from its
+        controller's output this tick (``F1_y_deg``, ``F2_duty_pct``, ...), else the scripted
+        one (NaN when not scripted)."""
+        if column == "t_s":
+            return self.now
+        finger, _, name = column.partition("_")
+        if finger in FINGERS and name in FINGER_FIELDS and column not in self.signals:
+            return float(getattr(self.history[-1].outputs[finger], name))
+        script = self.signals.get(column)
+        return math.nan if script is None else _value(script, self.k, self.now)
 
     @property
     def arm(self) -> FakeArm:

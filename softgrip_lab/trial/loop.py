@@ -17,6 +17,7 @@ import numpy as np
 
 from softgrip_lab.control.finger import FingerController, FingerOutput
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import (
     DeviceError,
     LimitExceeded,
@@ -98,6 +99,7 @@ class TrialContext:
         self._operator = operator
         self.t = 0.0
         self.reading: Reading | None = None
+        self.sample: Sequence[Any] = ()  # this tick's samples.csv row, set by the tick loop
 
     @property
     def now(self) -> float:
@@ -111,6 +113,10 @@ class TrialContext:
     def bending(self, name: str) -> float:
         """The latest bending measurement (deg), NaN when missing."""
         return self.reading.bending[name] if self.reading else math.nan
+
+    def signal(self, column: str) -> float:
+        """This tick's value of a sample column (NaN before the first row)."""
+        return float(self.sample[SAMPLE_COLUMNS.index(column)]) if self.sample else math.nan
 
     @property
     def arm(self) -> Arm:
@@ -250,7 +256,8 @@ class TickLoop:
         self.limits.check_duties(t, duties)
         self.rig.write(duties)
         self._record_events(outs)
-        self.writer.append(sample_row(t, self.steps.index, outs, m, self._obj0))
+        self.ctx.sample = sample_row(t, self.steps.index, outs, m, self._obj0)
+        self.writer.append(self.ctx.sample)
         if m.forces is not None and self._append_forces is not None:
             self._append_forces(m.forces)
         self.limits.check(t, m)

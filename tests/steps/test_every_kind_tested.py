@@ -10,7 +10,13 @@ import pytest
 from softgrip_lab.steps.step_registry import step_kinds
 
 HERE = Path(__file__).parent
-UNIT_TESTS = ("test_fingers.py", "test_timing.py", "test_excitation.py")
+UNIT_TESTS = (
+    "test_fingers.py",
+    "test_timing.py",
+    "test_excitation.py",
+    "test_move_to.py",
+    "test_wait_until.py",
+)
 
 
 def _tested_kinds() -> set[str]:
