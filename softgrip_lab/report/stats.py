@@ -28,7 +28,7 @@ FIT_COLUMNS: tuple[str, ...] = ("measure", "parameter", "slope", "intercept", "r
 _REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
 _WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")
 #: Step kinds that give a finger a new reference (ending a triangle started before them).
-_REFERENCE_KINDS = frozenset({"ramp", "triangle", "release"})
+_REFERENCE_KINDS = frozenset({"ramp", "move_to", "triangle", "release"})
 
 
 # -- tables ----------------------------------------------------------------------------------
@@ -264,7 +264,8 @@ def triangle_windows(
     """Per finger, the time windows its triangle references were active in one trial.
 
     A triangle runs from its step start + delay_s for cycles * period_s, cut short by the next
-    step giving the same finger a new reference (ramp, triangle, release) and by the data end.
+    step giving the same finger a new reference (ramp, move_to, triangle, release) and by the
+    data end.
     """
     starts: dict[int, float] = {}
     for e in events:

@@ -78,8 +78,12 @@ class RampStep(Step):
 
 @register_step
 class MoveToStep(Step):
-    """Ramp a finger up or down to ``bending_deg`` and block until its measured bending is there
-    (within ``tolerance_deg``); ``both``: until both fingers are."""
+    """Ramp a finger up or down to a bending and block until its measured bending is there.
+
+    There: within ``tolerance_deg`` of ``bending_deg`` (``both``: both fingers in the same tick);
+    the reference goes on to ``bending_deg`` and holds it. The contact detector stays off (grasp
+    with ``ramp`` and ``wait_for_contact``); a finger in force mode is refused, as by ``ramp``.
+    """
 
     kind: Literal["move_to"] = "move_to"
     finger: FingerSel = Field(description="Finger(s) to move: F1, F2 or both (waits for both).")

@@ -32,12 +32,18 @@ class WaitStep(Step):
 
 @register_step
 class WaitUntilStep(Step):
-    """Block until a sample or force column has been above (or below) a value for ``for_s``."""
+    """Block until a sample or force column has been above (or below) a value for for_s.
+
+    The column is read once per tick from that tick's ``samples.csv`` row (the force columns at
+    the latest load-cell reading); a missing value (NaN) never meets the condition and breaks a
+    hold.
+    """
 
     kind: Literal["wait_until"] = "wait_until"
     signal: str = Field(
         description="The column to watch: any numeric samples.csv column (F1_y_deg, F_N, "
-        "obj_disp_mm, ...; see the sample columns below), read once per tick.",
+        "obj_disp_mm, t_s, ...; the sample columns below), read once per tick.",
+        json_schema_extra={"enum": [c for c in SAMPLE_COLUMNS if c in NUMERIC_COLUMNS]},
     )
     above: float | None = Field(
         None,

@@ -70,6 +70,14 @@ def test_windows_start_after_delay_and_end_at_the_next_reference() -> None:
     assert windows == {"F1": [(0.5, 3.0)], "F2": [(0.0, 3.0)]}
 
 
+def test_a_move_to_ends_the_triangle_of_the_finger_it_moves() -> None:
+    steps = _steps({"period_s": 2})
+    steps[2] = {"kind": "move_to", "finger": "F2", "bending_deg": 0, "slope_deg_s": 5}
+    windows = S.triangle_windows(steps, _events(), T_LAST)
+    # F2's triangle is cut at 3 s by the move_to; F1's runs on to the data end
+    assert windows == {"F1": [(0.5, 4.0)], "F2": [(0.0, 3.0)]}
+
+
 def test_windows_use_the_trial_values_and_the_data_end() -> None:
     # period 0.5 s: F1's two cycles end at 0.5 + 1.0 = 1.5 s, before the ramp
     windows = S.triangle_windows(_steps({"period_s": 0.5}), _events(), T_LAST)

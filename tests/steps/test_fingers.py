@@ -76,6 +76,15 @@ def test_ramp_from_deg_overrides_the_start_point() -> None:
     np.testing.assert_allclose(refs(ctx)[1:], 5 + 2 * t[1:])
 
 
+def test_ramp_falls_from_from_deg_to_a_lower_to_deg_at_the_same_slope() -> None:
+    ctx = FakeStepContext({"F1": 0.0})  # stopped below the reference: a rising ramp would grasp
+    ctx.run(RampStep(finger="F1", slope_deg_s=6, from_deg=50, to_deg=20))
+    t = ticks(ctx, 80)
+    np.testing.assert_allclose(refs(ctx)[1:], np.maximum(50 - 6 * t[1:], 20))
+    assert ctx.finger("F1").mode == "tracking"  # a falling ramp never detects contact
+    assert not any(o.contact for o in ctx.outputs("F1"))
+
+
 def test_ramp_arms_contact_detection_unless_told_not_to() -> None:
     blocked = {"F1": 0.0}
     armed = FakeStepContext(blocked, gains=ERROR_ONLY)
