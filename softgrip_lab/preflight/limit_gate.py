@@ -17,6 +17,7 @@ from typing import Any
 
 from softgrip_lab.core.errors import Problem, ValidationFailed
 from softgrip_lab.preflight.trial_gate import trial_problems
+from softgrip_lab.preflight.wait_gate import wait_problems
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
 from softgrip_lab.protocol.points import WHOLE_REF, distinct, references, shown
@@ -243,6 +244,7 @@ def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[
     twin = _twin_arm(rig)
     for i in range(len(raw) if isinstance(raw, list) else 0):
         found.extend(_step_problems(loaded, i, variants, rig.limits))
+        found.extend(wait_problems(loaded, i, variants, rig.limits))
         if twin:
             found.extend(_planar_pulls(loaded, i, rig, rig_path))
     return found + trial_problems(loaded, rig.limits)

@@ -185,3 +185,44 @@ def test_move_to_stays_within_the_bending_limit_at_every_sweep_point(tmp_path: P
         "steps[0] (move_to): bending_deg = 90 exceeds the limit of 60 deg "
         "(limits.max_bending_deg) (at b = 90)"
     ]
+
+
+WAITS = """\
+name: w
+parameters: {f: 1, sig: F_N}
+sweep:
+  grid: {f: [1, 6], sig: [F_N, Fx_N]}
+limits: {max_force_N: 4}
+steps:
+  - {kind: wait_until, signal: "${sig}", above: "${f}", timeout_s: 5}
+  - {kind: wait_until, signal: Fy_N, below: -4, timeout_s: 5}
+  - {kind: wait_until, signal: F1_y_deg, above: 120, timeout_s: 5}
+  - {kind: wait_until, signal: F2_y_deg, above: 119.5, timeout_s: 5}
+  - {kind: wait_until, signal: t_s, above: 1800, timeout_s: 5}
+  - {kind: wait_until, signal: Fz_N, below: -3.9, timeout_s: 5}
+"""
+
+
+def test_a_wait_until_beyond_an_abort_limit_is_refused_at_every_point(tmp_path: Path) -> None:
+    path = tmp_path / "w.yaml"
+    path.write_text(WAITS)
+    _, found, _ = checked_protocol(path, RigFile(), "rig.yaml")
+    assert [f"{p.line}:{p.col}: {p.message}" for p in found] == [
+        "7:49: steps[0] (wait_until): above = 6 N on F_N can never hold: the trial is aborted "
+        "beyond 4 N (limits.max_force_N) (at f = 6, sig = F_N)",
+        "8:45: steps[1] (wait_until): below = -4 N on Fy_N can never hold: the trial is aborted "
+        "beyond 4 N (limits.max_force_N)",
+        "9:49: steps[2] (wait_until): above = 120 deg on F1_y_deg can never hold: the trial is "
+        "aborted beyond 120 deg (limits.max_bending_deg)",
+        "11:44: steps[4] (wait_until): above = 1800 s on t_s can never hold: the trial is "
+        "aborted beyond 1800 s (limits.max_trial_s)",
+    ]
+    # within the limits at every point (a looser protocol limit where the rig allows it): valid
+    path.write_text(
+        WAITS.replace("[1, 6]", "[1, 3.9]")
+        .replace("-4,", "-3,")
+        .replace("above: 120,", "above: 100,")
+        .replace("above: 1800", "above: 10")
+    )
+    loaded, found, _ = checked_protocol(path, RigFile(), "rig.yaml")
+    assert found == [] and loaded is not None
