@@ -90,9 +90,10 @@ class HilBench:
     """Emulated valve board and Net F/T, wired to the simulated world of each trial of a run
     that is handed the bench's :attr:`hooks`."""
 
-    def __init__(self, watchdog_ms: int = 300) -> None:
+    def __init__(self, watchdog_ms: int = 300, loadcell_max_age_s: float = 0.25) -> None:
         self.world: SimWorld | None = None
         self.watchdog_ms = watchdog_ms
+        self.loadcell_max_age_s = loadcell_max_age_s
         self._dir = Path(tempfile.mkdtemp(prefix="sglab-hil-"))
         # a stable name: a cable pulled and plugged back in keeps the port's address
         self.board = BoardEmulator.pty(self._dir / "valve-board", on_duty=self._duty)
@@ -145,7 +146,7 @@ class HilBench:
                 "port": port,
                 "counts_per_force": COUNTS,
                 "counts_per_torque": COUNTS,
-                "max_age_s": 0.25,
+                "max_age_s": self.loadcell_max_age_s,
                 "range_N": list(GAMMA_RANGE[:3]),
                 "range_Nm": list(GAMMA_RANGE[3:]),
             },
