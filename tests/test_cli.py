@@ -383,6 +383,8 @@ def schema_step_kinds(schema: dict) -> dict[str, dict]:
     kinds = {}
     for ref in union:
         definition = schema["$defs"][ref["$ref"].rsplit("/", 1)[-1]]
+        if "kind" not in definition["properties"]:
+            continue  # a repeat: block, not a step kind
         kind = definition["properties"]["kind"]
         for value in [kind.get("const"), *kind.get("enum", [])]:
             if value is not None:

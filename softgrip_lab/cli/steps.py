@@ -77,8 +77,11 @@ def print_steps() -> None:
     console = Console()
     if not console.is_terminal:  # a pipe or file: do not squeeze the tables into 80 columns
         console = Console(width=140)
+    from softgrip_lab.protocol.models import RepeatBody
+
     for kind, cls in sorted(step_kinds().items()):
         console.print(step_table(kind, cls))
+    console.print(step_table("repeat (a block of steps)", RepeatBody))
     console.print(
         "\n[bold]Sample columns[/bold] (signals for measures): " + ", ".join(SAMPLE_COLUMNS)
     )

@@ -44,7 +44,8 @@ def bound_time(
     if bound.t_s is not None:
         return bound.t_s + bound.offset_s
     if bound.step is not None:
-        index = _step_index(steps, bound.step)
+        ref = bound.step if bound.cycle is None else f"{bound.step}.{bound.cycle}"  # repeat: ids
+        index = _step_index(steps, ref)
         wanted = "step_start" if bound.edge == "start" else "step_end"
         hits = [e["t_s"] for e in events if e.get("event") == wanted and e.get("index") == index]
     else:

@@ -46,6 +46,14 @@ def _step_names(data: Mapping[str, Any]) -> set[str]:
     return names
 
 
+def _step_ref(bound: Mapping[str, Any]) -> Any:
+    """The step id a bound names: ``{step: grasp, cycle: 1}`` is ``grasp.1``."""
+    step, cycle = bound.get("step"), bound.get("cycle")
+    if isinstance(step, str) and isinstance(cycle, int) and not isinstance(cycle, bool):
+        return f"{step}.{cycle}"
+    return step
+
+
 def _bound_problems(bound: Any, loc: tuple, data: Mapping[str, Any], doc: SourceDoc):
     if not isinstance(bound, dict):
         return
@@ -54,10 +62,17 @@ def _bound_problems(bound: Any, loc: tuple, data: Mapping[str, Any], doc: Source
     if len(given) != 1:
         yield doc.problem(loc, f"{where}: give exactly one of step, event, t_s (got {len(given)})")
         return
-    step = bound.get("step")
-    if isinstance(step, str) and step not in _step_names(data):
-        hint = did_you_mean(step, _step_names(data))
+    step = _step_ref(bound)
+    names = _step_names(data)
+    if isinstance(step, str) and step not in names:
+        hint = (
+            f"; it is in a repeat: block: name a cycle, e.g. {{step: {step}, cycle: 0}}"
+            if f"{step}.0" in names
+            else did_you_mean(step, names)
+        )
         yield doc.problem((*loc, "step"), f"{where}: no step with id or kind '{step}'{hint}")
+    if bound.get("cycle") is not None and bound.get("step") is None:
+        yield doc.problem((*loc, "cycle"), f"{where}: cycle is used only with step:")
     if bound.get("event") == "contact" and bound.get("finger") is None:
         yield doc.problem(loc, f"{where}: event: contact needs finger: F1 or F2")
 
@@ -104,7 +119,7 @@ def _anchor(bound: Any) -> tuple | None:
     if bound.get("t_s") is not None:
         return ("t_s",)
     if bound.get("step") is not None:
-        return ("step", bound["step"], bound.get("edge", "start"))
+        return ("step", _step_ref(bound), bound.get("edge", "start"))
     if bound.get("event") is not None:
         return ("event", bound["event"], bound.get("finger"))
     return None
@@ -208,7 +223,7 @@ def _bound_text(bound: Any, default: str) -> str:
     at = (
         f"t = {bound.t_s:g} s"
         if bound.t_s is not None
-        else f"step '{bound.step}' {bound.edge}"
+        else f"step '{bound.step}{'' if bound.cycle is None else f'.{bound.cycle}'}' {bound.edge}"
         if bound.step is not None
         else f"{bound.finger} {bound.event}"
     )

@@ -9,14 +9,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from softgrip_lab.protocol.models import protocol_model
+from pydantic import TypeAdapter
+
+from softgrip_lab.protocol.models import RepeatBlock, protocol_model
 
 PARAMETER_REF = {
     "type": "string",
-    "pattern": r"^\$\{\s*[A-Za-z_][A-Za-z0-9_]*\s*\}$",
-    "description": "A reference to a declared parameter, e.g. ${mu}.",
+    "pattern": r"^\s*\$\{[^}]+\}\s*$",
+    "description": "A reference to a declared parameter, e.g. ${mu}, or an expression over "
+    "parameters, e.g. ${2 * travel_mm}.",
 }
-NOT_SUBSTITUTED = ("Sweep", "SweepRange")
+NOT_SUBSTITUTED = ("Sweep", "SweepRange", "RepeatBlock", "RepeatBody")
 
 
 DISCRIMINATORS = ("kind", "dist")
@@ -30,6 +33,19 @@ def _allow_refs(definition: dict[str, Any]) -> None:
             definition["properties"][name] = {"anyOf": [prop, {"$ref": "#/$defs/ParameterRef"}]}
 
 
+def _add_blocks(schema: dict[str, Any]) -> None:
+    """Let an item of ``steps`` (and of a block's ``steps``) be a ``repeat:`` block."""
+    block = TypeAdapter(RepeatBlock).json_schema(ref_template="#/$defs/{model}", by_alias=True)
+    schema["$defs"].update(block.pop("$defs", {}))
+    schema["$defs"]["RepeatBlock"] = block
+    items = schema["properties"]["steps"]["items"]
+    # a block has no kind: the union is no longer tagged by it (an annotation editors may use)
+    items.pop("discriminator", None)
+    items["oneOf"] = [*items.get("oneOf", []), {"$ref": "#/$defs/RepeatBlock"}]
+    schema["$defs"]["StepOrBlock"] = items
+    schema["$defs"]["RepeatBody"]["properties"]["steps"]["items"] = {"$ref": "#/$defs/StepOrBlock"}
+
+
 def protocol_json_schema() -> dict[str, Any]:
     """The JSON Schema (draft 2020-12) of a protocol file, generated from the models."""
     schema = protocol_model().model_json_schema(by_alias=True)
@@ -41,6 +57,7 @@ def protocol_json_schema() -> dict[str, Any]:
             schema["properties"][top] = {
                 "anyOf": [schema["properties"][top], {"$ref": "#/$defs/ParameterRef"}]
             }
+    _add_blocks(schema)
     schema["$defs"]["ParameterRef"] = PARAMETER_REF
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
     return schema

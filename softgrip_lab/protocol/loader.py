@@ -20,7 +20,14 @@ from softgrip_lab.core.errors import ConfigError, Problem, ValidationFailed
 from softgrip_lab.core.names import did_you_mean
 from softgrip_lab.core.strict import bool_message, bools_in
 from softgrip_lab.core.userfile import read_user_text
+from softgrip_lab.protocol.blocks import expand_blocks, relabel_problems
 from softgrip_lab.protocol.checks import semantic_problems
+from softgrip_lab.protocol.conditions import (
+    CYCLE_HINT,
+    condition_problems,
+    expression_problem,
+    holds,
+)
 from softgrip_lab.protocol.messages import problems_from_validation_error
 from softgrip_lab.protocol.models import ProtocolBase, protocol_model
 from softgrip_lab.protocol.points import UNSUBSTITUTED, part_type, point_problems, variants
@@ -139,10 +146,15 @@ class LoadedProtocol:
 
     def resolve(self, values: Mapping[str, Any] | None = None) -> ProtocolBase:
         """The protocol with parameters (defaults, overrides, then ``values``) substituted."""
-        model, problems = _validate(self.doc, {**self.parameters, **(values or {})})
+        every = {**self.parameters, **(values or {})}
+        model, problems = _validate(self.doc, every)
         if problems:
-            raise ValidationFailed(problems)
-        return model  # type: ignore[return-value]
+            raise ValidationFailed(relabel_problems(problems, self.doc.origins))
+        assert model is not None
+        for j, step in enumerate(model.steps):  # type: ignore[attr-defined]
+            origin = self.doc.origins.get(j)
+            step.place(not holds(step.when, every), origin.cycles if origin else ())
+        return model
 
     def variants(self, loc: tuple[str | int, ...]) -> Iterator[tuple[dict[str, Any], Any]]:
         """(swept values, validated value) of each distinct resolution of one part of the
@@ -173,7 +185,12 @@ def _validate(
         k: (v if k in UNSUBSTITUTED else _substitute(v, values, (k,), unknown))
         for k, v in doc.data.items()
     }
-    problems = [_unknown_ref(doc, path, name, values) for path, name in unknown]
+    problems = [
+        _unknown_ref(doc, path, what, values)
+        if isinstance(what, str)
+        else expression_problem(doc, path, what)
+        for path, what in unknown
+    ]
     model_cls = protocol_model()
     bools = list(bools_in(model_cls, data))
     problems += [doc.problem(loc, bool_message(loc, data)) for loc in bools]
@@ -194,6 +211,8 @@ def _unknown_ref(doc: SourceDoc, path: tuple, name: str, values: Mapping[str, An
     hint = did_you_mean(name, values) or (
         "; declare it under parameters:" if values else "; the protocol declares no parameters"
     )
+    if name == "cycle":
+        hint = CYCLE_HINT
     return Problem(doc.path, line, col, f"unknown parameter '${{{name}}}'{hint}")
 
 
@@ -234,7 +253,7 @@ def _inspect(
     text: str, path: str, overrides: Mapping[str, Any]
 ) -> tuple[LoadedProtocol, list[Problem]]:
     """The protocol (a draft when invalid) and every problem of it, in one pass."""
-    doc = load_yaml(text, path)
+    doc, blocks = expand_blocks(load_yaml(text, path))  # repeat: blocks written out
     raw = doc.data.get("parameters")
     declared: dict[str, Any] = raw if isinstance(raw, dict) else {}
     for name in overrides:
@@ -243,7 +262,7 @@ def _inspect(
             raise ConfigError(f"--set {name}: unknown parameter '{name}'{hint}")
     params = {**declared, **overrides}
     model, problems = _validate(doc, params)
-    problems += semantic_problems(doc)
+    problems += semantic_problems(doc) + condition_problems(doc, params)
     base = model if model is not None else _draft(doc, params)
     swept = [n for n in (base.sweep.grid if base.sweep else {}) if n not in overrides]
     if model is not None or "object" not in doc.data or base.object is not None:
@@ -261,7 +280,12 @@ def _inspect(
         problems += point_problems(
             doc, protocol_model(), params, grid, lambda values: _validate(doc, values)[1]
         )
-    return loaded, sorted(dict.fromkeys(problems), key=lambda p: (p.line, p.col))
+    # the blocks' own problems name them as written already; the others name flat steps
+    if blocks:  # a bad block writes out no steps: the list's own problems follow from it
+        here = doc.locate(("steps",))
+        problems = [p for p in problems if (p.line, p.col) != here]
+    problems = blocks + relabel_problems(list(dict.fromkeys(problems)), doc.origins)
+    return loaded, sorted(problems, key=lambda p: (p.line, p.col))
 
 
 def load_protocol_text(

@@ -15,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_mo
 
 from softgrip_lab.control.settings import FingerSettings
 from softgrip_lab.core.names import FingerName
+from softgrip_lab.protocol.blocks import MAX_TIMES
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.vary import Vary
 from softgrip_lab.steps.step_registry import step_kinds
@@ -127,6 +128,13 @@ class WindowBound(_Model):
 
     step: str | None = Field(None, description="A step id, or a step kind (its first occurrence).")
     edge: Literal["start", "end"] = Field("start", description="Which end of the step.")
+    cycle: int | None = Field(
+        None,
+        ge=0,
+        le=999,
+        description="With step: the cycle of a step in a repeat: block (0-based); "
+        "{step: grasp, cycle: 1} is the step with id grasp.1.",
+    )
     event: Literal["contact"] | None = Field(None, description="An event kind instead of a step.")
     finger: FingerName | None = Field(None, description="Whose contact (with event: contact).")
     t_s: float | None = Field(None, ge=0, description="A fixed trial time (s).")
@@ -197,6 +205,24 @@ AnyMeasure = Annotated[
 ]
 
 
+class RepeatBody(_Model):
+    """A block of steps run ``times`` times (``repeat: {times: 3, steps: [...]}``); blocks
+    nest, ``${cycle}`` is the innermost block's cycle (0-based), ids become ``ID.K``."""
+
+    times: int = Field(ge=1, le=MAX_TIMES, description="How many cycles (a literal number).")
+    steps: list[dict[str, Any]] = Field(
+        min_length=1,
+        description="The steps of one cycle, any kind, blocks included; written out at load "
+        "time, so the run's protocol.yaml and events.jsonl show each cycle's steps.",
+    )
+
+
+class RepeatBlock(_Model):
+    """An item of ``steps`` that is a ``repeat:`` block instead of a step."""
+
+    repeat: RepeatBody = Field(description="The block: times and steps.")
+
+
 class ProtocolBase(_Model):
     """Everything of a protocol but its steps (which depend on the registered step kinds)."""
 
@@ -242,5 +268,13 @@ def protocol_model() -> type[ProtocolBase]:
         "Protocol",
         __base__=ProtocolBase,
         __doc__="A softgrip-lab experiment protocol.",
-        steps=(list[step_type], Field(min_length=1, max_length=1000, description="Ordered steps.")),
+        steps=(
+            list[step_type],
+            Field(
+                min_length=1,
+                max_length=1000,
+                description="Ordered steps; an item may be a repeat: block (written out "
+                "at load time: the limit counts the steps it writes).",
+            ),
+        ),
     )

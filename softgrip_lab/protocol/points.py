@@ -11,7 +11,6 @@ that fails is then located by validating the whole protocol at one point that ha
 from __future__ import annotations
 
 import itertools
-import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -21,9 +20,10 @@ from pydantic import TypeAdapter, ValidationError
 
 from softgrip_lab.core.errors import Problem
 from softgrip_lab.core.strict import bool_message, bools_in
+from softgrip_lab.protocol.fields import REF as REF  # re-exported: the gates read them here
+from softgrip_lab.protocol.fields import WHOLE_REF as WHOLE_REF
+from softgrip_lab.protocol.fields import field_refs, fill_text, is_condition
 
-REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
-WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")
 UNSUBSTITUTED = frozenset({"parameters", "sweep"})
 SPLIT = ("steps", "measures")
 """Top-level sections whose items are parts of their own."""
@@ -35,20 +35,18 @@ Validate = Callable[[Mapping[str, Any]], list[Problem]]
 
 
 def substitute(node: Any, values: Mapping[str, Any], path: tuple, out: list) -> Any:
-    """Replace ``${name}`` references below ``node``; unknown names are collected in ``out``."""
+    """Replace ``${...}`` below ``node`` (:func:`~softgrip_lab.protocol.fields.fill_text`; a
+    step's ``when:`` stays as written); unknown names and bad expressions go to ``out``."""
     if isinstance(node, dict):
-        return {k: substitute(v, values, (*path, k), out) for k, v in node.items()}
+        return {
+            k: v if is_condition((*path, k)) else substitute(v, values, (*path, k), out)
+            for k, v in node.items()
+        }
     if isinstance(node, list):
         return [substitute(v, values, (*path, i), out) for i, v in enumerate(node)]
     if not isinstance(node, str) or "${" not in node:
         return node
-    for name in REF.findall(node):
-        if name not in values:
-            out.append((path, name))
-    whole = WHOLE_REF.match(node)
-    if whole:
-        return values.get(whole.group(1), node)
-    return REF.sub(lambda m: str(values.get(m.group(1), m.group(0))), node)
+    return fill_text(node, values, path, out)
 
 
 def references(node: Any) -> set[str]:
@@ -57,11 +55,12 @@ def references(node: Any) -> set[str]:
         return set().union(*map(references, node.values())) if node else set()
     if isinstance(node, list):
         return set().union(*map(references, node)) if node else set()
-    return set(REF.findall(node)) if isinstance(node, str) and "${" in node else set()
+    return field_refs(node) if isinstance(node, str) and "${" in node else set()
 
 
-def _holes(node: Any) -> Any:
-    """The tree of the keys leading to ``${...}`` strings below ``node`` (True at a string)."""
+def _holes(node: Any, loc: Loc = ()) -> Any:
+    """The tree of the keys leading to ``${...}`` strings below ``node`` (True at a string;
+    a step's ``when:`` is no hole)."""
     if isinstance(node, str):
         return True if "${" in node else None
     items = (
@@ -71,17 +70,15 @@ def _holes(node: Any) -> Any:
         if isinstance(node, list)
         else ()
     )
-    tree = {k: t for k, t in ((k, _holes(v)) for k, v in items) if t is not None}
+    found = ((k, _holes(v, (*loc, k))) for k, v in items if not is_condition((*loc, k)))
+    tree = {k: t for k, t in found if t is not None}
     return tree or None
 
 
 def _fill(node: Any, holes: Any, values: Mapping[str, Any]) -> Any:
     """``node`` with its holes substituted; only the containers on the way to one are copied."""
     if holes is True:
-        whole = WHOLE_REF.match(node)
-        if whole:
-            return values.get(whole.group(1), node)
-        return REF.sub(lambda m: str(values.get(m.group(1), m.group(0))), node)
+        return fill_text(node, values, (), [])  # problems: worded by the loader at that point
     copy = dict(node) if isinstance(node, dict) else list(node)
     for key, sub in holes.items():
         copy[key] = _fill(node[key], sub, values)
@@ -99,7 +96,7 @@ class Part:
     @cached_property
     def holes(self) -> Any:
         """Where the part's references are (see :func:`_holes`)."""
-        return _holes(self.raw)
+        return _holes(self.raw, self.loc)
 
 
 def parts(data: Mapping[str, Any], swept: Sequence[str]) -> list[Part]:

@@ -277,6 +277,15 @@ class _Builder:
 
 
 @dataclass(frozen=True)
+class StepOrigin:
+    """Where a step that a ``repeat:`` block wrote out comes from: its place in the file
+    (``steps[2].repeat.steps[1]``) and the cycles of its blocks, outermost first."""
+
+    label: str
+    cycles: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class SourceDoc:
     """A loaded YAML file: its plain data plus where each value and each mapping key starts."""
 
@@ -285,6 +294,8 @@ class SourceDoc:
     text: str
     value_positions: Mapping[Loc, Pos] = field(repr=False, default_factory=dict)
     key_positions: Mapping[Loc, Pos] = field(repr=False, default_factory=dict)
+    origins: Mapping[int, StepOrigin] = field(repr=False, default_factory=dict)
+    """Steps written out from ``repeat:`` blocks, by their index in ``data["steps"]``."""
 
     def locate(self, loc: Sequence[str | int], key: bool = False) -> Pos:
         """1-based ``(line, col)`` of ``loc``, else of its deepest existing prefix.

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Generator
 from typing import Any, Literal, Protocol
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
 
 from softgrip_lab.control.finger import FingerController
 from softgrip_lab.core.interfaces import Arm
@@ -80,6 +80,36 @@ class Step(BaseModel):
         description="Optional name of this step, for measure windows (`from: {step: ID}`).",
         pattern=r"^[A-Za-z_][A-Za-z0-9_.-]*$",
     )
+    when: str | None = Field(
+        None,
+        max_length=1000,
+        description="Run this step only where this condition over parameters holds at the "
+        'sweep point, e.g. "${preshape_deg} > 0"; otherwise it is skipped (event step_skipped).',
+    )
+    # Set by the loader on the steps of one trial, never written in a protocol: whether the
+    # step's ``when:`` is false at this sweep point, and the cycles of the ``repeat:`` blocks
+    # it was written out from (outermost first), which its events carry.
+    _skipped: bool = PrivateAttr(False)
+    _cycles: tuple[int, ...] = PrivateAttr(())
+
+    def place(self, skipped: bool, cycles: tuple[int, ...]) -> None:
+        """Mark this step of one trial as skipped or not, and give it its blocks' cycles."""
+        self._skipped, self._cycles = skipped, cycles
+
+    @property
+    def skipped(self) -> bool:
+        """True when the step's ``when:`` condition is false in this trial."""
+        return self._skipped
+
+    def event_tags(self) -> dict[str, Any]:
+        """What the step's events carry besides index, kind and id: ``cycle`` (the innermost
+        block's) and, in nested blocks, ``cycles`` (outermost first); nothing outside blocks."""
+        if not self._cycles:
+            return {}
+        tags: dict[str, Any] = {"cycle": self._cycles[-1]}
+        if len(self._cycles) > 1:
+            tags["cycles"] = list(self._cycles)
+        return tags
 
     def run(self, ctx: StepContext) -> StepRun:
         """Advance the step; yield once per tick until done."""

@@ -144,14 +144,19 @@ class StepRunner:
         """Advance by one tick; non-blocking steps chain within it. True when all are done."""
         while self.index < len(self._steps):
             step = self._steps[self.index]
+            tags = step.event_tags() if hasattr(step, "event_tags") else {}
+            if getattr(step, "skipped", False):  # its when: is false at this sweep point
+                self._ctx.log("step_skipped", index=self.index, kind=step.kind, id=step.id, **tags)
+                self.index += 1
+                continue
             if self._gen is None:
-                self._ctx.log("step_start", index=self.index, kind=step.kind, id=step.id)
+                self._ctx.log("step_start", index=self.index, kind=step.kind, id=step.id, **tags)
                 self._gen = step.run(self._ctx)
             try:
                 next(self._gen)
                 return False
             except StopIteration:
-                self._ctx.log("step_end", index=self.index, kind=step.kind, id=step.id)
+                self._ctx.log("step_end", index=self.index, kind=step.kind, id=step.id, **tags)
                 self._gen = None
                 self.index += 1
             except (TrialFailed, DeviceError):
