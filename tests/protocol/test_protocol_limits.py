@@ -103,7 +103,7 @@ def test_without_the_duty_limit_the_free_finger_goes_above_it(tmp_path) -> None:
 
 def test_the_arm_travel_limit_stops_a_pull(tmp_path, monkeypatch) -> None:
     # three pulls of 100 mm under a 200 mm limit are refused before the run now
-    # (tests/engine/test_engine_limits_runtime.py): here the arm goes 3 times as far as told
+    # (tests/rig/test_rig_limits_runtime.py): here the arm goes 3 times as far as told
     from softgrip_lab.sim.drivers import SimArm
 
     real = SimArm.start_move

@@ -1,4 +1,4 @@
-"""Fixtures of the engine tests."""
+"""Fixtures of the run tests: a run directory's data, to compare two runs byte for byte."""
 
 from __future__ import annotations
 
