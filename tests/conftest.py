@@ -1,16 +1,22 @@
 """Shared fixtures: where the repository is, how to run ``sglab``, and in-process twin runs.
 
-``sglab`` is run as a subprocess, the way a user runs it: the console script installed next to
-the interpreter running the tests (so a fresh venv with the project pip-installed tests its own
-script), else the CLI's entry point through ``sys.executable -c`` (``python -m softgrip_lab``
-does not exist: the package has no ``__main__.py``).
+``sglab`` runs in this process (``sglab``: click's CliRunner, the same ``CompletedProcess``
+answer) unless a test is about what only a process shows: signals, stdin/stdout framing, the
+environment a plug-in is found through. Those use ``run_sglab``, the way a user runs it: the
+console script installed next to the interpreter running the tests (so a fresh venv with the
+project pip-installed tests its own script), else the CLI's entry point through
+``sys.executable -c`` (``python -m softgrip_lab`` does not exist: the package has no
+``__main__.py``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import subprocess
 import sys
+import traceback
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 
@@ -76,6 +82,45 @@ def run_sglab() -> RunSglab:
     return _run_sglab
 
 
+# ``sglab run`` in-process installs its interrupt handlers in this process
+_HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def _invoke_sglab(
+    *args: str | os.PathLike,
+    cwd: str | os.PathLike,
+    env: Mapping[str, str | None] | None = None,
+    input: str | None = None,
+) -> subprocess.CompletedProcess:
+    """Run ``sglab ARGS...`` in this process in ``cwd``; stdin is empty unless ``input`` is given.
+
+    An exception that escaped the command is appended to stderr as its traceback, so that a test
+    looking for "Traceback" sees it as it would in a subprocess's stderr.
+    """
+    from click.testing import CliRunner
+
+    from softgrip_lab.cli import cli
+
+    argv = [str(a) for a in args]
+    saved = {s: signal.getsignal(s) for s in _HANDLED}
+    try:
+        with contextlib.chdir(cwd):
+            result = CliRunner().invoke(cli, argv, input=input, env=env, prog_name="sglab")
+    finally:
+        for s, handler in saved.items():
+            signal.signal(s, handler)
+    stderr = result.stderr
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        stderr += "".join(traceback.format_exception(result.exception))
+    return subprocess.CompletedProcess(["sglab", *argv], result.exit_code, result.stdout, stderr)
+
+
+@pytest.fixture(scope="session")
+def sglab() -> Callable[..., subprocess.CompletedProcess]:
+    """``sglab(*args, cwd=..., env=None, input=None)`` in this process -> CompletedProcess."""
+    return _invoke_sglab
+
+
 @pytest.fixture(scope="session")
 def repo() -> Path:
     """The repository root (protocols/ and examples/ are under it)."""
@@ -86,6 +131,23 @@ def repo() -> Path:
 def sglab_argv() -> list[str]:
     """The argv prefix that runs ``sglab`` (for tests that need a Popen of their own)."""
     return sglab_command()
+
+
+def _run_files(run: Path) -> dict[str, bytes]:
+    """Every trial file and summary.csv of a run directory, by path relative to it."""
+    out = {
+        p.relative_to(run).as_posix(): p.read_bytes()
+        for p in (run / "trials").rglob("*")
+        if p.is_file()
+    }
+    out["summary.csv"] = (run / "summary.csv").read_bytes()
+    return out
+
+
+@pytest.fixture(scope="session")
+def run_files() -> Callable[[Path], dict[str, bytes]]:
+    """``run_files(run_dir)``: the bytes of a run's data, to compare two runs exactly."""
+    return _run_files
 
 
 # -- in-process runs on the twin (engine and step tests) --------------------------------
@@ -132,8 +194,6 @@ def _no_rig_left_listed():
 @pytest.fixture
 def restore_signal_handlers() -> Iterator[None]:
     """Put the SIGINT/SIGTERM handlers back after a test (``sglab run`` in-process sets them)."""
-    import signal
-
     saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     yield
     for s, handler in saved.items():

@@ -1,4 +1,8 @@
-"""End-to-end tests of the ``sglab`` command line (DESIGN.md section 4), run as subprocesses.
+"""End-to-end tests of the ``sglab`` command line (DESIGN.md section 4).
+
+The commands run in this process (the ``sglab`` fixture, click's CliRunner); the tests of what
+only a process shows (a signal, stdin and stdout through pipes, the terminal width of a pipe)
+run ``sglab`` as a subprocess. A run writes its reports only where a test reads them.
 
 Every run writes under ``tmp_path``; nothing is written into the repository. The data files are
 read with the standard library (csv, json), not with the package's own readers.
@@ -97,11 +101,11 @@ def write_protocol(path: Path, text: str) -> Path:
 
 
 @pytest.fixture(scope="module")
-def sweep(tmp_path_factory, run_sglab):
+def sweep(tmp_path_factory, sglab):
     """The whole pull-out sweep (6 mu x 5 repeats), seed 0, into a fresh --out folder."""
     base = tmp_path_factory.mktemp("sweep")
     out = base / "run"
-    proc = run_sglab("run", PULLOUT, "--out", out, cwd=base)
+    proc = sglab("run", PULLOUT, "--out", out, "--no-report", cwd=base)
     return proc, out
 
 
@@ -208,36 +212,30 @@ def test_run_sweep_events(sweep):
             assert float(first["t_s"]) == pytest.approx(c["t_s"]), (d, f)
 
 
-def test_same_seed_gives_identical_samples(sweep, tmp_path, run_sglab):
-    _, first = sweep
-    again = tmp_path / "again"
-    proc = run_sglab("run", PULLOUT, "--out", again, "--seed", "0", cwd=tmp_path)
+def test_seed_option_gives_the_apis_bytes_for_that_seed(tmp_path, sglab, run_files):
+    """``--seed N`` is the run's seed: the same bytes as run_protocol(seed=N), not seed 0's.
+
+    That a seed gives the same bytes every time and another seed other bytes is
+    tests/run/test_run_determinism.py's (for every file of every trial).
+    """
+    from softgrip_lab.run.runner import run_protocol
+
+    out = tmp_path / "cli"
+    proc = sglab("run", LIGHT_TOUCH, "--seed", "7", "--out", out, "--no-report", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    a, b = trial_dirs(first), trial_dirs(again)
-    assert [d.name for d in a] == [d.name for d in b]
-    for da, db in zip(a, b):
-        assert (da / "samples.csv").read_bytes() == (db / "samples.csv").read_bytes(), da.name
-
-
-def test_different_seed_gives_different_samples(tmp_path, run_sglab):
-    runs = {}
-    for seed in ("0", "1"):
-        out = tmp_path / f"seed{seed}"
-        proc = run_sglab(
-            "run", PULLOUT, "--set", "mu=0", "--seed", seed, "--out", out, cwd=tmp_path
-        )
-        assert proc.returncode == 0, proc.stderr
-        runs[seed] = out
-    for d0, d1 in zip(trial_dirs(runs["0"]), trial_dirs(runs["1"]), strict=True):
-        assert (d0 / "samples.csv").read_bytes() != (d1 / "samples.csv").read_bytes(), d0.name
+    assert json.loads((out / "manifest.json").read_text(encoding="utf-8"))["seed"] == 7
+    seven = run_protocol(LIGHT_TOUCH, out=tmp_path / "api7", seed=7).dir
+    zero = run_protocol(LIGHT_TOUCH, out=tmp_path / "api0", seed=0).dir
+    assert run_files(out) == run_files(seven)
+    assert run_files(out) != run_files(zero)
 
 
 # ----------------------------------------------------------------------------- run options
 
 
-def test_run_without_out_uses_reports_under_cwd(tmp_path, run_sglab):
+def test_run_without_out_uses_reports_under_cwd(tmp_path, sglab):
     before = datetime.now(UTC).replace(microsecond=0)
-    proc = run_sglab("run", PULLOUT, "--set", "mu=0", cwd=tmp_path)
+    proc = sglab("run", PULLOUT, "--set", "mu=0", "--no-report", cwd=tmp_path)
     after = datetime.now(UTC)
     assert proc.returncode == 0, proc.stderr
     run_dir = (tmp_path / last_line(proc.stdout)).resolve()
@@ -249,9 +247,9 @@ def test_run_without_out_uses_reports_under_cwd(tmp_path, run_sglab):
     assert not (REPO / "reports" / "pullout_sweep" / run_dir.name).exists()
 
 
-def test_set_pins_the_swept_parameter(tmp_path, run_sglab):
+def test_set_pins_the_swept_parameter(tmp_path, sglab):
     out = tmp_path / "run"
-    proc = run_sglab("run", PULLOUT, "--set", "mu=3", "--out", out, cwd=tmp_path)
+    proc = sglab("run", PULLOUT, "--set", "mu=3", "--out", out, "--no-report", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     rows = read_csv(out / "summary.csv")
     assert len(rows) == 5
@@ -270,9 +268,9 @@ def test_set_pins_the_swept_parameter(tmp_path, run_sglab):
             assert c["e_des_deg"] == pytest.approx(3 * e_tr[c["finger"]]["e_tr_deg"])
 
 
-def test_set_unknown_parameter_suggests_the_name(tmp_path, run_sglab):
+def test_set_unknown_parameter_suggests_the_name(tmp_path, sglab):
     out = tmp_path / "run"
-    proc = run_sglab("run", PULLOUT, "--set", "muu=3", "--out", out, cwd=tmp_path)
+    proc = sglab("run", PULLOUT, "--set", "muu=3", "--out", out, cwd=tmp_path)
     assert proc.returncode == 2
     assert "did you mean 'mu'" in proc.stderr
     no_traceback(proc)
@@ -282,11 +280,11 @@ def test_set_unknown_parameter_suggests_the_name(tmp_path, run_sglab):
 # ----------------------------------------------------------------------------- validate
 
 
-def test_validate_every_shipped_protocol(tmp_path, run_sglab):
+def test_validate_every_shipped_protocol(tmp_path, sglab):
     rigs = PROTOCOLS / "rigs"
     files = sorted(p for p in PROTOCOLS.rglob("*.yaml") if rigs not in p.parents)
     assert len(files) >= 2
-    proc = run_sglab("validate", *files, cwd=tmp_path)
+    proc = sglab("validate", *files, cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert not [ln for ln in proc.stdout.splitlines() if PROBLEM_LINE.match(ln)], proc.stdout
     no_traceback(proc)
@@ -302,9 +300,9 @@ def misspell_first_ramp(tmp_path: Path) -> tuple[Path, int, int]:
     return write_protocol(tmp_path / "light_touch_typo.yaml", bad), line, col
 
 
-def test_validate_misspelt_step_kind_is_located(tmp_path, run_sglab):
+def test_validate_misspelt_step_kind_is_located(tmp_path, sglab):
     path, line, col = misspell_first_ramp(tmp_path)
-    proc = run_sglab("validate", path, cwd=tmp_path)
+    proc = sglab("validate", path, cwd=tmp_path)
     assert proc.returncode == 2
     expected = re.compile(
         rf"^{re.escape(str(path))}:{line}:{col}: steps\[1\]: unknown step kind 'rmap'; "
@@ -314,7 +312,7 @@ def test_validate_misspelt_step_kind_is_located(tmp_path, run_sglab):
     no_traceback(proc)
 
 
-def test_validate_refuses_python_tags_without_running_them(tmp_path, run_sglab):
+def test_validate_refuses_python_tags_without_running_them(tmp_path, sglab):
     marker = tmp_path / "MARKER"
     path = write_protocol(
         tmp_path / "evil.yaml",
@@ -325,7 +323,7 @@ def test_validate_refuses_python_tags_without_running_them(tmp_path, run_sglab):
             f'  x: !!python/object/apply:os.system ["touch {marker}"]\n'
         ),
     )
-    proc = run_sglab("validate", path, cwd=tmp_path)
+    proc = sglab("validate", path, cwd=tmp_path)
     assert proc.returncode == 2
     located = re.compile(rf"^{re.escape(str(path))}:2:\d+: .*!!python/object/apply:os\.system")
     assert [ln for ln in proc.stdout.splitlines() if located.match(ln)], proc.stdout
@@ -334,19 +332,19 @@ def test_validate_refuses_python_tags_without_running_them(tmp_path, run_sglab):
     no_traceback(proc)
     # run refuses it the same way, before anything is created
     out = tmp_path / "run"
-    proc = run_sglab("run", path, "--out", out, cwd=tmp_path)
+    proc = sglab("run", path, "--out", out, cwd=tmp_path)
     assert proc.returncode == 2
     assert "hi" not in proc.stdout.splitlines() and not marker.exists()
     assert not out.exists()
     no_traceback(proc)
 
 
-def test_validate_several_files_reports_each(tmp_path, run_sglab):
+def test_validate_several_files_reports_each(tmp_path, sglab):
     typo, line, col = misspell_first_ramp(tmp_path)
     evil = write_protocol(
         tmp_path / "evil.yaml", 'name: e\nsteps: !!python/object/apply:os.system ["x"]\n'
     )
-    proc = run_sglab("validate", typo, LIGHT_TOUCH, evil, cwd=tmp_path)
+    proc = sglab("validate", typo, LIGHT_TOUCH, evil, cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stdout.splitlines()
     assert any(ln.startswith(f"{typo}:{line}:{col}: ") for ln in lines), lines
@@ -356,9 +354,9 @@ def test_validate_several_files_reports_each(tmp_path, run_sglab):
     no_traceback(proc)
 
 
-def test_validate_missing_file(tmp_path, run_sglab):
+def test_validate_missing_file(tmp_path, sglab):
     missing = tmp_path / "nope.yaml"
-    proc = run_sglab("validate", missing, cwd=tmp_path)
+    proc = sglab("validate", missing, cwd=tmp_path)
     assert proc.returncode == 2
     out = proc.stdout + proc.stderr
     assert str(missing) in out
@@ -370,8 +368,8 @@ def test_validate_missing_file(tmp_path, run_sglab):
 
 
 @pytest.fixture(scope="module")
-def schema(tmp_path_factory, run_sglab) -> dict:
-    proc = run_sglab("schema", cwd=tmp_path_factory.mktemp("schema"))
+def schema(tmp_path_factory, sglab) -> dict:
+    proc = sglab("schema", cwd=tmp_path_factory.mktemp("schema"))
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout)
 
@@ -437,8 +435,8 @@ def assert_steps_lists_everything(text: str, schema: dict) -> None:
     assert not missing, f"fields not listed by `sglab steps`: {missing}"
 
 
-def test_steps_lists_kinds_and_fields(tmp_path, run_sglab, schema):
-    proc = run_sglab("steps", cwd=tmp_path, env={"COLUMNS": "250"})
+def test_steps_lists_kinds_and_fields(tmp_path, sglab, schema):
+    proc = sglab("steps", cwd=tmp_path, env={"COLUMNS": "250"})
     assert proc.returncode == 0, proc.stderr
     assert_steps_lists_everything(proc.stdout, schema)
 
@@ -453,23 +451,23 @@ def test_steps_piped_at_default_width_keeps_names_whole(tmp_path, run_sglab, sch
 # ----------------------------------------------------------------------------- report
 
 
-def test_report_rebuilds_summary_identically(sweep, tmp_path, run_sglab):
+def test_report_rebuilds_summary_identically(sweep, tmp_path, sglab):
     _, out = sweep
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
     original = (out / "summary.csv").read_bytes()
     (copy / "summary.csv").unlink()  # rebuilt from samples, events and protocol.yaml alone
-    proc = run_sglab("report", copy, cwd=tmp_path)
+    proc = sglab("report", copy, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     no_traceback(proc)
     assert (copy / "summary.csv").read_bytes() == original
     # and again over an existing summary: unchanged
-    proc = run_sglab("report", copy, cwd=tmp_path)
+    proc = sglab("report", copy, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert (copy / "summary.csv").read_bytes() == original
 
 
-def test_report_marks_a_killed_trial_aborted(sweep, tmp_path, run_sglab):
+def test_report_marks_a_killed_trial_aborted(sweep, tmp_path, sglab):
     _, out = sweep
     copy = tmp_path / "killed"
     shutil.copytree(out, copy)
@@ -482,7 +480,7 @@ def test_report_marks_a_killed_trial_aborted(sweep, tmp_path, run_sglab):
     cut = samples.index(b"\n", len(samples) // 2) + 8  # mid-line, half-way through
     (last / "samples.csv").write_bytes(samples[:cut])
 
-    proc = run_sglab("report", copy, cwd=tmp_path)
+    proc = sglab("report", copy, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     no_traceback(proc)
     before, after = read_csv(out / "summary.csv"), read_csv(copy / "summary.csv")
@@ -492,7 +490,7 @@ def test_report_marks_a_killed_trial_aborted(sweep, tmp_path, run_sglab):
     assert after[-1]["status"] == "aborted"
 
 
-def test_report_recomputes_measures_at_each_trials_values(tmp_path, run_sglab):
+def test_report_recomputes_measures_at_each_trials_values(tmp_path, sglab):
     path = write_protocol(
         tmp_path / "lag_sweep.yaml",
         """\
@@ -523,12 +521,12 @@ measures:
 """,
     )
     out = tmp_path / "run"
-    proc = run_sglab("run", path, "--rig", SIM_RIG, "--out", out, cwd=tmp_path)
+    proc = sglab("run", path, "--rig", SIM_RIG, "--out", out, "--no-report", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     before = read_csv(out / "summary.csv")
     starts = [float(r["window_start_s"]) for r in before]
     assert starts[1] - starts[0] > 5  # the run itself honoured the swept offset
-    proc = run_sglab("report", out, cwd=tmp_path)
+    proc = sglab("report", out, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert read_csv(out / "summary.csv") == before
 
@@ -536,14 +534,14 @@ measures:
 # ----------------------------------------------------------------------------- failures
 
 
-def test_failed_trial_exit_1_and_recorded(tmp_path, run_sglab):
+def test_failed_trial_exit_1_and_recorded(tmp_path, sglab):
     text = LIGHT_TOUCH.read_text(encoding="utf-8")
     assert "timeout_s: 60" in text
     path = write_protocol(
         tmp_path / "impatient.yaml", text.replace("timeout_s: 60", "timeout_s: 1")
     )
     out = tmp_path / "run"
-    proc = run_sglab("run", path, "--rig", SIM_RIG, "--out", out, cwd=tmp_path)
+    proc = sglab("run", path, "--rig", SIM_RIG, "--out", out, "--no-report", cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
     no_traceback(proc)
     assert Path(last_line(proc.stdout)).resolve() == out.resolve()
@@ -560,14 +558,14 @@ def test_failed_trial_exit_1_and_recorded(tmp_path, run_sglab):
     assert {e["event"] for e in events[ends[0] + 1 :]} <= {"measure_warning"}
 
 
-def test_sweep_goes_on_after_a_failed_trial(tmp_path, run_sglab):
+def test_sweep_goes_on_after_a_failed_trial(tmp_path, sglab):
     text = LIGHT_TOUCH.read_text(encoding="utf-8")
     text = text.replace("  mu: 0\n", "  mu: 0\n  patience_s: 60\n", 1)
     text = text.replace("timeout_s: 60", "timeout_s: ${patience_s}")
     text = text.replace("\nobject:", "\nsweep:\n  grid:\n    patience_s: [1, 60]\nobject:", 1)
     path = write_protocol(tmp_path / "patience.yaml", text)
     out = tmp_path / "run"
-    proc = run_sglab("run", path, "--rig", SIM_RIG, "--out", out, cwd=tmp_path)
+    proc = sglab("run", path, "--rig", SIM_RIG, "--out", out, "--no-report", cwd=tmp_path)
     assert proc.returncode == 1, proc.stderr
     assert Path(last_line(proc.stdout)).resolve() == out.resolve()
     rows = read_csv(out / "summary.csv")
@@ -656,7 +654,7 @@ def test_sigint_aborts_the_run_cleanly(interrupted):
     assert events[-1]["event"] == "trial_end"  # the trial's finally ran: the valves were vented
 
 
-def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, run_sglab):
+def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, sglab):
     # Regression: the interrupted trial's trial_end used to say "completed".
     _, _, _, _, out = interrupted
     end = read_events(out / "trials" / "000" / "events.jsonl")[-1]
@@ -664,7 +662,7 @@ def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, run_sg
     assert end["status"] == "aborted", end
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
-    proc = run_sglab("report", copy, cwd=tmp_path)
+    proc = sglab("report", copy, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     # the report shows it aborted, but leaves it out of summary.csv: --resume redoes it
     from softgrip_lab.report.view import load_view
@@ -688,17 +686,17 @@ def test_realtime_prompt_keeps_run_dir_last_on_stdout(tmp_path, run_sglab, realt
     assert Path(last_line(proc.stdout)).resolve() == out.resolve(), proc.stdout
 
 
-def test_run_writes_the_reports_unless_told_not_to(tmp_path, run_sglab, repo):
+def test_run_writes_the_reports_unless_told_not_to(tmp_path, sglab, repo):
     """sglab run ends with stats.csv, fits.csv, figures/ and report.pdf; --no-report skips them."""
     light = str(repo / "protocols" / "light_touch.yaml")
-    with_report = run_sglab("run", light, "--out", str(tmp_path / "a"), cwd=tmp_path)
+    with_report = sglab("run", light, "--out", str(tmp_path / "a"), cwd=tmp_path)
     assert with_report.returncode == 0, with_report.stderr
     made = {p.name for p in (tmp_path / "a").iterdir()}
     assert {"stats.csv", "fits.csv", "report.pdf", "figures"} <= made
     assert (tmp_path / "a" / "report.pdf").read_bytes().startswith(b"%PDF")
     manifest = json.loads((tmp_path / "a" / "manifest.json").read_text())
     assert manifest["fingers"] == {"F1": {"e_tr_deg": 3.88}, "F2": {"e_tr_deg": 4.71}}
-    bare = run_sglab("run", light, "--out", str(tmp_path / "b"), "--no-report", cwd=tmp_path)
+    bare = sglab("run", light, "--out", str(tmp_path / "b"), "--no-report", cwd=tmp_path)
     assert bare.returncode == 0
     assert not {"stats.csv", "fits.csv", "report.pdf"} & {
         p.name for p in (tmp_path / "b").iterdir()

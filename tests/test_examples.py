@@ -160,12 +160,12 @@ def test_plugin_step_unknown_without_the_plugin(tmp_path, run_sglab):
     assert "Traceback" not in proc.stderr
 
 
-def test_readme_quotes_the_real_validate_output(run_sglab, repo):
+def test_readme_quotes_the_real_validate_output(sglab, repo):
     """The README's validation example is the command's actual output, line for line."""
     readme = (repo / "README.md").read_text(encoding="utf-8")
     block = readme.split("$ sglab validate examples/broken_protocol.yaml\n", 1)[1].split("```", 1)[
         0
     ]
-    result = run_sglab("validate", "examples/broken_protocol.yaml", cwd=repo)
+    result = sglab("validate", "examples/broken_protocol.yaml", cwd=repo)
     assert result.returncode == 2
     assert result.stdout == block

@@ -171,10 +171,10 @@ def test_a_swept_speed_beyond_the_rig_names_the_point(tmp_path) -> None:
     assert str(problem).endswith("(at v = 150)")
 
 
-def test_validate_cli_reports_a_loosened_limit(tmp_path, run_sglab) -> None:
+def test_validate_cli_reports_a_loosened_limit(tmp_path, sglab) -> None:
     path = tmp_path / "p.yaml"
     path.write_text(GRASP.replace("{limits}", "limits: {max_force_N: 8}"))
-    proc = run_sglab("validate", path, cwd=tmp_path)
+    proc = sglab("validate", path, cwd=tmp_path)
     assert proc.returncode == 2
     assert "limits.max_force_N = 8 N loosens the rig's limit of 5 N" in proc.stderr + proc.stdout
 

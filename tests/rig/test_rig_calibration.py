@@ -28,10 +28,10 @@ def identified(tmp_path_factory):
     return run, tmp
 
 
-def test_identify_recovers_the_twins_plants_within_5_percent(identified, run_sglab) -> None:
+def test_identify_recovers_the_twins_plants_within_5_percent(identified, sglab) -> None:
     run, tmp = identified
     cal = tmp / "calibration.yaml"
-    result = run_sglab("identify", str(run.dir), "--out", str(cal), cwd=tmp)
+    result = sglab("identify", str(run.dir), "--out", str(cal), cwd=tmp)
     assert result.returncode == 0, result.stderr
     assert "A(z) = 1 z^2" in result.stderr and "fit" in result.stderr
     data = yaml.safe_load(cal.read_text())
@@ -44,12 +44,12 @@ def test_identify_recovers_the_twins_plants_within_5_percent(identified, run_sgl
         assert data["model"][f]["fit_pct"] > 90
 
 
-def test_identification_as_a_protocol_measure(identified, run_sglab) -> None:
+def test_identification_as_a_protocol_measure(identified, sglab) -> None:
     """The identify protocol's ARX measures are the model sglab identify writes, and the twin's
     plant within 5 %; DC gain and pole magnitude match python-control on those coefficients."""
     run, tmp = identified
     cal = tmp / "measured.yaml"
-    assert run_sglab("identify", str(run.dir), "--out", str(cal), cwd=tmp).returncode == 0
+    assert sglab("identify", str(run.dir), "--out", str(cal), cwd=tmp).returncode == 0
     data = yaml.safe_load(cal.read_text())
     row = run.summary.iloc[0]
     sim = load_rig(SIM_RIG)[0].sim.fingers
@@ -89,12 +89,12 @@ def test_arx_measure_outputs_against_python_control(identified) -> None:
     assert m["max_pole"] == pytest.approx(float(np.max(np.abs(control.poles(g)))), rel=1e-9)
 
 
-def test_thresholds_and_the_calibration_file_round_trip(identified, run_sglab, tmp_path) -> None:
+def test_thresholds_and_the_calibration_file_round_trip(identified, sglab, tmp_path) -> None:
     run, _tmp = identified
     tri = run_protocol(ROOT / "protocols" / "calibration" / "thresholds.yaml", out=tmp_path / "tri")
     cal = tmp_path / "calibration.yaml"
-    assert run_sglab("identify", str(run.dir), "--out", str(cal), cwd=tmp_path).returncode == 0
-    assert run_sglab("identify", str(tri.dir), "--out", str(cal), cwd=tmp_path).returncode == 0
+    assert sglab("identify", str(run.dir), "--out", str(cal), cwd=tmp_path).returncode == 0
+    assert sglab("identify", str(tri.dir), "--out", str(cal), cwd=tmp_path).returncode == 0
     data = yaml.safe_load(cal.read_text())
     assert set(data["model"]) == set(data["fingers"]) == {"F1", "F2"}  # both runs merged
     for f in ("F1", "F2"):  # the measure and the calibration compute the same percentile
@@ -122,16 +122,16 @@ steps:
 """
 
 
-def test_unstable_gains_are_refused_where_the_protocol_sets_them(tmp_path, run_sglab) -> None:
+def test_unstable_gains_are_refused_where_the_protocol_sets_them(tmp_path, sglab) -> None:
     path = tmp_path / "greedy.yaml"
     path.write_text(UNSTABLE)
-    result = run_sglab("validate", str(path), cwd=tmp_path)
+    result = sglab("validate", str(path), cwd=tmp_path)
     assert result.returncode == 2
     assert (
         f"{path}:3:8: F1 force loop (D_f, K_f = 2.5): unstable, largest pole magnitude 1.09; "
         "stable for 0 < K_f < 1.92"
     ) in result.stdout
-    ran = run_sglab("run", str(path), "--out", str(tmp_path / "run"), cwd=tmp_path)
+    ran = sglab("run", str(path), "--out", str(tmp_path / "run"), cwd=tmp_path)
     assert ran.returncode == 2 and "unstable" in ran.stderr
     assert not (tmp_path / "run").exists()
 
@@ -143,8 +143,8 @@ def test_marginal_gains_warn(tmp_path) -> None:
     assert any("F1 force loop" in w and "marginal" in w for w in run.manifest["warnings"])
 
 
-def test_design_command_prints_the_papers_numbers(run_sglab, tmp_path) -> None:
-    result = run_sglab("design", "--rig", str(SIM_RIG), "--out", str(tmp_path / "d"), cwd=tmp_path)
+def test_design_command_prints_the_papers_numbers(sglab, tmp_path) -> None:
+    result = sglab("design", "--rig", str(SIM_RIG), "--out", str(tmp_path / "d"), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert "open-loop poles: 0.7148, 0.0507; zeros: -8.8390; DC gain 1.4805" in result.stdout
     assert "0.9497" in result.stdout and "0.8296+0.1524j" in result.stdout
@@ -153,9 +153,7 @@ def test_design_command_prints_the_papers_numbers(run_sglab, tmp_path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("controller: {K_t: 0.5}\n")
     assert (
-        run_sglab(
-            "design", "--rig", str(bad), "--out", str(tmp_path / "e"), cwd=tmp_path
-        ).returncode
+        sglab("design", "--rig", str(bad), "--out", str(tmp_path / "e"), cwd=tmp_path).returncode
         == 1
     )
 

@@ -42,13 +42,13 @@ def test_a_franky_arm_is_opened_and_read_on_the_standin(monkeypatch) -> None:
     )
 
 
-def test_cli_exit_code_and_table(tmp_path, run_sglab, repo) -> None:
+def test_cli_exit_code_and_table(tmp_path, sglab, repo) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("devices:\n  arm: {driver: franky, host: 127.0.0.1}\n")
-    result = run_sglab("devices", "check", "--rig", str(bad), cwd=tmp_path)
+    result = sglab("devices", "check", "--rig", str(bad), cwd=tmp_path)
     assert result.returncode == 1
     assert "FAILED" in result.stdout and "softgrip-lab[franka]" in result.stdout
-    ok = run_sglab(
+    ok = sglab(
         "devices", "check", "--rig", str(repo / "protocols" / "rigs" / "sim.yaml"), cwd=tmp_path
     )
     assert ok.returncode == 0 and ok.stdout.count(" ok ") == 4

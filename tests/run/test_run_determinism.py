@@ -1,4 +1,4 @@
-"""Simulation is deterministic: same protocol, rig and seed give byte-identical samples."""
+"""Simulation is deterministic: same protocol, rig and seed give byte-identical run data."""
 
 from __future__ import annotations
 
@@ -10,16 +10,14 @@ from softgrip_lab.run.runner import run_protocol
 PROTOCOL = Path(__file__).resolve().parents[2] / "protocols" / "light_touch.yaml"
 
 
-def _bytes(run_dir: Path) -> bytes:
-    return (run_dir / "trials" / "000" / "samples.csv").read_bytes()
-
-
-def test_same_seed_same_bytes_other_seed_other_noise(tmp_path: Path) -> None:
-    a = run_protocol(PROTOCOL, out=tmp_path / "a", seed=7)
-    b = run_protocol(PROTOCOL, out=tmp_path / "b", seed=7)
-    c = run_protocol(PROTOCOL, out=tmp_path / "c", seed=8)
-    assert _bytes(a.dir) == _bytes(b.dir)
-    assert _bytes(a.dir) != _bytes(c.dir)
+def test_same_seed_same_bytes_other_seed_other_noise(tmp_path: Path, run_files) -> None:
+    """Every trial file and summary.csv: equal for the same seed; the samples differ for another."""
+    a = run_files(run_protocol(PROTOCOL, out=tmp_path / "a", seed=7).dir)
+    b = run_files(run_protocol(PROTOCOL, out=tmp_path / "b", seed=7).dir)
+    c = run_files(run_protocol(PROTOCOL, out=tmp_path / "c", seed=8).dir)
+    assert "trials/000/samples.csv" in a and "trials/000/events.jsonl" in a
+    assert a == b
+    assert a["trials/000/samples.csv"] != c["trials/000/samples.csv"]
 
 
 def test_trial_seeds_depend_on_run_seed_and_index_only() -> None:

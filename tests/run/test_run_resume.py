@@ -137,7 +137,7 @@ def test_not_a_run_directory(tmp_path) -> None:
 
 @pytest.mark.skipif(sys.platform == "win32", reason="needs SIGKILL")
 def test_resume_after_kill_9(
-    run_files, protocol, tmp_path, uninterrupted, sglab_argv, run_sglab
+    run_files, protocol, tmp_path, uninterrupted, sglab_argv, sglab
 ) -> None:
     out = tmp_path / "run"
     proc = subprocess.Popen(
@@ -154,13 +154,13 @@ def test_resume_after_kill_9(
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert json.loads((out / "manifest.json").read_text())["status"] == "running"
-    done = run_sglab("run", "--resume", out, "--no-report", "-q", cwd=tmp_path)
+    done = sglab("run", "--resume", out, "--no-report", "-q", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert run_files(out) == run_files(uninterrupted)
 
 
-def test_cli_refuses_options_that_the_manifest_decides(uninterrupted, run_sglab, tmp_path) -> None:
-    proc = run_sglab("run", "--resume", uninterrupted, "--seed", "4", cwd=tmp_path)
+def test_cli_refuses_options_that_the_manifest_decides(uninterrupted, sglab, tmp_path) -> None:
+    proc = sglab("run", "--resume", uninterrupted, "--seed", "4", cwd=tmp_path)
     assert proc.returncode == 2
     assert "--seed" in proc.stderr and "Traceback" not in proc.stderr
 

@@ -46,11 +46,11 @@ def test_rendered_and_direct_bending_reach_the_same_outcome(both_ways) -> None:
         assert seen.summary[m][0] < 0.1 and direct.summary[m][0] < 0.1
 
 
-def test_the_recorded_video_gives_back_the_bending(both_ways, run_sglab, tmp_path) -> None:
+def test_the_recorded_video_gives_back_the_bending(both_ways, sglab, tmp_path) -> None:
     _, seen = both_ways
     video = seen.dir / "trials" / "000" / "camera.avi"
     out = tmp_path / "bending.csv"
-    result = run_sglab(
+    result = sglab(
         "vision",
         "measure",
         str(video),
@@ -70,13 +70,13 @@ def test_the_recorded_video_gives_back_the_bending(both_ways, run_sglab, tmp_pat
     assert len(list((tmp_path / "overlay").glob("frame_*.png"))) == len(samples)
 
 
-def test_snapshot_from_a_camera_rig(both_ways, run_sglab, tmp_path) -> None:
+def test_snapshot_from_a_camera_rig(both_ways, sglab, tmp_path) -> None:
     _, seen = both_ways
     video = seen.dir / "trials" / "000" / "camera.avi"
     rig = tmp_path / "cam.yaml"
     rig.write_text(f"devices:\n  bending: {{driver: camera, camera: {{source: '{video}'}}}}\n")
     load_rig_text(rig.read_text(), str(rig))
-    result = run_sglab(
+    result = sglab(
         "vision", "snapshot", "--rig", str(rig), "--out", str(tmp_path / "s.png"), cwd=tmp_path
     )
     assert result.returncode == 0, result.stderr
@@ -84,8 +84,8 @@ def test_snapshot_from_a_camera_rig(both_ways, run_sglab, tmp_path) -> None:
     assert "F1: " in result.stderr and " deg" in result.stderr
 
 
-def test_measure_on_a_missing_video_is_a_clear_error(run_sglab, tmp_path) -> None:
-    result = run_sglab("vision", "measure", str(tmp_path / "nope.avi"), cwd=tmp_path)
+def test_measure_on_a_missing_video_is_a_clear_error(sglab, tmp_path) -> None:
+    result = sglab("vision", "measure", str(tmp_path / "nope.avi"), cwd=tmp_path)
     assert result.returncode == 2
     assert "cannot open as a video or image sequence" in result.stderr
     assert "Traceback" not in result.stderr
