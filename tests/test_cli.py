@@ -441,6 +441,7 @@ def test_steps_lists_kinds_and_fields(tmp_path, sglab, schema):
     assert_steps_lists_everything(proc.stdout, schema)
 
 
+@pytest.mark.subprocess
 def test_steps_piped_at_default_width_keeps_names_whole(tmp_path, run_sglab, schema):
     # Regression: piped output was an 80-column table folding names (wait_for_co / ntact).
     proc = run_sglab("steps", cwd=tmp_path, env={"COLUMNS": None, "LINES": None})
@@ -639,6 +640,8 @@ def interrupted(request, tmp_path_factory, sglab_argv, realtime_rig):
     return proc.returncode, stdout, stderr, elapsed, out
 
 
+@pytest.mark.realtime
+@pytest.mark.subprocess
 def test_sigint_aborts_the_run_cleanly(interrupted):
     code, _, stderr, elapsed, out = interrupted
     assert code == 130, stderr
@@ -654,6 +657,8 @@ def test_sigint_aborts_the_run_cleanly(interrupted):
     assert events[-1]["event"] == "trial_end"  # the trial's finally ran: the valves were vented
 
 
+@pytest.mark.realtime
+@pytest.mark.subprocess
 def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, sglab):
     # Regression: the interrupted trial's trial_end used to say "completed".
     _, _, _, _, out = interrupted
@@ -672,6 +677,8 @@ def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, sglab)
     assert "0" not in [r["trial"] for r in read_csv(copy / "summary.csv")]
 
 
+@pytest.mark.realtime
+@pytest.mark.subprocess
 def test_realtime_prompt_keeps_run_dir_last_on_stdout(tmp_path, run_sglab, realtime_rig):
     path = write_protocol(
         tmp_path / "ask.yaml",

@@ -32,6 +32,7 @@ def last_line(text: str) -> str:
     return lines[-1]
 
 
+@pytest.mark.subprocess
 def test_notebook_example_writes_the_figure(tmp_path):
     pytest.importorskip("matplotlib", reason="examples/notebook_pullout.py plots with matplotlib")
     out = tmp_path / "nb"
@@ -115,6 +116,7 @@ def _with_path(path: Path) -> dict[str, str | None]:
     return {"PYTHONPATH": str(path) + (os.pathsep + old if old else ""), "COLUMNS": "250"}
 
 
+@pytest.mark.subprocess
 def test_plugin_step_is_listed(plugin_path, tmp_path, run_sglab):
     proc = run_sglab("steps", cwd=tmp_path, env=_with_path(plugin_path))
     assert proc.returncode == 0, proc.stderr
@@ -123,6 +125,7 @@ def test_plugin_step_is_listed(plugin_path, tmp_path, run_sglab):
         assert field in proc.stdout, field
 
 
+@pytest.mark.subprocess
 def test_plugin_step_runs(plugin_path, tmp_path, run_sglab):
     env = _with_path(plugin_path)
     proc = run_sglab("validate", SETTLE_DEMO, cwd=tmp_path, env=env)
@@ -144,6 +147,7 @@ def test_plugin_step_runs(plugin_path, tmp_path, run_sglab):
     assert names.index("contact") < names.index("settled") < names.index("trial_end")
 
 
+@pytest.mark.subprocess
 def test_plugin_step_unknown_without_the_plugin(tmp_path, run_sglab):
     if importlib.util.find_spec("sglab_settle") is not None:
         pytest.skip("the settle plug-in is installed in this environment")

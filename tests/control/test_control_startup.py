@@ -41,12 +41,14 @@ def _imported_by(*args: str) -> tuple[int, str, list[str]]:
 @pytest.mark.parametrize(
     "protocol", ["protocols/pullout_sweep.yaml", "protocols/pullout_robustness.yaml"]
 )
+@pytest.mark.subprocess
 def test_validate_imports_no_control_scipy_matplotlib_pandas_or_opencv(protocol: str) -> None:
     code, output, heavy = _imported_by("validate", protocol)
     assert code == 0, output
     assert heavy == []
 
 
+@pytest.mark.subprocess
 def test_the_design_gate_still_runs_in_validate_without_them(tmp_path: Path) -> None:
     path = tmp_path / "greedy.yaml"
     path.write_text(UNSTABLE)
@@ -58,12 +60,14 @@ def test_the_design_gate_still_runs_in_validate_without_them(tmp_path: Path) -> 
     assert heavy == []
 
 
+@pytest.mark.subprocess
 def test_steps_imports_none_of_them() -> None:
     code, output, heavy = _imported_by("steps")
     assert code == 0 and "wait_for_contact" in output
     assert heavy == []
 
 
+@pytest.mark.subprocess
 def test_a_camera_driver_without_opencv_gives_the_install_hint() -> None:
     """The drivers import OpenCV when built: without it, the hint, not an ImportError."""
     code = (

@@ -95,6 +95,7 @@ def _holding(target: Callable[[str, Any, Any], None], run: Path) -> Iterator[Bas
 
 
 @pytest.mark.skipif(FORK is None, reason="needs fork")
+@pytest.mark.subprocess
 def test_report_while_a_run_holds_the_lock_only_reads_and_names_it(tmp_path: Path) -> None:
     run, written = _finished(tmp_path)
     before = _records(run)
@@ -132,6 +133,7 @@ def _report_holding(run: str, locked: Any, done: Any) -> None:
 
 
 @pytest.mark.skipif(FORK is None, reason="needs fork")
+@pytest.mark.subprocess
 def test_a_resume_while_a_report_rewrites_the_summary_is_refused(tmp_path: Path) -> None:
     run, written = _finished(tmp_path)
     with _holding(_report_holding, run) as report:

@@ -408,6 +408,7 @@ def _run_to_the_fault(
 @pytest.mark.parametrize(
     ("device", "fault"), [pytest.param(d, f, id=f"{d}-{f}") for d, f in HIL_EXPECT]
 )
+@pytest.mark.realtime
 def test_fault_on_hil(device: str, fault: str, bench: Any, tmp_path: Path) -> None:
     """On hardware the default policy stops the sweep at the first aborted trial."""
     text, confirmed = HIL_EXPECT[(device, fault)]
@@ -456,6 +457,7 @@ def _check_fault_on_hil(
     assert next(letter for letter, _ in commands[last_d + 1 :] if letter != "H") == "V"
 
 
+@pytest.mark.realtime
 def test_on_hil_the_sweep_goes_on_with_continue_and_each_trial_meets_the_fault(
     bench: Any, tmp_path: Path
 ) -> None:

@@ -39,6 +39,7 @@ def _contacts(run_dir: Path) -> dict[str, float]:
     return {e["finger"]: e["t_s"] for e in map(json.loads, lines) if e["event"] == "contact"}
 
 
+@pytest.mark.realtime
 def test_light_touch_on_real_drivers_matches_pure_simulation(bench, tmp_path) -> None:
     loaded = load_protocol(ROOT / "protocols" / "light_touch.yaml", FAST)
     # the operator confirms light_touch's prompt at once (a real rig needs someone to)
@@ -99,6 +100,7 @@ def _run_to_the_pull(bench: HilBench, text: str, folder: Path, attempts: int = 3
     pytest.fail(f"the trial never reached the pull at 2.0 s in {attempts} runs: {reason}")
 
 
+@pytest.mark.realtime
 def test_a_dead_serial_link_aborts_vents_and_keeps_the_data(bench, tmp_path) -> None:
     text = (
         "name: long_hold\nobject: {radius_mm: 20, x_mm: 0, y_mm: 150}\nsteps:\n"

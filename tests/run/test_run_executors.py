@@ -39,6 +39,7 @@ def serial_run(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.subprocess
 def test_worker_processes_give_byte_identical_data(run_files, serial_run, tmp_path) -> None:
     run = run_loaded(
         load_protocol_text(SWEEP),
@@ -52,6 +53,7 @@ def test_worker_processes_give_byte_identical_data(run_files, serial_run, tmp_pa
     assert run_files(tmp_path / "run") == run_files(serial_run)
 
 
+@pytest.mark.subprocess
 def test_dask_gives_byte_identical_data(run_files, serial_run, tmp_path) -> None:
     pytest.importorskip("distributed")
     run = run_loaded(
@@ -65,6 +67,7 @@ def test_dask_gives_byte_identical_data(run_files, serial_run, tmp_path) -> None
     assert run_files(tmp_path / "run") == run_files(serial_run)
 
 
+@pytest.mark.subprocess
 def test_a_full_disk_in_a_dask_task_stops_the_run(run_files, serial_run, tmp_path) -> None:
     pytest.importorskip("distributed")
     out = tmp_path / "run"
@@ -81,6 +84,7 @@ def test_a_full_disk_in_a_dask_task_stops_the_run(run_files, serial_run, tmp_pat
     assert "DiskFull" not in (out / "summary.csv").read_text()  # no trial recorded it
 
 
+@pytest.mark.subprocess
 def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
     run_loaded(
         load_protocol_text(SWEEP),
@@ -95,6 +99,7 @@ def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
     )
 
 
+@pytest.mark.subprocess
 def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     flag = tmp_path / "stalled"
     observer = KillEveryWorker(flag)
@@ -116,6 +121,7 @@ def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     assert (tmp_path / "run" / "trials" / "002" / "samples.csv").is_file()
 
 
+@pytest.mark.subprocess
 def test_on_failure_stop_starts_no_new_trial_after_a_failure(tmp_path) -> None:
     text = SWEEP.replace("timeout_s: 20", "timeout_s: 0.5") + "on_failure: stop\n"
     run = run_loaded(
@@ -156,6 +162,7 @@ VARIED = SWEEP.replace("name: short_sweep", "name: varied_sweep").replace(
 )
 
 
+@pytest.mark.subprocess
 def test_a_robustness_study_draws_per_trial_and_parallel_runs_match(run_files, tmp_path) -> None:
     runs = {}
     for workers in (1, 2):
@@ -178,6 +185,7 @@ def test_a_robustness_study_draws_per_trial_and_parallel_runs_match(run_files, t
 
 
 @pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.subprocess
 def test_a_fault_naming_a_trial_hits_that_trial_only(tmp_path, workers) -> None:
     from softgrip_lab.rig.fault_schedule import with_faults
 
@@ -204,6 +212,7 @@ def test_a_fault_naming_a_trial_hits_that_trial_only(tmp_path, workers) -> None:
     ]
 
 
+@pytest.mark.subprocess
 def test_dask_on_an_existing_scheduler(run_files, serial_run, tmp_path) -> None:
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
@@ -233,6 +242,7 @@ def test_an_unreachable_scheduler_is_a_clear_error(tmp_path) -> None:
     assert not (tmp_path / "run").exists()  # refused before anything was written
 
 
+@pytest.mark.subprocess
 def test_run_protocol_takes_workers(run_files, serial_run, tmp_path) -> None:
     from softgrip_lab import run_protocol
 
@@ -281,6 +291,7 @@ def _wait_for(check, what: str, seconds: float = 120) -> None:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("start", ["fork", "forkserver"])
+@pytest.mark.subprocess
 def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv, start) -> None:
     out = tmp_path / "run"
     argv = sglab_argv if start == "fork" else [sys.executable, "-c", WITH_A_THREAD]
@@ -309,6 +320,7 @@ def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv, start) -> None
     assert end["event"] == "trial_end" and end["status"] == "aborted"  # the worker vented first
 
 
+@pytest.mark.subprocess
 def test_ctrl_c_with_workers_ends_every_trial_without_a_traceback(tmp_path) -> None:
     out = tmp_path / "run"
     # Ctrl-C as a terminal sends it (to the process group) when trial 2 is handed out: trial 0
@@ -365,6 +377,7 @@ class BlockTrialOne:
         """Nothing."""
 
 
+@pytest.mark.subprocess
 def test_a_worker_s_os_error_is_an_infrastructure_failure_a_bug_is_not(tmp_path) -> None:
     from softgrip_lab.run.execute import infrastructure_error, is_infrastructure
 

@@ -112,6 +112,7 @@ PHASES = [
 
 
 @pytest.mark.parametrize(("phase", "nth", "started", "report"), PHASES, ids=[p[0] for p in PHASES])
+@pytest.mark.subprocess
 def test_a_signal_at_every_phase_exits_130_aborted_and_vented(
     tmp_path, phase, nth, started, report
 ) -> None:
@@ -133,6 +134,7 @@ def test_a_signal_at_every_phase_exits_130_aborted_and_vented(
         assert not (out / "trials").exists() or not any((out / "trials").iterdir())
 
 
+@pytest.mark.subprocess
 def test_a_signal_inside_the_vent_waits_for_the_vent(tmp_path) -> None:
     proc, out, log = sglab_at(tmp_path, "vent", "SIGINT", 1, ("--no-report",))
     assert proc.returncode == 130, proc.stderr
@@ -146,6 +148,7 @@ def test_a_signal_inside_the_vent_waits_for_the_vent(tmp_path) -> None:
     assert "DANGER" not in proc.stderr
 
 
+@pytest.mark.subprocess
 def test_after_the_trials_the_manifest_keeps_how_they_ended(tmp_path) -> None:
     proc, out, _ = sglab_at(tmp_path, "figure", "SIGINT")
     assert proc.returncode == 130, proc.stderr
@@ -252,6 +255,7 @@ def test_a_rig_stays_on_the_emergency_list_until_its_vent_succeeds() -> None:
     assert rig not in ACTIVE_RIGS
 
 
+@pytest.mark.subprocess
 def test_the_handler_comes_before_the_heavy_imports() -> None:
     # main() installs it first thing; what `sglab` imports before main() runs must stay light
     code = (

@@ -82,6 +82,7 @@ def test_a_hardware_rig_is_rehearsed_on_simulated_devices() -> None:
     assert twin.Ts_s == hw.Ts_s and twin.fingers == hw.fingers
 
 
+@pytest.mark.subprocess
 def test_plan_cli_predicts_a_failure_and_exits_1(tmp_path: Path) -> None:
     path = tmp_path / "hurry.yaml"
     path.write_text(LIGHT_TOUCH.replace("timeout_s: 60", "timeout_s: 3", 1))

@@ -102,6 +102,7 @@ def _report(out: Path) -> None:
     assert result.exit_code == 0, result.output
 
 
+@pytest.mark.subprocess
 def test_report_of_a_killed_run_does_not_change_what_resume_redoes(
     protocol, uninterrupted, tmp_path, sglab_argv, run_files: Callable[[Path], dict[str, bytes]]
 ) -> None:
@@ -127,6 +128,7 @@ def test_report_of_a_killed_run_does_not_change_what_resume_redoes(
     assert run_files(out) == run_files(uninterrupted)
 
 
+@pytest.mark.subprocess
 def test_report_of_a_live_run_only_reads_its_data(
     protocol, uninterrupted, tmp_path, sglab_argv, run_files: Callable[[Path], dict[str, bytes]]
 ) -> None:
@@ -148,6 +150,7 @@ def test_report_of_a_live_run_only_reads_its_data(
     assert run_files(out) == run_files(uninterrupted)
 
 
+@pytest.mark.subprocess
 def test_report_of_a_ctrl_c_run_leaves_the_cut_trial_to_resume(
     protocol, tmp_path, sglab_argv
 ) -> None:

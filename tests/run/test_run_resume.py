@@ -93,6 +93,7 @@ def test_resume_after_ctrl_c_redoes_the_cut_trial_and_matches_a_whole_run(
     assert resumed[0]["set_aside"] == ["interrupted/002-1"]
 
 
+@pytest.mark.subprocess
 def test_resume_with_workers_matches_too(run_files, protocol, tmp_path, uninterrupted) -> None:
     out = tmp_path / "run"
     _interrupted(protocol, out, at=1)
@@ -136,6 +137,7 @@ def test_not_a_run_directory(tmp_path) -> None:
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="needs SIGKILL")
+@pytest.mark.subprocess
 def test_resume_after_kill_9(
     run_files, protocol, tmp_path, uninterrupted, sglab_argv, sglab
 ) -> None:
@@ -165,6 +167,7 @@ def test_cli_refuses_options_that_the_manifest_decides(uninterrupted, sglab, tmp
     assert "--seed" in proc.stderr and "Traceback" not in proc.stderr
 
 
+@pytest.mark.subprocess
 def test_a_run_from_before_the_lock_that_is_still_running_is_not_resumed(
     protocol, tmp_path
 ) -> None:
@@ -211,6 +214,7 @@ def lost_run(tmp_path_factory) -> tuple[Path, Path]:
     return folder / "lost", folder / "whole"
 
 
+@pytest.mark.subprocess
 def test_resume_offers_to_redo_the_trials_the_infrastructure_lost(lost_run) -> None:
     lost, _ = lost_run
     with pytest.raises(
@@ -228,6 +232,7 @@ def test_resume_offers_to_redo_the_trials_the_infrastructure_lost(lost_run) -> N
     ]
 
 
+@pytest.mark.subprocess
 def test_retry_failed_redoes_them_and_matches_a_whole_run(lost_run, run_files, tmp_path) -> None:
     import shutil
 
@@ -250,6 +255,7 @@ def test_a_trial_that_failed_on_its_own_is_not_offered(protocol, tmp_path) -> No
         plan_resume(out, retry_failed=True)
 
 
+@pytest.mark.subprocess
 def test_cli_lists_the_lost_trials_and_retry_failed_needs_resume(lost_run, tmp_path) -> None:
     import shutil
 
@@ -296,6 +302,7 @@ def _resume_when_told(out: str, planned, go) -> None:  # noqa: ANN001 - mp event
 
 
 @pytest.mark.skipif(FORK is None, reason="needs fork")
+@pytest.mark.subprocess
 def test_a_second_concurrent_resume_is_refused_and_the_first_completes(
     run_files, protocol, tmp_path, uninterrupted
 ) -> None:
@@ -427,6 +434,7 @@ def test_a_full_disk_vents_fails_the_run_and_it_resumes_once_there_is_room(
     assert run_files(out) == run_files(uninterrupted)
 
 
+@pytest.mark.subprocess
 def test_a_full_disk_in_a_worker_stops_the_run_and_it_resumes_once_there_is_room(
     run_files, protocol, tmp_path, uninterrupted, monkeypatch
 ) -> None:
@@ -520,6 +528,7 @@ def test_a_write_error_other_than_a_full_disk_is_still_one_trials_failure(
     not sys.platform.startswith("linux") or os.geteuid() != 0,
     reason="mounts a small tmpfs (root on Linux)",
 )
+@pytest.mark.subprocess
 def test_a_really_full_tmpfs_still_records_the_failure(
     run_files, protocol, tmp_path, uninterrupted
 ) -> None:

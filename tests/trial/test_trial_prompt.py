@@ -80,6 +80,7 @@ def _run(text: str, out: Path, operator=None):
     )
 
 
+@pytest.mark.realtime
 def test_every_tick_runs_on_time_while_a_prompt_waits(tmp_path) -> None:
     wait = 1.5
     head = "name: ask\nsteps:\n" + RAMP + "  - kind: wait\n    duration_s: 0.3\n"
@@ -118,6 +119,7 @@ def test_every_tick_runs_on_time_while_a_prompt_waits(tmp_path) -> None:
     assert VALVES[-1].last == "vent"
 
 
+@pytest.mark.realtime
 def test_limits_act_while_a_prompt_waits(tmp_path, _clear) -> None:
     text = (
         "name: limit\nlimits: {max_bending_deg: 12}\nsteps:\n"
@@ -135,6 +137,7 @@ def test_limits_act_while_a_prompt_waits(tmp_path, _clear) -> None:
     assert VALVES[-1].last == "vent"
 
 
+@pytest.mark.realtime
 def test_contact_is_detected_while_a_prompt_waits_and_its_timeout_fails_the_trial(
     tmp_path, _clear
 ) -> None:
@@ -158,6 +161,7 @@ def test_contact_is_detected_while_a_prompt_waits_and_its_timeout_fails_the_tria
     assert VALVES[-1].last == "vent"
 
 
+@pytest.mark.realtime
 def test_ctrl_c_while_a_prompt_waits_vents_and_is_recorded_as_an_interrupt(tmp_path, _clear):
     def operator(message: str) -> None:
         time.sleep(0.5)
@@ -185,6 +189,7 @@ def test_a_real_rig_refuses_prompts_without_an_operator_before_anything_moves(tm
     assert not (tmp_path / "run").exists() and not VALVES
 
 
+@pytest.mark.realtime
 def test_run_protocol_takes_an_operator(tmp_path) -> None:
     rig = tmp_path / "rt.yaml"
     rig.write_text(RIG_TEXT)
@@ -230,6 +235,7 @@ def test_a_prompt_that_timed_out_gives_its_turn_to_the_next() -> None:
         os.close(w)
 
 
+@pytest.mark.subprocess
 def test_sglab_run_with_no_stdin_refuses_a_prompting_protocol_on_a_real_rig(
     tmp_path, run_sglab
 ) -> None:

@@ -253,6 +253,7 @@ print("not reached")
 """
 
 
+@pytest.mark.subprocess
 def test_a_second_ctrl_c_vents_and_exits_at_once() -> None:
     import subprocess
     import sys
