@@ -21,11 +21,19 @@ MOVED = {
 }
 
 
+def _found(name: str) -> bool:
+    """Whether module ``name`` can be imported (False when its parent package is gone too)."""
+    try:
+        return importlib.util.find_spec(name) is not None
+    except ModuleNotFoundError:  # find_spec imports the parent: softgrip_lab.engine is no more
+        return False
+
+
 @pytest.mark.parametrize(("old", "new"), sorted(MOVED.items()))
 def test_the_emulators_and_the_hil_bench_live_in_testing(old: str, new: str) -> None:
     """Each emulator module is under softgrip_lab.testing and no longer in a runtime package."""
-    assert importlib.util.find_spec(old) is None
-    assert importlib.util.find_spec(new) is not None
+    assert not _found(old)
+    assert _found(new)
 
 
 def test_the_import_contracts_hold(monkeypatch: pytest.MonkeyPatch) -> None:

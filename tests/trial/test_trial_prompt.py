@@ -233,6 +233,9 @@ def test_a_prompt_that_timed_out_gives_its_turn_to_the_next() -> None:
         fresh.join(timeout=10)
         assert answered.is_set()
         os.close(w)
+        # the end of input reaches the reader before the read end closes (no read on a closed fd)
+        with pytest.raises(TrialFailed, match="stdin is closed"):
+            op("last")
 
 
 @pytest.mark.subprocess
