@@ -33,6 +33,7 @@ def last_line(text: str) -> str:
 
 
 @pytest.mark.subprocess
+@pytest.mark.slow
 def test_notebook_example_writes_the_figure(tmp_path):
     pytest.importorskip("matplotlib", reason="examples/notebook_pullout.py plots with matplotlib")
     out = tmp_path / "nb"
@@ -126,6 +127,7 @@ def test_plugin_step_is_listed(plugin_path, tmp_path, run_sglab):
 
 
 @pytest.mark.subprocess
+@pytest.mark.slow
 def test_plugin_step_runs(plugin_path, tmp_path, run_sglab):
     env = _with_path(plugin_path)
     proc = run_sglab("validate", SETTLE_DEMO, cwd=tmp_path, env=env)

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -233,6 +234,7 @@ def _whole_trial(
     travel=_forms(1, 99),
     time=_forms(1, 99),
 )
+@pytest.mark.slow
 def test_the_whole_trial_gate_agrees_with_every_point(
     grid, axes, distances, speeds, wait, travel, time
 ) -> None:

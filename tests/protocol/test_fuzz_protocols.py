@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -116,6 +117,7 @@ def test_mutated_rig_files_fail_only_with_located_problems(text: str) -> None:
 
 @given(st.text(max_size=300))
 @settings(max_examples=100, deadline=None)
+@pytest.mark.slow
 def test_random_text_as_a_rig_file_gives_only_located_problems(text: str) -> None:
     try:
         load_rig_text(text, "rig.yaml")

@@ -96,6 +96,7 @@ def _holding(target: Callable[[str, Any, Any], None], run: Path) -> Iterator[Bas
 
 @pytest.mark.skipif(FORK is None, reason="needs fork")
 @pytest.mark.subprocess
+@pytest.mark.slow
 def test_report_while_a_run_holds_the_lock_only_reads_and_names_it(tmp_path: Path) -> None:
     run, written = _finished(tmp_path)
     before = _records(run)

@@ -37,6 +37,7 @@ def pullout(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_pullout_sweep_report(pullout: Path) -> None:
     t0 = time.perf_counter()
     notes = write_reports(pullout)

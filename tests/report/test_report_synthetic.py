@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import shutil
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -218,6 +219,12 @@ def reported(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]
     return run_dir, write_reports(run_dir)
 
 
+@pytest.fixture
+def reported_copy(reported: tuple[Path, list[str]], tmp_path: Path) -> Path:
+    """A copy of the reported run, for tests that write its report again."""
+    return Path(shutil.copytree(reported[0], tmp_path / "run"))
+
+
 # -- hand computations -----------------------------------------------------------------------
 
 EXPECTED_STATS = pd.DataFrame(
@@ -297,6 +304,7 @@ def test_failed_trials_values_do_not_count(reported) -> None:
 
 
 @pytest.mark.parametrize("partial", ["no_summary", "stale_summary"])
+@pytest.mark.slow
 def test_killed_run_gives_the_same_tables(tmp_path: Path, partial: str) -> None:
     """Killed during trial 8 (truncated samples and events, manifest 'running'): the tables are
     the finished run's, trial 8 counts as aborted, and the notes say what happened."""
@@ -495,6 +503,7 @@ def test_page_contents(reported) -> None:
         pdf.close_all(pages)
 
 
+@pytest.mark.slow
 def test_all_completed_says_so(tmp_path: Path) -> None:
     run = make_run(tmp_path / "run")
     summary = pd.read_csv(run / "summary.csv")
@@ -517,11 +526,13 @@ def test_all_completed_says_so(tmp_path: Path) -> None:
     assert pdf_page_count(run / "report.pdf") == 5
 
 
-def test_pdf_replaced_atomically(run: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.slow
+def test_pdf_replaced_atomically(reported_copy: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A report that fails half-way leaves the previous report.pdf untouched, and no temp file."""
     from softgrip_lab.report import pdf
 
-    write_reports(run)
+    run = reported_copy
+    assert (run / "report.pdf").is_file()
     before = (run / "report.pdf").read_bytes()
     real_build = pdf.build_pages
 
@@ -541,8 +552,9 @@ def test_pdf_replaced_atomically(run: Path, monkeypatch: pytest.MonkeyPatch) -> 
     assert not [p.name for p in run.iterdir() if p.name.endswith(".tmp")]
 
 
-def test_rerun_replaces_stale_figures(run: Path) -> None:
-    write_reports(run)
+@pytest.mark.slow
+def test_rerun_replaces_stale_figures(reported_copy: Path) -> None:
+    run = reported_copy
     stale = run / "figures" / "timeseries_trial_003.png"
     stale.write_bytes((run / "figures" / "timeseries_trial_006.png").read_bytes())
     mine = run / "figures" / "my_own_plot.png"
@@ -578,6 +590,7 @@ def test_manifest_only(tmp_path: Path) -> None:
     assert pd.read_csv(tmp_path / "run" / "stats.csv").empty
 
 
+@pytest.mark.slow
 def test_missing_manifest_and_protocol(run: Path) -> None:
     """summary.csv alone still gives the tables: its layout names the swept parameters."""
     (run / "manifest.json").unlink()

@@ -143,6 +143,7 @@ def test_marginal_gains_warn(tmp_path) -> None:
     assert any("F1 force loop" in w and "marginal" in w for w in run.manifest["warnings"])
 
 
+@pytest.mark.slow
 def test_design_command_prints_the_papers_numbers(sglab, tmp_path) -> None:
     result = sglab("design", "--rig", str(SIM_RIG), "--out", str(tmp_path / "d"), cwd=tmp_path)
     assert result.returncode == 0, result.stderr
@@ -197,6 +198,7 @@ def _rig_with(tmp_path: Path, name: str, extra: str) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_design_prints_f2s_own_poles_and_exits_1_when_it_is_unstable(tmp_path) -> None:
     rig = _rig_with(tmp_path, "kt.yaml", "controller: {K_t: 0.31}\n")
     result = CliRunner().invoke(cli, ["design", "--rig", str(rig), "--out", str(tmp_path / "d")])
@@ -218,6 +220,7 @@ def test_design_prints_f2s_own_poles_and_exits_1_when_it_is_unstable(tmp_path) -
     np.testing.assert_allclose(printed, np.sort_complex(np.roots(char)), atol=1e-4)
 
 
+@pytest.mark.slow
 def test_design_figures_name_the_finger_and_rig_per_rig_file(tmp_path, monkeypatch) -> None:
     """Two rig files with the same name: get their own folders; every title names the finger."""
     from matplotlib.figure import Figure

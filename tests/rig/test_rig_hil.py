@@ -40,6 +40,7 @@ def _contacts(run_dir: Path) -> dict[str, float]:
 
 
 @pytest.mark.realtime
+@pytest.mark.slow
 def test_light_touch_on_real_drivers_matches_pure_simulation(bench, tmp_path) -> None:
     loaded = load_protocol(ROOT / "protocols" / "light_touch.yaml", FAST)
     # the operator confirms light_touch's prompt at once (a real rig needs someone to)

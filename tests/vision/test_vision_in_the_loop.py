@@ -35,6 +35,7 @@ def both_ways(tmp_path_factory) -> tuple:
     return direct, seen
 
 
+@pytest.mark.slow
 def test_rendered_and_direct_bending_reach_the_same_outcome(both_ways) -> None:
     direct, seen = both_ways
     assert direct.status == seen.status == "completed"
