@@ -109,6 +109,7 @@ def sweep(tmp_path_factory, sglab):
     return proc, out
 
 
+@pytest.mark.slow
 def test_run_sweep_exits_0_and_prints_run_dir_last(sweep):
     proc, out = sweep
     assert proc.returncode == 0, proc.stderr
@@ -116,6 +117,7 @@ def test_run_sweep_exits_0_and_prints_run_dir_last(sweep):
     assert Path(last_line(proc.stdout)).resolve() == out.resolve()
 
 
+@pytest.mark.slow
 def test_run_sweep_summary(sweep):
     proc, out = sweep
     assert proc.returncode == 0, proc.stderr
@@ -141,6 +143,7 @@ def test_run_sweep_summary(sweep):
     assert slope > 0, means
 
 
+@pytest.mark.slow
 def test_run_sweep_manifest(sweep):
     _, out = sweep
     manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
@@ -156,6 +159,7 @@ def test_run_sweep_manifest(sweep):
     assert manifest["status"] == "completed"
 
 
+@pytest.mark.slow
 def test_run_sweep_resolved_protocol(sweep):
     _, out = sweep
     text = (out / "protocol.yaml").read_text(encoding="utf-8")
@@ -170,6 +174,7 @@ def test_run_sweep_resolved_protocol(sweep):
     assert data["sweep"]["grid"]["mu"] == [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
 
 
+@pytest.mark.slow
 def test_run_sweep_samples(sweep):
     _, out = sweep
     dirs = trial_dirs(out)
@@ -191,6 +196,7 @@ def test_run_sweep_samples(sweep):
             assert np.all(np.isfinite([float(r[col]) for r in rows])), (d, col)
 
 
+@pytest.mark.slow
 def test_run_sweep_events(sweep):
     _, out = sweep
     n_steps = len(yaml.safe_load(PULLOUT.read_text(encoding="utf-8"))["steps"])
@@ -398,6 +404,7 @@ def test_schema_structure_lists_every_step_kind(schema):
         assert set(mapping) == set(kinds)
 
 
+@pytest.mark.slow
 def test_schema_accepts_a_resolved_protocol(schema, sweep):
     jsonschema = pytest.importorskip("jsonschema")
     _, out = sweep
@@ -452,7 +459,8 @@ def test_steps_piped_at_default_width_keeps_names_whole(tmp_path, run_sglab, sch
 # ----------------------------------------------------------------------------- report
 
 
-def test_report_rebuilds_summary_identically(sweep, tmp_path, sglab):
+@pytest.mark.slow
+def test_report_rebuilds_summary_identically(sweep, tmp_path, sglab, monkeypatch):
     _, out = sweep
     copy = tmp_path / "copy"
     shutil.copytree(out, copy)
@@ -462,12 +470,18 @@ def test_report_rebuilds_summary_identically(sweep, tmp_path, sglab):
     assert proc.returncode == 0, proc.stderr
     no_traceback(proc)
     assert (copy / "summary.csv").read_bytes() == original
-    # and again over an existing summary: unchanged
+    assert (copy / "report.pdf").read_bytes().startswith(b"%PDF")
+    # and again over an existing summary: unchanged. The figures and report.pdf (which never
+    # touch summary.csv) were drawn just above: this time the call is only recorded.
+    drawn: list[Path] = []
+    monkeypatch.setattr("softgrip_lab.report.write_reports", lambda d: drawn.append(d) or [])
     proc = sglab("report", copy, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert (copy / "summary.csv").read_bytes() == original
+    assert [Path(d).resolve() for d in drawn] == [copy.resolve()]
 
 
+@pytest.mark.slow
 def test_report_marks_a_killed_trial_aborted(sweep, tmp_path, sglab):
     _, out = sweep
     copy = tmp_path / "killed"
@@ -491,6 +505,7 @@ def test_report_marks_a_killed_trial_aborted(sweep, tmp_path, sglab):
     assert after[-1]["status"] == "aborted"
 
 
+@pytest.mark.slow
 def test_report_recomputes_measures_at_each_trials_values(tmp_path, sglab):
     path = write_protocol(
         tmp_path / "lag_sweep.yaml",
@@ -642,6 +657,7 @@ def interrupted(request, tmp_path_factory, sglab_argv, realtime_rig):
 
 @pytest.mark.realtime
 @pytest.mark.subprocess
+@pytest.mark.slow
 def test_sigint_aborts_the_run_cleanly(interrupted):
     code, _, stderr, elapsed, out = interrupted
     assert code == 130, stderr
@@ -659,6 +675,7 @@ def test_sigint_aborts_the_run_cleanly(interrupted):
 
 @pytest.mark.realtime
 @pytest.mark.subprocess
+@pytest.mark.slow
 def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, sglab):
     # Regression: the interrupted trial's trial_end used to say "completed".
     _, _, _, _, out = interrupted
@@ -679,6 +696,7 @@ def test_sigint_interrupted_trial_recorded_aborted(interrupted, tmp_path, sglab)
 
 @pytest.mark.realtime
 @pytest.mark.subprocess
+@pytest.mark.slow
 def test_realtime_prompt_keeps_run_dir_last_on_stdout(tmp_path, run_sglab, realtime_rig):
     path = write_protocol(
         tmp_path / "ask.yaml",
@@ -688,16 +706,21 @@ def test_realtime_prompt_keeps_run_dir_last_on_stdout(tmp_path, run_sglab, realt
         ),
     )
     out = tmp_path / "run"
-    proc = run_sglab("run", path, "--rig", realtime_rig, "--out", out, cwd=tmp_path, input="\n")
+    # --no-report: the reports' lines before the run directory are test_run_writes_the_reports'
+    proc = run_sglab(
+        "run", path, "--rig", realtime_rig, "--out", out, "--no-report", cwd=tmp_path, input="\n"
+    )
     assert proc.returncode == 0, proc.stderr
     assert Path(last_line(proc.stdout)).resolve() == out.resolve(), proc.stdout
 
 
+@pytest.mark.slow
 def test_run_writes_the_reports_unless_told_not_to(tmp_path, sglab, repo):
     """sglab run ends with stats.csv, fits.csv, figures/ and report.pdf; --no-report skips them."""
     light = str(repo / "protocols" / "light_touch.yaml")
     with_report = sglab("run", light, "--out", str(tmp_path / "a"), cwd=tmp_path)
     assert with_report.returncode == 0, with_report.stderr
+    assert Path(last_line(with_report.stdout)).resolve() == (tmp_path / "a").resolve()
     made = {p.name for p in (tmp_path / "a").iterdir()}
     assert {"stats.csv", "fits.csv", "report.pdf", "figures"} <= made
     assert (tmp_path / "a" / "report.pdf").read_bytes().startswith(b"%PDF")
