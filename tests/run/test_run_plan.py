@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -82,18 +80,10 @@ def test_a_hardware_rig_is_rehearsed_on_simulated_devices() -> None:
     assert twin.Ts_s == hw.Ts_s and twin.fingers == hw.fingers
 
 
-@pytest.mark.subprocess
-def test_plan_cli_predicts_a_failure_and_exits_1(tmp_path: Path) -> None:
+def test_plan_cli_predicts_a_failure_and_exits_1(tmp_path: Path, sglab) -> None:
     path = tmp_path / "hurry.yaml"
     path.write_text(LIGHT_TOUCH.replace("timeout_s: 60", "timeout_s: 3", 1))
-    result = subprocess.run(
-        [sys.executable, "-c", "from softgrip_lab.cli import main; main()", "plan", str(path)],
-        check=False,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=tmp_path,
-    )
+    result = sglab("plan", str(path), cwd=tmp_path)
     assert result.returncode == 1, result.stderr
     assert (
         "predicted failure: wait_for_contact: no contact on F1 within timeout_s = 3 s"
