@@ -191,10 +191,11 @@ def _no_rig_left_listed():
         rig.ACTIVE_RIGS.clear()
 
 
-@pytest.fixture
+@pytest.fixture(autouse=True)
 def restore_signal_handlers() -> Iterator[None]:
-    """Put the SIGINT/SIGTERM handlers back after a test (``sglab run`` in-process sets them)."""
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    """Put the SIGINT/SIGTERM/SIGHUP handlers back after every test: ``sglab run`` in-process
+    installs its own, and a test after it that interrupts the main thread must reach Python's."""
+    saved = {s: signal.getsignal(s) for s in _HANDLED}
     yield
     for s, handler in saved.items():
         signal.signal(s, handler)
