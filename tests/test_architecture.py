@@ -21,19 +21,19 @@ MOVED = {
 }
 
 
-def _found(name: str) -> bool:
-    """Whether module ``name`` can be imported (False when its parent package is gone too)."""
-    try:
-        return importlib.util.find_spec(name) is not None
-    except ModuleNotFoundError:  # find_spec imports the parent: softgrip_lab.engine is no more
-        return False
-
-
 @pytest.mark.parametrize(("old", "new"), sorted(MOVED.items()))
 def test_the_emulators_and_the_hil_bench_live_in_testing(old: str, new: str) -> None:
     """Each emulator module is under softgrip_lab.testing and no longer in a runtime package."""
-    assert not _found(old)
-    assert _found(new)
+    assert not _exists(old)
+    assert importlib.util.find_spec(new) is not None
+
+
+def _exists(module: str) -> bool:
+    """True if ``module`` can be imported; a parent package that is gone means it cannot."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except ModuleNotFoundError:
+        return False
 
 
 def test_the_import_contracts_hold(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -19,12 +19,13 @@ from softgrip_lab.control.settings import ControllerGains
 from softgrip_lab.core.errors import Problem, SglabError, ValidationFailed
 from softgrip_lab.core.names import FINGERS
 from softgrip_lab.preflight.limit_gate import limit_problems
+from softgrip_lab.preflight.sweep_view import sweep_view
 from softgrip_lab.protocol.loader import LoadedProtocol
 from softgrip_lab.protocol.points import shown
 from softgrip_lab.protocol.source import load_yaml
 from softgrip_lab.rig.rigfile import RigFile, sample_time_mismatches
 from softgrip_lab.trial.draws import check_variation
-from softgrip_lab.trial.loop import gains_for
+from softgrip_lab.trial.spec import sweep_gains
 
 LOOP_GAINS = {"tracking": ("K_t", "z_t"), "force": ("K_f", "z_f")}
 
@@ -71,16 +72,12 @@ def _gain_sets(
 ) -> dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]]:
     """Each distinct gain set the sweep gives the controller -> (its swept values, the
     protocol's overrides there); a sweep of a gain is checked at each of its values, once."""
-    sets: dict[ControllerGains, tuple[dict[str, Any], dict[str, Any]]] = {}
     raw = loaded.doc.data.get("controller")
-    if isinstance(raw, dict) and any(isinstance(v, bool) for v in raw.values()):
-        raw = None  # ``K_t: true`` is reported as no number, not checked as a gain of 1
-    for combo, controller in loaded.variants(("controller",)) if raw is not None else ():
-        protocol = loaded.model.model_copy(update={"controller": controller})
-        sets.setdefault(gains_for(rig, protocol), (combo, controller.model_dump(exclude_none=True)))
-    return sets or {
-        gains_for(rig, loaded.model): ({}, loaded.model.controller.model_dump(exclude_none=True))
-    }
+    # ``K_t: true`` is reported as no number, not checked as a gain of 1
+    swept = raw is not None and not (
+        isinstance(raw, dict) and any(isinstance(v, bool) for v in raw.values())
+    )
+    return sweep_gains(loaded, rig, swept)
 
 
 def design_problems(
@@ -88,6 +85,7 @@ def design_problems(
 ) -> tuple[list[Problem], list[str]]:
     """(errors, warnings) of both loops of both fingers with the protocol's effective gains, at
     every distinct gain set of the sweep (the point named when the sweep sets a gain)."""
+    loaded = sweep_view(loaded)  # the gates below share each part's resolutions
     # a rig file's mismatches are refused, located, when it loads; a rig built in Python is here
     errors = [Problem(rig_path, 1, 1, m) for _, m in sample_time_mismatches(rig)]
     if errors:
@@ -108,6 +106,7 @@ def design_problems(
 def preflight(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[str]:
     """The checks before anything runs (``sglab run`` and ``sglab plan``): raise ValidationFailed
     for unstable loops and broken limits, ConfigError for unusable draws; return the warnings."""
+    loaded = sweep_view(loaded)  # a protocol load_checked gave: checked there already
     errors, warnings = design_problems(loaded, rig, rig_path)
     if errors:
         raise ValidationFailed(errors)

@@ -10,7 +10,7 @@ such as ``ramp`` or ``hold``); a step ends when its generator returns and fails 
 from __future__ import annotations
 
 from collections.abc import Generator
-from typing import Any, ClassVar, Literal, Protocol
+from typing import Any, Literal, Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -31,7 +31,8 @@ class Answer(Protocol):
 
 
 class StepContext(Protocol):
-    """What a running step may touch: the fingers' controllers, the arm, the clock, the log."""
+    """What a running step may touch: the fingers' controllers, the samples, the arm, the clock,
+    the log."""
 
     simulated: bool
     Ts_s: float
@@ -47,6 +48,11 @@ class StepContext(Protocol):
 
     def bending(self, name: str) -> float:
         """The latest bending measurement of a finger (deg); NaN when missing."""
+        ...
+
+    def signal(self, column: str) -> float:
+        """This tick's value of a numeric sample column (its ``samples.csv`` row, the force
+        columns from the latest load-cell reading); NaN when missing."""
         ...
 
     @property
@@ -80,18 +86,11 @@ class Step(BaseModel):
         description="Optional name of this step, for measure windows (`from: {step: ID}`).",
         pattern=r"^[A-Za-z_][A-Za-z0-9_.-]*$",
     )
-    blocking: ClassVar[bool] = True
 
     def run(self, ctx: StepContext) -> StepRun:
         """Advance the step; yield once per tick until done."""
         raise NotImplementedError
         yield  # pragma: no cover
-
-    def summary(self) -> str:
-        """A short human description of this step, for timelines and logs."""
-        fields = self.model_dump(exclude={"kind", "id"}, exclude_none=True)
-        args = ", ".join(f"{k}={v}" for k, v in fields.items())
-        return f"{self.kind}({args})"
 
 
 def wait_ticks(ctx: StepContext, duration_s: float) -> StepRun:

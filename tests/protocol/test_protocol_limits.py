@@ -18,16 +18,11 @@ from softgrip_lab.rig.assembly import Reading
 from softgrip_lab.rig.hard_limits import LimitChecker
 from softgrip_lab.rig.rigfile import RigFile, RigLimits
 from softgrip_lab.run.runner import run_loaded
+from softgrip_lab.testing.protocols import grasp_protocol
 
-GRASP = """\
-name: limited
-object: {radius_mm: 20, x_mm: 0, y_mm: 150, mount: loadcell}
-{limits}
-steps:
-  - {kind: ramp, finger: F1, slope_deg_s: 20}
-  - {kind: wait_for_contact, finger: F1, timeout_s: 20, then_mu: 4}
-  - {kind: wait, duration_s: 3}
-"""
+GRASP = grasp_protocol(
+    "limited", then_mu=4, before_steps=["{limits}"], then=["{kind: wait, duration_s: 3}"]
+)
 FREE = """\
 name: free
 {limits}
@@ -60,12 +55,14 @@ def _run(template: str, limits: str, tmp_path: Path, rig: RigFile | None = None)
         (
             GRASP,
             "limits: {max_force_N: 0.005}",
-            r"limits.max_force_N: force 0\.00[5-9]\d* N at t = [\d.]+ s exceeds the limit of 0.005 N",
+            r"limits.max_force_N: force 0\.00[5-9]\d* N at t = [\d.]+ s "
+            r"exceeds the limit of 0.005 N",
         ),
         (
             GRASP,
             "limits: {max_bending_deg: 20}",
-            r"limits.max_bending_deg: F1 bending 2\d\.\d deg at t = [\d.]+ s exceeds the limit of 20 deg",
+            r"limits.max_bending_deg: F1 bending 2\d\.\d deg at t = [\d.]+ s "
+            r"exceeds the limit of 20 deg",
         ),
         (
             GRASP,
@@ -129,8 +126,8 @@ def test_the_arm_travel_limit_stops_a_pull(tmp_path, monkeypatch) -> None:
             GRASP,
             "limits: {max_force_N: 8}",
             (
-                "p.yaml:3:23: limits.max_force_N = 8 N loosens the rig's limit of 5 N (rig.yaml); a "
-                "protocol may only tighten it"
+                "p.yaml:3:23: limits.max_force_N = 8 N loosens the rig's limit of 5 N "
+                "(rig.yaml); a protocol may only tighten it"
             ),
         ),
         (

@@ -9,6 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
+from softgrip_lab.data.manifest import RunManifest
 from softgrip_lab.data.writer import RunWriter
 from softgrip_lab.report import stats as S
 from softgrip_lab.report import write_reports
@@ -70,6 +71,14 @@ def test_windows_start_after_delay_and_end_at_the_next_reference() -> None:
     assert windows == {"F1": [(0.5, 3.0)], "F2": [(0.0, 3.0)]}
 
 
+def test_a_move_to_ends_the_triangle_of_the_finger_it_moves() -> None:
+    steps = _steps({"period_s": 2})
+    steps[2] = {"kind": "move_to", "finger": "F2", "bending_deg": 0, "slope_deg_s": 5}
+    windows = S.triangle_windows(steps, _events(), T_LAST)
+    # F2's triangle is cut at 3 s by the move_to; F1's runs on to the data end
+    assert windows == {"F1": [(0.5, 4.0)], "F2": [(0.0, 3.0)]}
+
+
 def test_windows_use_the_trial_values_and_the_data_end() -> None:
     # period 0.5 s: F1's two cycles end at 0.5 + 1.0 = 1.5 s, before the ramp
     windows = S.triangle_windows(_steps({"period_s": 0.5}), _events(), T_LAST)
@@ -84,7 +93,7 @@ def _write_run(run_dir: Path, manifest_fingers: dict | None = None) -> dict[str,
     writer = RunWriter(run_dir)
     writer.write_protocol(PROTOCOL)
     extra = {"fingers": manifest_fingers} if manifest_fingers else {}
-    writer.start_manifest(protocol="tri", swept=[], n_trials=3, **extra)
+    writer.start_manifest(RunManifest(protocol="tri", swept=[], n_trials=3, **extra))
     expected: dict[str, list[float]] = {"F1": [], "F2": []}
     for index, status in enumerate(["completed", "completed", "failed"]):
         with writer.trial(index, SAMPLE_COLUMNS) as tw:
