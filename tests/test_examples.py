@@ -32,6 +32,8 @@ def last_line(text: str) -> str:
     return lines[-1]
 
 
+@pytest.mark.subprocess
+@pytest.mark.slow
 def test_notebook_example_writes_the_figure(tmp_path):
     pytest.importorskip("matplotlib", reason="examples/notebook_pullout.py plots with matplotlib")
     out = tmp_path / "nb"
@@ -115,6 +117,7 @@ def _with_path(path: Path) -> dict[str, str | None]:
     return {"PYTHONPATH": str(path) + (os.pathsep + old if old else ""), "COLUMNS": "250"}
 
 
+@pytest.mark.subprocess
 def test_plugin_step_is_listed(plugin_path, tmp_path, run_sglab):
     proc = run_sglab("steps", cwd=tmp_path, env=_with_path(plugin_path))
     assert proc.returncode == 0, proc.stderr
@@ -123,6 +126,8 @@ def test_plugin_step_is_listed(plugin_path, tmp_path, run_sglab):
         assert field in proc.stdout, field
 
 
+@pytest.mark.subprocess
+@pytest.mark.slow
 def test_plugin_step_runs(plugin_path, tmp_path, run_sglab):
     env = _with_path(plugin_path)
     proc = run_sglab("validate", SETTLE_DEMO, cwd=tmp_path, env=env)
@@ -144,6 +149,7 @@ def test_plugin_step_runs(plugin_path, tmp_path, run_sglab):
     assert names.index("contact") < names.index("settled") < names.index("trial_end")
 
 
+@pytest.mark.subprocess
 def test_plugin_step_unknown_without_the_plugin(tmp_path, run_sglab):
     if importlib.util.find_spec("sglab_settle") is not None:
         pytest.skip("the settle plug-in is installed in this environment")
@@ -160,12 +166,12 @@ def test_plugin_step_unknown_without_the_plugin(tmp_path, run_sglab):
     assert "Traceback" not in proc.stderr
 
 
-def test_readme_quotes_the_real_validate_output(run_sglab, repo):
+def test_readme_quotes_the_real_validate_output(sglab, repo):
     """The README's validation example is the command's actual output, line for line."""
     readme = (repo / "README.md").read_text(encoding="utf-8")
     block = readme.split("$ sglab validate examples/broken_protocol.yaml\n", 1)[1].split("```", 1)[
         0
     ]
-    result = run_sglab("validate", "examples/broken_protocol.yaml", cwd=repo)
+    result = sglab("validate", "examples/broken_protocol.yaml", cwd=repo)
     assert result.returncode == 2
     assert result.stdout == block

@@ -100,7 +100,7 @@ def test_without_the_duty_limit_the_free_finger_goes_above_it(tmp_path) -> None:
 
 def test_the_arm_travel_limit_stops_a_pull(tmp_path, monkeypatch) -> None:
     # three pulls of 100 mm under a 200 mm limit are refused before the run now
-    # (tests/engine/test_engine_limits_runtime.py): here the arm goes 3 times as far as told
+    # (tests/rig/test_rig_limits_runtime.py): here the arm goes 3 times as far as told
     from softgrip_lab.sim.drivers import SimArm
 
     real = SimArm.start_move
@@ -168,10 +168,10 @@ def test_a_swept_speed_beyond_the_rig_names_the_point(tmp_path) -> None:
     assert str(problem).endswith("(at v = 150)")
 
 
-def test_validate_cli_reports_a_loosened_limit(tmp_path, run_sglab) -> None:
+def test_validate_cli_reports_a_loosened_limit(tmp_path, sglab) -> None:
     path = tmp_path / "p.yaml"
     path.write_text(GRASP.replace("{limits}", "limits: {max_force_N: 8}"))
-    proc = run_sglab("validate", path, cwd=tmp_path)
+    proc = sglab("validate", path, cwd=tmp_path)
     assert proc.returncode == 2
     assert "limits.max_force_N = 8 N loosens the rig's limit of 5 N" in proc.stderr + proc.stdout
 

@@ -36,6 +36,7 @@ def pullout(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_pullout_sweep_report(pullout: Path) -> None:
     # how long this takes is bench/report_speed.py's figure, not an assertion here
     notes = write_reports(pullout)
