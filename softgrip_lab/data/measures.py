@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,9 @@ import pandas as pd
 
 from softgrip_lab.control.arx import ArxModel, fit_with_holdout
 from softgrip_lab.core.columns import FORCE_SIGNALS
+from softgrip_lab.data.reduces import REDUCES, apply_reduce, argmax_t, at_max_of
 from softgrip_lab.protocol.checks import window_warning
+from softgrip_lab.protocol.events import event_time
 from softgrip_lab.protocol.models import ArxMeasure, Measure, WindowBound
 
 #: Fewer open-loop ticks than this give no model (10 s at Ts = 0.1 s): a measure is NaN,
@@ -47,17 +50,17 @@ def bound_time(
         index = _step_index(steps, bound.step)
         wanted = "step_start" if bound.edge == "start" else "step_end"
         hits = [e["t_s"] for e in events if e.get("event") == wanted and e.get("index") == index]
-    else:
-        hits = [
-            e["t_s"]
-            for e in events
-            if e.get("event") == "contact" and e.get("finger") == bound.finger
-        ]
-    return hits[0] + bound.offset_s if hits else math.nan
+        return hits[0] + bound.offset_s if hits else math.nan
+    assert bound.event is not None  # the model's check: one of step, event, t_s
+    at = event_time(events, bound.event, bound.finger, bound.to, bound.nth)
+    return at + bound.offset_s if at is not None else math.nan
 
 
-def reduce(values: np.ndarray, m: Measure) -> float:
-    """Reduce a window of samples to one number (NaN samples are ignored)."""
+def reduce(values: np.ndarray, m: Measure, t: np.ndarray | None = None) -> float:
+    """Reduce a window of samples to one number (NaN samples are ignored); ``t``: the window's
+    trial times (s), which the reduces of :data:`~softgrip_lab.data.reduces.REDUCES` need."""
+    if m.reduction in REDUCES:
+        return _timed_reduce(values, m, t)
     v = values[~np.isnan(values)]
     if m.abs or m.reduce == "max_abs":
         v = np.abs(v)
@@ -81,6 +84,38 @@ def reduce(values: np.ndarray, m: Measure) -> float:
         case "percentile":
             return float(np.percentile(v, m.q if m.q is not None else 50.0))
     raise ValueError(f"unknown reduction {m.reduce!r}")  # pragma: no cover - Literal guards this
+
+
+def _timed_reduce(values: np.ndarray, m: Measure, t: np.ndarray | None) -> float:
+    """One of the reduces of issue 15 over the window (at_max_of: see :func:`at_peak_of`)."""
+    if t is None or m.reduction == "at_max_of":
+        raise ValueError(f"reduce {m.reduction!r} needs the window's times (and other signal)")
+    options = {o: getattr(m, o) for o in REDUCES[m.reduction].options}
+    if any(v is None for v in options.values()):
+        return math.nan  # validation asks for the option; a model built by hand may lack it
+    return apply_reduce(m.reduction, t, np.abs(values) if m.abs else values, **options)
+
+
+def at_peak_of(
+    y: tuple[np.ndarray, np.ndarray], other: tuple[np.ndarray, np.ndarray], same_base: bool
+) -> float:
+    """``at_max_of``: y's value when the other signal peaks, both as (times, values) windows.
+
+    On one time base (both from samples.csv, or both from forces.csv) it is y at the peak's
+    sample. Across the two (a tick column at a force's peak, or a force at a tick column's
+    peak) it is y interpolated linearly at the peak's time between y's two samples around it:
+    NaN if the peak lies outside y's window or a neighbour is NaN.
+    """
+    if same_base:
+        return at_max_of(y[1], other[1])
+    t_peak = argmax_t(*other)
+    t, v = y
+    if math.isnan(t_peak) or t.size == 0 or not t[0] <= t_peak <= t[-1]:
+        return math.nan
+    k = int(np.searchsorted(t, t_peak))
+    if t[k] == t_peak:
+        return float(v[k])
+    return float(v[k - 1] + (v[k] - v[k - 1]) * (t_peak - t[k - 1]) / (t[k] - t[k - 1]))
 
 
 def open_loop_data(samples: pd.DataFrame, finger: str) -> tuple[np.ndarray, np.ndarray]:
@@ -121,6 +156,42 @@ def run_d_bias(manifest: Mapping[str, Any], protocol: Any) -> float:
     return float(own if own is not None else rig)
 
 
+@dataclass(frozen=True)
+class _Tables:
+    """A trial's two time bases: samples.csv (one row per tick) and forces.csv (the load cell's
+    rate), which a force column reduces over when it has rows."""
+
+    samples: pd.DataFrame
+    forces: pd.DataFrame | None
+
+    @classmethod
+    def of(cls, samples: pd.DataFrame, forces: pd.DataFrame | None) -> _Tables:
+        """The tables of a trial; forces.csv only when it has rows and a time column."""
+        fast = forces if forces is not None and len(forces) and "t_s" in forces else None
+        return cls(samples, fast)
+
+    def on_forces(self, signal: str | None) -> bool:
+        """Whether ``signal`` reduces over forces.csv."""
+        return self.forces is not None and signal in FORCE_SIGNALS
+
+    def times(self, signal: str | None) -> np.ndarray:
+        """The trial times (s) of the table ``signal`` reduces over."""
+        table = self.forces if self.on_forces(signal) else self.samples
+        if table is None or not len(table):
+            return np.empty(0)
+        return table["t_s"].to_numpy(dtype=float)
+
+    def window(self, signal: str, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(times, values) of ``signal`` within ``[lo, hi]``; None when its table lacks it."""
+        table = self.forces if self.on_forces(signal) else self.samples
+        if table is None or signal not in table:
+            return None
+        t = self.times(signal)
+        inside = _window(t, lo, hi)
+        values = pd.to_numeric(table[signal], errors="coerce").to_numpy(dtype=float)
+        return t[inside], values[inside]
+
+
 def evaluate_measures(
     measures: Mapping[str, Measure | ArxMeasure],
     samples: pd.DataFrame,
@@ -139,32 +210,65 @@ def evaluate_measures(
     told of each window that holds no samples.
     """
     out: dict[str, float] = {}
-    t = samples["t_s"].to_numpy(dtype=float) if len(samples) else np.empty(0)
+    tables = _Tables.of(samples, forces)
+    t = tables.times(None)
     t_end = float(t[-1]) if t.size else 0.0
-    fast = forces if forces is not None and len(forces) and "t_s" in forces else None
-    t_fast = fast["t_s"].to_numpy(dtype=float) if fast is not None else np.empty(0)
     for name, m in measures.items():
         lo = bound_time(m.start, 0.0, events, steps)
         hi = bound_time(m.end, t_end, events, steps)
         # a force measure reduces over forces.csv: its windows are judged on that time base
-        on_forces = fast is not None and not isinstance(m, ArxMeasure) and m.signal in FORCE_SIGNALS
-        table, times = (fast, t_fast) if on_forces and fast is not None else (samples, t)
-        why = window_warning(m, lo, hi, int(_window(times, lo, hi).sum()))
+        signal = None if isinstance(m, ArxMeasure) else m.signal
+        why = window_warning(m, lo, hi, int(_window(tables.times(signal), lo, hi).sum()))
         if why is not None and warn is not None:
             warn(name, why)
         if math.isnan(lo) or math.isnan(hi):
             out[name] = math.nan
-            continue
-        if isinstance(m, ArxMeasure):
+        elif isinstance(m, ArxMeasure):
             mask = _window(t, lo, hi)
             out[name] = identify_measure(m, samples[mask], d_bias_pct) if len(samples) else math.nan
-            continue
-        if m.signal not in table:
-            out[name] = math.nan
-            continue
-        values = pd.to_numeric(table[m.signal], errors="coerce").to_numpy(dtype=float)
-        out[name] = reduce(values[_window(times, lo, hi)], m)
+        else:
+            out[name] = _signal_measure(m, tables, lo, hi)
     return out
+
+
+def _signal_measure(m: Measure, tables: _Tables, lo: float, hi: float) -> float:
+    """A measure of one column (and, for at_max_of, another) over the window ``[lo, hi]``."""
+    window = tables.window(m.signal, lo, hi)
+    if window is None:
+        return math.nan
+    t, values = window
+    if m.reduction != "at_max_of":
+        return reduce(values, m, t)
+    other = tables.window(m.at_max_of, lo, hi) if m.at_max_of is not None else None
+    if other is None:
+        return math.nan
+    same = tables.on_forces(m.signal) == tables.on_forces(m.at_max_of)
+    return at_peak_of((t, np.abs(values) if m.abs else values), other, same)
+
+
+def uses_forces(measures: Mapping[str, Measure | ArxMeasure]) -> bool:
+    """Whether a measure reads a force column (its signal, or at_max_of's other one): the
+    trial then keeps forces.csv."""
+    return any(
+        isinstance(m, Measure) and ({m.signal, m.at_max_of} & FORCE_SIGNALS)
+        for m in measures.values()
+    )
+
+
+def missed_bounds(
+    measures: Mapping[str, Measure | ArxMeasure],
+    events: Sequence[Mapping[str, Any]],
+    steps: Sequence[Any],
+) -> str | None:
+    """The summary's reason for a completed trial in which a measure's window bound (a step or
+    an event) never happened: one ``measure NAME: why`` per measure, or None for none."""
+    missed = []
+    for name, m in measures.items():
+        lo = bound_time(m.start, 0.0, events, steps)
+        hi = bound_time(m.end, 0.0, events, steps)
+        if math.isnan(lo) or math.isnan(hi):
+            missed.append(f"measure {name}: {window_warning(m, lo, hi, 0)}")
+    return "; ".join(missed) or None
 
 
 def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:

@@ -13,6 +13,13 @@ from typing import Any
 from softgrip_lab.core.columns import NUMERIC_COLUMNS
 from softgrip_lab.core.errors import Problem
 from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.protocol.events import event_label
+from softgrip_lab.protocol.measure_checks import (
+    bound_label,
+    event_filter_problems,
+    reduce_problems,
+    reduction_of,
+)
 from softgrip_lab.protocol.source import SourceDoc
 
 
@@ -60,6 +67,7 @@ def _bound_problems(bound: Any, loc: tuple, data: Mapping[str, Any], doc: Source
         yield doc.problem((*loc, "step"), f"{where}: no step with id or kind '{step}'{hint}")
     if bound.get("event") == "contact" and bound.get("finger") is None:
         yield doc.problem(loc, f"{where}: event: contact needs finger: F1 or F2")
+    yield from event_filter_problems(bound, loc, doc)
 
 
 def _measure_problems(name: str, m: Any, data: Mapping[str, Any], doc: SourceDoc):
@@ -70,13 +78,12 @@ def _measure_problems(name: str, m: Any, data: Mapping[str, Any], doc: SourceDoc
     if isinstance(signal, str) and signal not in NUMERIC_COLUMNS:
         hint = did_you_mean(signal, NUMERIC_COLUMNS) or "; see `sglab steps` for the columns"
         yield doc.problem((*loc, "signal"), f"measures.{name}: unknown signal '{signal}'{hint}")
-    if m.get("reduce") == "percentile" and m.get("q") is None:
-        yield doc.problem(loc, f"measures.{name}: reduce: percentile needs q (0..100)")
+    yield from reduce_problems(name, m, doc)
     if m.get("q") is not None and m.get("reduce") != "percentile":
         yield doc.problem(
             (*loc, "q"),
             f"measures.{name}: q = {m['q']} is used only with reduce: "
-            f"percentile, not with reduce: {m.get('reduce')}; remove q or use "
+            f"percentile, not with reduce: {reduction_of(m)}; remove q or use "
             "reduce: percentile",
         )
     for key in ("from", "to"):
@@ -98,7 +105,7 @@ def _number(value: Any, default: float) -> float | None:
 
 
 def _anchor(bound: Any) -> tuple | None:
-    """What a window bound is measured from (a fixed time, a step edge, a contact), or None."""
+    """What a window bound is measured from (a fixed time, a step edge, an event), or None."""
     if not isinstance(bound, dict):
         return None
     if bound.get("t_s") is not None:
@@ -106,7 +113,7 @@ def _anchor(bound: Any) -> tuple | None:
     if bound.get("step") is not None:
         return ("step", bound["step"], bound.get("edge", "start"))
     if bound.get("event") is not None:
-        return ("event", bound["event"], bound.get("finger"))
+        return ("event", bound_label(bound))
     return None
 
 
@@ -210,7 +217,7 @@ def _bound_text(bound: Any, default: str) -> str:
         if bound.t_s is not None
         else f"step '{bound.step}' {bound.edge}"
         if bound.step is not None
-        else f"{bound.finger} {bound.event}"
+        else event_label(bound.event, bound.finger, bound.to, bound.nth)
     )
     return at + (f" {bound.offset_s:+g} s" if bound.offset_s else "")
 

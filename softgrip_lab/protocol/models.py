@@ -13,8 +13,10 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_model
 
+from softgrip_lab.control.finger import Mode
 from softgrip_lab.control.settings import FingerSettings
 from softgrip_lab.core.names import FingerName
+from softgrip_lab.protocol.events import EVENTS, EventKind
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.vary import Vary
 from softgrip_lab.steps.step_registry import step_kinds
@@ -123,19 +125,48 @@ class ControllerOverrides(_Model):
 
 
 class WindowBound(_Model):
-    """One end of a measure window: a step's start or end, a contact event, or a fixed time."""
+    """One end of a measure window: a step's start or end, an event, or a fixed time."""
 
     step: str | None = Field(None, description="A step id, or a step kind (its first occurrence).")
     edge: Literal["start", "end"] = Field("start", description="Which end of the step.")
-    event: Literal["contact"] | None = Field(None, description="An event kind instead of a step.")
-    finger: FingerName | None = Field(None, description="Whose contact (with event: contact).")
+    event: EventKind | None = Field(
+        None,
+        description="An event kind of events.jsonl instead of a step: "
+        + ", ".join(EVENTS)
+        + "; an event that never happened leaves the measure empty.",
+    )
+    finger: FingerName | None = Field(
+        None, description="Whose event (needed with event: contact; else any finger's)."
+    )
+    to: Mode | None = Field(None, description="With event: mode, the mode changed to.")
+    nth: int = Field(1, ge=1, le=100_000, description="Which occurrence of the event, from 1.")
     t_s: float | None = Field(None, ge=0, description="A fixed trial time (s).")
     offset_s: float = Field(
         0, ge=-3600, le=3600, description="Shift of the bound (s).", json_schema_extra={"unit": "s"}
     )
 
 
-Reduction = Literal["max", "min", "max_abs", "mean", "std", "first", "last", "percentile", "delta"]
+Reduction = Literal[
+    "max",
+    "min",
+    "max_abs",
+    "mean",
+    "std",
+    "first",
+    "last",
+    "percentile",
+    "delta",
+    # issue 15: softgrip_lab.data.reduces (data.measures checks that REDUCES names these)
+    "argmax_t",
+    "argmin_t",
+    "at_max_of",
+    "integral",
+    "rise_time",
+    "settling_time",
+    "overshoot_pct",
+    "crossing_t",
+    "count_crossings",
+]
 
 
 class Measure(_Model):
@@ -144,11 +175,36 @@ class Measure(_Model):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
     signal: str = Field(description="A samples.csv column, e.g. Fy_N or F1_error_deg.")
-    reduce: Reduction = Field(description="How to reduce the window to one number.")
+    reduce: Reduction | None = Field(
+        None,
+        description="How to reduce the window to one number (required unless at_max_of is "
+        "given); results in s: argmax_t argmin_t rise_time settling_time crossing_t; "
+        "integral: the signal's unit x s; overshoot_pct: %; count_crossings: a count.",
+    )
     q: float | None = Field(None, ge=0, le=100, description="Percentile (with reduce: percentile).")
+    at_max_of: str | None = Field(
+        None,
+        description="Another column: the signal's value when that one peaks in the window "
+        "(reduce: at_max_of, which may be left out).",
+    )
+    band_pct: float | None = Field(
+        None,
+        gt=0,
+        le=100,
+        description="Settling band, % of the step (with reduce: settling_time).",
+        json_schema_extra={"unit": "%"},
+    )
+    level: float | None = Field(
+        None, description="Level, in the signal's unit (with crossing_t, count_crossings)."
+    )
     abs: bool = Field(False, description="Reduce |signal| instead of the signal.")
     start: WindowBound | None = Field(None, alias="from", description="Window start; trial start.")
     end: WindowBound | None = Field(None, alias="to", description="Window end; trial end.")
+
+    @property
+    def reduction(self) -> str:
+        """The reduce: ``reduce``, else ``at_max_of`` (validation requires one of them)."""
+        return self.reduce or "at_max_of"
 
 
 ArxOutput = Literal["a1", "a2", "b1", "b2", "dc_gain", "fit_pct", "max_pole"]

@@ -14,6 +14,8 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
+from softgrip_lab.core.units import unit_of_name
+
 A4_PORTRAIT = (8.27, 11.69)
 FIT_SIZE = (8.27, 5.8)
 COLORS = {
@@ -22,18 +24,6 @@ COLORS = {
     "F1": "#d62728",  # red: y_1, e_1, d_1, F1 contact
     "F2": "#1f5fd6",  # blue: y_2, e_2, d_2, F2 contact
 }
-_UNITS = (
-    ("_deg_s", "deg/s"),
-    ("_mm_s", "mm/s"),
-    ("_N_per_deg", "N/deg"),
-    ("_pct", "%"),
-    ("_deg", "deg"),
-    ("_mm", "mm"),
-    ("_N", "N"),
-    ("_s", "s"),
-    ("_kg", "kg"),
-    ("_Hz", "Hz"),
-)
 _SYMBOLS = {"mu": "μ"}
 
 
@@ -74,10 +64,7 @@ def _cmap(name: str) -> Any:
 
 def unit_of(name: str) -> str:
     """The unit a name's suffix declares (``peak_pullout_N`` -> N); '–' for none."""
-    for suffix, unit in _UNITS:
-        if name.endswith(suffix):
-            return unit
-    return "–"
+    return unit_of_name(name) or "–"
 
 
 def axis_label(name: str) -> str:

@@ -19,7 +19,7 @@ from typing import Any
 
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.data.atomic import write_text_atomic
-from softgrip_lab.data.measures import evaluate_measures, run_d_bias
+from softgrip_lab.data.measures import evaluate_measures, missed_bounds, run_d_bias
 from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
 from softgrip_lab.data.summary import summary_columns, summary_row
@@ -97,6 +97,9 @@ def _row(
         run_d_bias(run.manifest, protocol),
         run.forces(index),
     )
+    if status == "completed":  # as the run wrote it: why a completed trial has empty values
+        steps = protocol.steps  # type: ignore[attr-defined]
+        reason = missed_bounds(protocol.measures, events, steps) or reason
     drawn = dict(start.get("varied") or {})
     row = summary_row(
         index,

@@ -15,9 +15,14 @@ from typing import Any
 
 import numpy as np
 
-from softgrip_lab.core.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import DiskFull, RunInterrupted
-from softgrip_lab.data.measures import evaluate_measures, event_appender
+from softgrip_lab.data.measures import (
+    evaluate_measures,
+    event_appender,
+    missed_bounds,
+    uses_forces,
+)
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.summary import summary_row
@@ -106,9 +111,7 @@ def execute_trial(
     seed = trial_seed(job.run_seed, tp.index)
     folder = trial_dir(job.run_dir, tp.index)
     drawn = {"sample": tp.sample, "varied": varied} if varied else {}
-    force_measures = any(
-        getattr(m, "signal", None) in FORCE_SIGNALS for m in protocol.measures.values()
-    )
+    force_measures = uses_forces(protocol.measures)
     with TrialWriter(folder, SAMPLE_COLUMNS, keep_forces=force_measures) as raw:
         if job.fault is not None:
             job.fault(raw, tp.index)
@@ -134,11 +137,13 @@ def execute_trial(
             tw.event("trial_end", 0.0, status="aborted", reason=str(exc), dropouts={})
             raise
         outcome = run_trial(rig, protocol, tw, operator)
+    events = read_jsonl_tolerant(folder / "events.jsonl")
+    steps = protocol.steps  # type: ignore[attr-defined]
     measures = evaluate_measures(
         protocol.measures,
         read_csv_tolerant(folder / "samples.csv"),
-        read_jsonl_tolerant(folder / "events.jsonl"),
-        protocol.steps,  # type: ignore[attr-defined]
+        events,
+        steps,
         gains_for(rig_file, protocol).d_bias_pct,
         raw.forces() if force_measures else None,  # as forces.csv reads back, kept in memory
         # a trial that did not complete explains its empty windows itself
@@ -148,7 +153,10 @@ def execute_trial(
             else None
         ),
     )
-    return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
+    # a completed trial has no reason of its own: the summary's says why a value is empty
+    done = outcome.status == "completed"
+    missed = missed_bounds(protocol.measures, events, steps) if done else None
+    return TrialResult(tp.index, _row(tp, outcome, measures, varied, missed), outcome)
 
 
 #: How the reason of a trial lost to the infrastructure (a worker that died, a full disk)
@@ -201,15 +209,20 @@ def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:
 
 
 def _row(
-    tp: TrialPoint, outcome: TrialOutcome, measures: dict[str, float], varied: dict[str, float]
+    tp: TrialPoint,
+    outcome: TrialOutcome,
+    measures: dict[str, float],
+    varied: dict[str, float],
+    missed: str | None = None,
 ) -> dict[str, Any]:
-    """The trial's summary.csv row (with its sample and draws when the protocol varies any)."""
+    """The trial's summary.csv row (with its sample and draws when the protocol varies any);
+    ``missed``: the reason of a completed trial whose measure windows never happened."""
     return summary_row(
         tp.index,
         tp.repeat,
         tp.values,
         outcome.status,
-        outcome.reason,
+        outcome.reason or missed,
         measures,
         varied=varied or None,
         sample=tp.sample if varied else None,
