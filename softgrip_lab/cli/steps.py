@@ -72,6 +72,8 @@ def print_steps() -> None:
 
     from softgrip_lab.core.columns import SAMPLE_COLUMNS
     from softgrip_lab.devices.driver_registry import ROLES, driver_names
+    from softgrip_lab.protocol.events import EVENTS
+    from softgrip_lab.protocol.models import Reduction
     from softgrip_lab.steps.step_registry import step_kinds
 
     console = Console()
@@ -82,5 +84,7 @@ def print_steps() -> None:
     console.print(
         "\n[bold]Sample columns[/bold] (signals for measures): " + ", ".join(SAMPLE_COLUMNS)
     )
+    console.print("[bold]Reduces[/bold] (docs/measures.md): " + ", ".join(get_args(Reduction)))
+    console.print("[bold]Window events[/bold] ({event: KIND}): " + ", ".join(EVENTS))
     for role in ROLES:
         console.print(f"[bold]{role} drivers[/bold]: " + ", ".join(driver_names(role)))

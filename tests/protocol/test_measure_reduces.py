@@ -4,6 +4,7 @@ event kinds and their filters (finger, to, nth)."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import get_args
 
 import pytest
@@ -247,3 +248,15 @@ def test_the_tables_of_the_protocol_and_the_data_layer_agree() -> None:
         options = tuple("at_max_of" if o == "other" else o for o in spec.options)
         assert options == REDUCE_OPTIONS.get(name, ()), name
     assert tuple(EVENTS) == get_args(EventKind)
+
+
+def test_the_reference_and_sglab_steps_name_every_reduce_and_event_kind() -> None:
+    from click.testing import CliRunner
+
+    from softgrip_lab.cli import cli
+
+    doc = (Path(__file__).resolve().parents[2] / "docs/measures.md").read_text(encoding="utf-8")
+    listed = CliRunner().invoke(cli, ["steps"]).output
+    for name in (*get_args(Reduction), *get_args(EventKind)):
+        assert f"`{name}`" in doc, name
+        assert name in listed, name
