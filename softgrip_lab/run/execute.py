@@ -15,7 +15,7 @@ from typing import Any
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import DiskFull, RunInterrupted
 from softgrip_lab.core.interfaces import TrialSink
-from softgrip_lab.data.measures import evaluate_measures, event_appender
+from softgrip_lab.data.measures import evaluate_measures, event_appender, missed_bounds
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.summary import summary_row
@@ -113,11 +113,13 @@ def execute_trial(
             tw.event("trial_end", 0.0, status="aborted", reason=str(exc), dropouts={})
             raise
         outcome = run_trial(rig, spec, tw, operator)
+    events = read_jsonl_tolerant(folder / "events.jsonl")
+    steps = spec.protocol.steps  # type: ignore[attr-defined]
     measures = evaluate_measures(
         spec.protocol.measures,
         read_csv_tolerant(folder / "samples.csv"),
-        read_jsonl_tolerant(folder / "events.jsonl"),
-        spec.protocol.steps,  # type: ignore[attr-defined]
+        events,
+        steps,
         spec.gains.d_bias_pct,
         raw.forces() if spec.force_measures else None,  # as forces.csv reads back, in memory
         # a trial that did not complete explains its empty windows itself
@@ -127,7 +129,10 @@ def execute_trial(
             else None
         ),
     )
-    return TrialResult(tp.index, _row(tp, outcome, measures, dict(spec.varied)), outcome)
+    # a completed trial has no reason of its own: the summary's says why a value is empty
+    done = outcome.status == "completed"
+    missed = missed_bounds(spec.protocol.measures, events, steps) if done else None
+    return TrialResult(tp.index, _row(tp, outcome, measures, dict(spec.varied), missed), outcome)
 
 
 #: How the reason of a trial lost to the infrastructure (a worker that died, a full disk)
@@ -194,15 +199,20 @@ def _failed(
 
 
 def _row(
-    tp: TrialPoint, outcome: TrialOutcome, measures: dict[str, float], varied: dict[str, float]
+    tp: TrialPoint,
+    outcome: TrialOutcome,
+    measures: dict[str, float],
+    varied: dict[str, float],
+    missed: str | None = None,
 ) -> dict[str, Any]:
-    """The trial's summary.csv row (with its sample and draws when the protocol varies any)."""
+    """The trial's summary.csv row (with its sample and draws when the protocol varies any);
+    ``missed``: the reason of a completed trial whose measure windows never happened."""
     return summary_row(
         tp.index,
         tp.repeat,
         tp.values,
         outcome.status,
-        outcome.reason,
+        outcome.reason or missed,
         measures,
         varied=varied or None,
         sample=tp.sample if varied else None,

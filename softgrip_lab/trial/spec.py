@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
-from softgrip_lab.core.columns import FORCE_SIGNALS
+from softgrip_lab.data.measures import uses_forces
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
 from softgrip_lab.protocol.models import ControllerOverrides, ProtocolBase, protocol_model
 from softgrip_lab.rig.hard_limits import effective_limits
@@ -63,9 +63,7 @@ class TrialSpec:
     @property
     def force_measures(self) -> bool:
         """True when a measure reads the load cell's own samples (forces.csv)."""
-        return any(
-            getattr(m, "signal", None) in FORCE_SIGNALS for m in self.protocol.measures.values()
-        )
+        return uses_forces(self.protocol.measures)
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickle the protocol as its state: its model class is not importable by name."""
