@@ -26,6 +26,7 @@ from softgrip_lab.cli import (
     run,
     schema,
     steps,
+    twin,
     validate,
     vision,
 )
@@ -116,7 +117,8 @@ def cli() -> None:
     """Run declarative experiment protocols on a two-finger soft gripper (or its twin)."""
 
 
-for _module in (run, plan, validate, steps, schema, report, identify, design, devices, vision):
+_COMMANDS = (run, plan, validate, steps, schema, report, identify, design, devices, twin, vision)
+for _module in _COMMANDS:
     cli.add_command(_module.command)
 
 

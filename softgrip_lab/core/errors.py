@@ -41,6 +41,11 @@ class ConfigError(SglabError):
     """A setting given outside a YAML file (CLI option, API argument) is invalid."""
 
 
+class NotIdentifiable(ConfigError):
+    """A fit's data cannot determine the parameters asked for (``sglab twin fit``): the message
+    names them; no numbers are returned."""
+
+
 class DeviceError(SglabError):
     """A device failed: it did not answer, answered garbage, or its link broke."""
 

@@ -47,6 +47,10 @@ COMMANDS: dict[str, tuple[list[str], str]] = {
     "vision measure": (["vision", "measure", "RUN_DIR/v.avi"], LOAD_RIG),
     "vision snapshot": (["vision", "snapshot", "--rig", str(SIM_RIG)], LOAD_RIG),
     "steps": (["steps"], "softgrip_lab.cli.steps.print_steps"),
+    "twin fit": (
+        ["twin", "fit", "RUN_DIR", "--params", "sim.plate_friction"],
+        "softgrip_lab.fit.session.fit_runs",
+    ),
     "schema": (["schema"], "softgrip_lab.protocol.json_schema.protocol_json_schema"),
 }
 

@@ -1,0 +1,96 @@
+"""One ``sglab twin fit``: read the runs, choose the twin to start from, fit, write the rig file
+and its table; the executors are the run package's, one per batch of trials."""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.fit.outputs import fitted_rig_text, table_path, table_text, write_fitted_rig
+from softgrip_lab.fit.params import parse_parameters
+from softgrip_lab.fit.recorded import RecordedRun, read_recorded_run
+from softgrip_lab.fit.simulate import RunJobs, TwinRuns, fit_twin
+from softgrip_lab.fit.twin_fit import FitResult, fit
+from softgrip_lab.rig.rigfile import RigFile, load_rig
+from softgrip_lab.run.runner import make_executor
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """Where the twin's trials run: ``sglab run``'s --workers, --executor, --scheduler."""
+
+    workers: int = 1
+    executor: str = "local"
+    scheduler: str | None = None
+    max_evaluations: int = 40
+
+
+@dataclass
+class FitOutput:
+    """A finished fit: its result, the rig file written and its table."""
+
+    result: FitResult
+    rig: Path
+    table: Path
+
+
+def base_rig(runs: Sequence[RecordedRun], rig: Path | None) -> tuple[RigFile, str | None]:
+    """The rig the fit starts from: ``--rig``, else the rig the first run recorded (if it is
+    still there), else the built-in twin; and its path (None: built-in)."""
+    if rig is None:
+        recorded = load_run_rig_path(runs[0])
+        if recorded is None:
+            return RigFile(), None
+        rig = recorded
+    loaded, path = load_rig(rig)
+    return loaded, path
+
+
+def load_run_rig_path(run: RecordedRun) -> Path | None:
+    """The rig file the run recorded, when it is a file that still exists."""
+    from softgrip_lab.data.manifest import read_manifest
+
+    path = read_manifest(run.dir).rig.path
+    return Path(path) if path and Path(path).is_file() else None
+
+
+def fit_runs(
+    run_dirs: Sequence[Path],
+    names: Sequence[str],
+    rig: Path | None,
+    out: Path | None,
+    options: FitOptions = FitOptions(),
+) -> FitOutput:
+    """Fit the named twin parameters to the runs; write the fitted rig file and its table."""
+    params = parse_parameters(names)
+    runs = [read_recorded_run(Path(d)) for d in run_dirs]
+    base, base_path = base_rig(runs, rig)
+    twin = fit_twin(base)
+    out = out or Path(run_dirs[0]) / "fitted.yaml"
+    if not out.parent.is_dir():
+        raise ConfigError(f"--out {out}: no folder {out.parent} to write the fitted rig in")
+    # the options checked (a worker count, a scheduler without dask) before any trial runs
+    make_executor(options.workers, options.executor, options.scheduler, twin, None, None)
+
+    def run_jobs() -> RunJobs:
+        ex = make_executor(options.workers, options.executor, options.scheduler, twin, None, None)
+        return ex.run
+
+    scratch = Path(tempfile.mkdtemp(prefix=".sglab-twin-fit-", dir=out.parent))
+    try:
+        sims = TwinRuns(runs, params, twin, run_jobs, scratch)
+        x0 = np.array([p.get(twin.sim) for p in params])
+        result = fit(sims, x0, options.max_evaluations)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    text = fitted_rig_text(base, base_path, result, " ".join(str(d) for d in run_dirs))
+    write_fitted_rig(out, text)
+    table = table_path(out)
+    table.write_text(table_text(result, out), encoding="utf-8")
+    return FitOutput(result, out, table)
