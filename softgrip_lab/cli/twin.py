@@ -80,7 +80,8 @@ def fit(
     done = fit_runs(run_dirs, [n for n in names.split(",") if n.strip()], rig, out, options)
     r = done.result
     for p, before, after, sd in zip(r.params, r.before, r.after, r.sd):
-        click.echo(f"{p.path}: {before:.6g} -> {after:.6g} +/- {sd:.2g} {p.unit}", err=True)
+        unit = "" if p.unit == "1" else f" {p.unit}"
+        click.echo(f"{p.path}: {before:.6g} -> {after:.6g} +/- {sd:.2g}{unit}", err=True)
     for m in r.measures:
         click.echo(
             f"{m.run} {m.measure}: RMS residual {m.rms_before:.4g} -> {m.rms_after:.4g}", err=True

@@ -39,6 +39,8 @@ class RecordedRun:
     values: np.ndarray
     """Recorded value per (trial, measure), NaN where the run recorded none."""
     spreads: list[Spread]
+    rig_path: str | None = None
+    """The rig file the run recorded (the manifest's), or None for the built-in twin."""
 
     def label(self, m: int) -> str:
         """``RUN_DIR:measure`` of measure column ``m``."""
@@ -59,7 +61,11 @@ def read_recorded_run(run_dir: Path) -> RecordedRun:
     values = np.array([[_number(r.get(m)) for m in measures] for r in rows], dtype=float)
     values = values.reshape(len(trials), len(measures))
     spreads = [_spread(values[:, j], [tp.point for tp in trials]) for j in range(len(measures))]
-    return RecordedRun(Path(run_dir), loaded, run.manifest.seed, trials, measures, values, spreads)
+    rig = run.manifest.rig.path
+    rig_path = None if rig in (None, "<built-in sim>") else rig
+    return RecordedRun(
+        Path(run_dir), loaded, run.manifest.seed, trials, measures, values, spreads, rig_path
+    )
 
 
 def _completed(

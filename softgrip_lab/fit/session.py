@@ -41,23 +41,14 @@ class FitOutput:
 
 
 def base_rig(runs: Sequence[RecordedRun], rig: Path | None) -> tuple[RigFile, str | None]:
-    """The rig the fit starts from: ``--rig``, else the rig the first run recorded (if it is
-    still there), else the built-in twin; and its path (None: built-in)."""
+    """The rig the fit starts from: ``--rig``, else the rig file the first run recorded (if it
+    is still there), else the built-in twin; and its path (None: the built-in twin)."""
+    recorded = runs[0].rig_path
+    if rig is None and recorded is not None and Path(recorded).is_file():
+        rig = Path(recorded)
     if rig is None:
-        recorded = load_run_rig_path(runs[0])
-        if recorded is None:
-            return RigFile(), None
-        rig = recorded
-    loaded, path = load_rig(rig)
-    return loaded, path
-
-
-def load_run_rig_path(run: RecordedRun) -> Path | None:
-    """The rig file the run recorded, when it is a file that still exists."""
-    from softgrip_lab.data.manifest import read_manifest
-
-    path = read_manifest(run.dir).rig.path
-    return Path(path) if path and Path(path).is_file() else None
+        return RigFile(), None
+    return load_rig(rig)
 
 
 def fit_runs(

@@ -197,7 +197,8 @@ def require_identifiable(
 def require_determined(twin: TwinRuns, x: np.ndarray, sd: np.ndarray) -> None:
     """NotIdentifiable naming each parameter whose uncertainty exceeds MAX_REL_SD of its value."""
     loose = [
-        f"{p.path} = {v:.4g} +/- {e:.2g} {p.unit}: the uncertainty is larger than the value"
+        f"{p.path} = {v:.4g} +/- {e:.2g}{'' if p.unit == '1' else ' ' + p.unit}: the "
+        "uncertainty is larger than the value"
         for p, v, e in zip(twin.params, x, sd)
         if not e <= MAX_REL_SD * abs(v)
     ]

@@ -117,3 +117,17 @@ def test_a_run_without_its_protocol_is_refused_by_name(recorded: Recorded, tmp_p
     result = twin_fit(run, "--params", K_F1)
     assert result.exit_code == 2
     assert f"{run}: no protocol.yaml" in result.stderr
+
+
+def test_without_rig_the_fit_starts_from_the_rig_the_run_recorded(recorded: Recorded) -> None:
+    """The single-finger run was made on the perturbed rig: fitted from it, nothing moves."""
+    result = twin_fit(recorded.single, "--params", K_F1)
+    assert result.exit_code == 0, result.output
+    out = recorded.single / "fitted.yaml"
+    assert result.stdout.strip() == str(out)
+    text = out.read_text(encoding="utf-8")
+    assert text.startswith(f"# softgrip-lab rig, written by `sglab twin fit` from {recorded.rig}")
+    fitted, _ = load_rig(out)
+    k = fitted.sim.fingers["F1"].bending_stiffness_Nmm_per_deg
+    assert k == pytest.approx(recorded.truth[K_F1], rel=1e-9)
+    assert (recorded.single / "fitted.fit.md").is_file()

@@ -3,6 +3,7 @@ determine; the round trip itself is in tests/cli/test_cli_twin.py."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -87,6 +88,20 @@ def test_a_parameter_no_measure_depends_on_is_named_instead_of_fitted(recorded: 
     assert f"{MU_K}: no recorded measure changes with it" in message
     assert K_F1 not in message and str(recorded.single) in message
     assert twin.trials_run == 3 * 4  # the start and its two steps: no fit was run
+
+
+def test_parameters_the_data_tie_together_are_named_after_the_fit(recorded: Recorded) -> None:
+    """Two pull-outs at one mu: both stiffnesses raise the peak alike, so neither is fixed."""
+    k_f2 = "sim.fingers.F2.bending_stiffness_Nmm_per_deg"
+    twin = _twin_runs(recorded, [K_F1, k_f2], lambda: InlineExecutor().run, [recorded.pull])
+    with pytest.raises(NotIdentifiable) as err:
+        fit(twin, np.array([p.get(twin.twin.sim) for p in twin.params]))
+    message = str(err.value)
+    assert "(at the fitted values)" in message
+    for name in (K_F1, k_f2):
+        assert re.search(
+            rf"{name} = [0-9.]+ \+/- [0-9.]+ N mm/deg: the uncertainty is larger", message
+        )
 
 
 def test_undetermined_names_too_few_values_and_tied_parameters() -> None:
