@@ -3,15 +3,18 @@ and its table; the executors are the run package's, one per batch of trials."""
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import shutil
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from softgrip_lab.core.errors import ConfigError
+from softgrip_lab.core.extras import optional_module
 from softgrip_lab.fit.outputs import fitted_rig_text, table_path, table_text, write_fitted_rig
 from softgrip_lab.fit.params import parse_parameters
 from softgrip_lab.fit.recorded import RecordedRun, read_recorded_run
@@ -51,6 +54,27 @@ def base_rig(runs: Sequence[RecordedRun], rig: Path | None) -> tuple[RigFile, st
     return load_rig(rig)
 
 
+@contextlib.contextmanager
+def scheduler_for(options: FitOptions) -> Iterator[str | None]:
+    """The Dask scheduler every batch of the fit connects to: ``--scheduler``, else (with
+    ``--executor dask``) one LocalCluster of ``--workers`` processes for the whole fit, closed
+    after it: a cluster per batch would spend seconds starting and stopping each."""
+    if options.executor != "dask" or options.scheduler is not None:
+        yield options.scheduler
+        return
+    distributed = optional_module(
+        "distributed", "--executor dask needs Dask distributed: pip install 'softgrip-lab[dask]'"
+    )
+    with distributed.LocalCluster(
+        n_workers=options.workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.CRITICAL,
+    ) as cluster:
+        yield cluster.scheduler_address
+
+
 def fit_runs(
     run_dirs: Sequence[Path],
     names: Sequence[str],
@@ -68,16 +92,19 @@ def fit_runs(
         raise ConfigError(f"--out {out}: no folder {out.parent} to write the fitted rig in")
     # the options checked (a worker count, a scheduler without dask) before any trial runs
     make_executor(options.workers, options.executor, options.scheduler, twin, None, None)
-
-    def run_jobs() -> RunJobs:
-        ex = make_executor(options.workers, options.executor, options.scheduler, twin, None, None)
-        return ex.run
-
+    x0 = np.array([p.get(twin.sim) for p in params])
     scratch = Path(tempfile.mkdtemp(prefix=".sglab-twin-fit-", dir=out.parent))
     try:
-        sims = TwinRuns(runs, params, twin, run_jobs, scratch)
-        x0 = np.array([p.get(twin.sim) for p in params])
-        result = fit(sims, x0, options.max_evaluations)
+        with scheduler_for(options) as scheduler:
+
+            def run_jobs() -> RunJobs:
+                return make_executor(
+                    options.workers, options.executor, scheduler, twin, None, None
+                ).run
+
+            result = fit(
+                TwinRuns(runs, params, twin, run_jobs, scratch), x0, options.max_evaluations
+            )
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     text = fitted_rig_text(base, base_path, result, " ".join(str(d) for d in run_dirs))

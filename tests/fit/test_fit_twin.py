@@ -13,9 +13,11 @@ import pytest
 from softgrip_lab.core.errors import ConfigError, NotIdentifiable
 from softgrip_lab.fit.params import parse_parameter, parse_parameters
 from softgrip_lab.fit.recorded import read_recorded_run
+from softgrip_lab.fit.session import FitOptions, scheduler_for
 from softgrip_lab.fit.simulate import RunJobs, TwinRuns, fit_twin
 from softgrip_lab.fit.twin_fit import fit, undetermined
 from softgrip_lab.rig.rigfile import load_rig
+from softgrip_lab.run.dask_executor import DaskExecutor
 from softgrip_lab.run.pool import InlineExecutor, ProcessExecutor
 from softgrip_lab.sim.params import SimParams
 from softgrip_lab.testing.fit_runs import K_F1, MU_K, SIM_RIG, Recorded
@@ -77,6 +79,22 @@ def test_the_twin_at_the_true_values_gives_the_recorded_measures_in_any_executor
         np.testing.assert_array_equal(a, b)
         np.testing.assert_allclose(a, run.values, rtol=1e-9)
     assert inline.trials_run == parallel.trials_run == 6
+
+
+def test_on_dask_one_cluster_serves_every_batch_and_gives_the_same_numbers(
+    recorded: Recorded,
+) -> None:
+    pytest.importorskip("distributed")
+    truth = np.array([recorded.truth[K_F1], recorded.truth[MU_K]])
+    with scheduler_for(FitOptions(workers=1, executor="dask")) as address:
+        assert address is not None and address.startswith("tcp://")
+        runs = _twin_runs(recorded, [K_F1, MU_K], lambda: DaskExecutor(1, address).run)
+        first, second = runs.simulate([truth]), runs.simulate([truth * 1.01])
+    for run, a, b in zip(runs.runs, first[0], second[0]):
+        np.testing.assert_allclose(a, run.values, rtol=1e-9)
+        assert np.all(b != a)  # both parameters moved every measure: a second batch really ran
+    with scheduler_for(FitOptions(executor="dask", scheduler="tcp://h:1")) as given:
+        assert given == "tcp://h:1"  # a scheduler given is used as it is
 
 
 def test_a_parameter_no_measure_depends_on_is_named_instead_of_fitted(recorded: Recorded) -> None:
