@@ -45,11 +45,34 @@ steps:
   - kind: release
     finger: both
 measures:
+  # The object's displacement in the rig frame (+X toward F1, +Y toward the fingertips), from
+  # where it stood at the start of the trial; the paper's Fig. 8 reads about (+0.5, -10) mm here.
   displacement_gentle_mm:
     signal: obj_disp_mm
     reduce: last
     to: {step: gentle, edge: end}
-  displacement_modulated_mm:
-    signal: obj_disp_mm
-    reduce: last
+  displacement_x_mm:
+    signal: obj_x_mm
+    reduce: delta
+    to: {step: modulated, edge: end}
+  displacement_y_mm:
+    signal: obj_y_mm
+    reduce: delta
+    to: {step: modulated, edge: end}
+  # Still moving at the end of the hold? The object's travel over its last 2 s (mm, per axis).
+  drift_x_mm:
+    signal: obj_x_mm
+    reduce: delta
+    from: {step: modulated, edge: end, offset_s: -2}
+    to: {step: modulated, edge: end}
+  drift_y_mm:
+    signal: obj_y_mm
+    reduce: delta
+    from: {step: modulated, edge: end, offset_s: -2}
+    to: {step: modulated, edge: end}
+  # F2 settles at mu = 4: the spread of its force error over the last 5 s of the hold.
+  F2_error_std_deg:
+    signal: F2_error_deg
+    reduce: std
+    from: {step: modulated, edge: end, offset_s: -5}
     to: {step: modulated, edge: end}

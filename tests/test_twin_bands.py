@@ -113,7 +113,9 @@ def test_single_finger_force_is_linear_in_mu(runs: dict) -> None:
 def test_asymmetric_grasp_moves_only_when_modulated(runs: dict) -> None:
     s = one(runs, "asymmetric_grasp")
     assert float(s["displacement_gentle_mm"]) < 1.0  # paper: no motion at mu = 0
-    assert 0.5 <= float(s["displacement_modulated_mm"]) <= 20.0  # paper: about 1 cm at mu = 4
+    moved = float(np.hypot(float(s["displacement_x_mm"]), float(s["displacement_y_mm"])))
+    assert 0.5 <= moved <= 20.0  # paper: about 1 cm at mu = 4
+    # the direction, the settling and F2's error: tests/sim/test_twin_asymmetric.py (seeds 0-4)
 
 
 def test_pull_out_peak_is_linear_in_mu_and_above_twice_the_single_finger(runs: dict) -> None:

@@ -26,7 +26,7 @@ from softgrip_lab.report import stats as S
 PDF_NAME = "report.pdf"
 FIGURES_DIR = "figures"
 PNG_DPI = 130
-_PNG_PREFIXES = ("fit_", "timeseries_", "cdf_", "sensitivity_")
+_PNG_PREFIXES = ("fit_", "timeseries_", "cdf_", "sensitivity_", "object_path")
 
 
 @dataclass
@@ -276,6 +276,20 @@ def _cdf_page(view: S.RunView) -> list[Page]:
     return [Page(fig, "cdf_abs_error.png")]
 
 
+def _object_path_page(view: S.RunView) -> list[Page]:
+    """A free object's path in the plane, the fingers at its start and end (paper Fig. 8)."""
+    from softgrip_lab.report.object_path import object_paths
+    from softgrip_lab.report.object_plot import object_path_figure
+
+    paths = object_paths(view)
+    if not paths:
+        return []
+    index, _ = S.representative_trial(view)
+    shown = next((p for p in paths if p.trial == index), paths[0])
+    title = "Object path on the plate (rig frame)"
+    return [Page(object_path_figure(paths, shown, title), "object_path.png")]
+
+
 def _failed_page(view: S.RunView) -> list[Page]:
     """Failed or aborted trials with their reasons."""
     frame = S.failed_trials(view.summary, view.swept)
@@ -304,6 +318,7 @@ def build_pages(
         )
     body += _guard(view, "the time-series figure", lambda: _timeseries_page(view))
     body += _guard(view, "the CDF figure", lambda: _cdf_page(view))
+    body += _guard(view, "the object path", lambda: _object_path_page(view))
     body += _guard(view, "the failed-trials table", lambda: _failed_page(view))
     title = _guard(view, "the title page", lambda: _title(view, stats))
     return title + body
