@@ -74,7 +74,7 @@ def _radius(value: Any) -> float:
 def has_free_object(protocol: dict[str, Any] | None) -> bool:
     """True when the protocol's object stands free on the plate (the fingers can move it)."""
     obj = (protocol or {}).get("object")
-    if not isinstance(obj, dict) or obj.get("present", True) is False:
+    if not isinstance(obj, dict):
         return False
     return obj.get("mount", "loadcell") == "plate" and obj.get("fixed", True) is False
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from softgrip_lab.report.figures import COLORS, new_figure
+from softgrip_lab.report.figures import COLORS, new_figure, wrap_text
 from softgrip_lab.report.object_path import ObjectPath
 
 OBJECT_PATH_SIZE = (8.27, 8.0)
@@ -51,11 +51,12 @@ def object_path_figure(paths: Sequence[ObjectPath], shown: ObjectPath, title: st
     _draw_fingers(scene, shown, "start", "--")
     _draw_fingers(scene, shown, "end", "-")
     dx, dy = shown.displacement_mm
-    scene.set_title(
-        f"{title}\ntrial {shown.trial}: dx = {dx:+.2f} mm, dy = {dy:+.2f} mm; fingers drawn as "
-        "one arc at the camera's bending (a finger pressed on the object is not one arc)",
-        fontsize=9,
+    head = f"{title}; trial {shown.trial}: dx = {dx:+.2f} mm, dy = {dy:+.2f} mm"
+    caveat = (
+        "fingers: one arc at the bending the camera saw, dashed at the start, solid at the end "
+        "of the grasp (a finger pressed on the object is not one arc)"
     )
+    scene.set_title("\n".join(wrap_text(head, 90) + wrap_text(caveat, 100)), fontsize=9)
     _draw_paths(zoom, paths, shown)
     zoom.set_title(f"object centre, magnified ({len(paths)} trial(s); + start, x end of the grasp)")
     for ax in (scene, zoom):

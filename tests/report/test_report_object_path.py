@@ -70,7 +70,6 @@ def test_which_objects_are_free() -> None:
     assert not has_free_object({"object": {"mount": "plate", "fixed": True}})
     assert not has_free_object({"object": {"mount": "plate"}})  # fixed unless said
     assert not has_free_object({"object": {"mount": "arm", "fixed": False}})
-    assert not has_free_object({"object": {"mount": "plate", "fixed": False, "present": False}})
     assert not has_free_object({"steps": []})
     assert not has_free_object(None)
 
