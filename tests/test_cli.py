@@ -661,9 +661,10 @@ def interrupted(request, tmp_path_factory, sglab_argv, realtime_rig):
 @pytest.mark.subprocess
 @pytest.mark.slow
 def test_sigint_aborts_the_run_cleanly(interrupted):
-    code, _, stderr, elapsed, out = interrupted
+    code, _, stderr, _elapsed, out = interrupted
+    # that it stops at once, not at the run's end, is the aborted trial below; how fast is
+    # bench/interrupt_workers.py's figure, not an assertion on a loaded machine
     assert code == 130, stderr
-    assert elapsed < 5
     assert "Traceback" not in stderr
     manifest = json.loads((out / "manifest.json").read_text(encoding="utf-8"))
     assert manifest["status"] == "aborted"
@@ -673,6 +674,7 @@ def test_sigint_aborts_the_run_cleanly(interrupted):
     )
     events = read_events(out / "trials" / "000" / "events.jsonl")
     assert events[-1]["event"] == "trial_end"  # the trial's finally ran: the valves were vented
+    assert events[-1]["status"] == "aborted"  # cut short by the signal, not run to its end
 
 
 @pytest.mark.realtime
