@@ -18,6 +18,7 @@ from typing import Any, NoReturn
 import click
 
 from softgrip_lab.cli import (
+    check,
     design,
     devices,
     identify,
@@ -37,7 +38,8 @@ EXIT_CRASHED = 1
 EXIT_CODES = """\b
 Exit codes (every command):
   0    done: every trial completed, every check passed
-  1    a trial failed (or is predicted to, or a loop is unstable), a device failed
+  1    a trial failed (or is predicted to, or a loop is unstable), a device failed,
+       an expect: check failed (sglab run, sglab check)
   2    invalid input: a protocol, rig, option or file; located where a file is at fault
   3    venting the valves failed: the fingers may still be pressurised
   130  interrupted (Ctrl-C, SIGTERM, SIGHUP), after venting"""
@@ -116,7 +118,19 @@ def cli() -> None:
     """Run declarative experiment protocols on a two-finger soft gripper (or its twin)."""
 
 
-for _module in (run, plan, validate, steps, schema, report, identify, design, devices, vision):
+for _module in (
+    run,
+    plan,
+    validate,
+    check,
+    steps,
+    schema,
+    report,
+    identify,
+    design,
+    devices,
+    vision,
+):
     cli.add_command(_module.command)
 
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,7 +16,7 @@ import click
 
 from softgrip_lab.cli.common import FILE, SEED
 from softgrip_lab.core import interrupts
-from softgrip_lab.core.errors import ConfigError, RunInterrupted, TrialFailed
+from softgrip_lab.core.errors import ConfigError, ExpectationFailed, RunInterrupted, TrialFailed
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -107,13 +108,33 @@ RUN_DIR = click.Path(file_okay=False, path_type=Path)
 def command(quiet: bool, no_report: bool, **options: Any) -> None:
     """Run PROTOCOL (or --resume RUN_DIR); prints the run directory as the last line.
 
-    Exit 1 if any trial failed (the exit codes: sglab --help).
+    Exit 1 if any trial failed, or a completed trial failed an ``expect:`` check (the exit
+    codes: sglab --help).
     """
     request = RunRequest(**options)  # the options above are its fields, by name
     interrupts.install()  # main() did it first; again for in-process callers (CliRunner)
     run_dir, status = run_command(request, quiet, not no_report)
     click.echo(str(run_dir))
-    sys.exit(0 if status == "completed" else TrialFailed.exit_code)
+    from softgrip_lab.data.expect_events import expect_failures_in
+
+    failed = expect_failures_in(run_dir)
+    if status != "completed":
+        if failed:
+            click.echo(f"sglab: {expect_message(failed)}", err=True)
+        sys.exit(TrialFailed.exit_code)
+    if failed:
+        raise ExpectationFailed(expect_message(failed))
+
+
+def expect_message(failed: Sequence[object]) -> str:
+    """How many expectations failed, and the first :data:`MAX_SHOWN` of them, one a line."""
+    shown = "\n  ".join(str(f) for f in failed[:MAX_SHOWN])
+    more = f"\n  ... and {len(failed) - MAX_SHOWN} more" if len(failed) > MAX_SHOWN else ""
+    return f"{len(failed)} expectation(s) failed (summary.csv, expect_failed):\n  {shown}{more}"
+
+
+MAX_SHOWN = 20
+"""Failed expectations listed on the terminal; the report and summary.csv list them all."""
 
 
 def _values(tp: TrialPoint) -> str:

@@ -69,6 +69,19 @@ class TrialFailed(SglabError):
         super().__init__(reason)
 
 
+class ExpectationFailed(SglabError):
+    """Every trial ran, but a measure of some completed trial is outside its ``expect:`` band;
+    the run directory is complete and summary.csv's ``expect_failed`` names them."""
+
+    exit_code = 1
+
+
+class ChecksFailed(SglabError):
+    """``sglab check``: a protocol was invalid, failed or failed an expectation on the twin."""
+
+    exit_code = 1
+
+
 class ContactTimeout(TrialFailed):
     """A ``wait_for_contact`` step timed out before the detector fired."""
 

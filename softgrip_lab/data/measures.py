@@ -14,6 +14,7 @@ import pandas as pd
 from softgrip_lab.control.arx import ArxModel, fit_with_holdout
 from softgrip_lab.core.columns import FORCE_SIGNALS
 from softgrip_lab.protocol.checks import window_warning
+from softgrip_lab.protocol.derived import DerivedMeasure, derived_values
 from softgrip_lab.protocol.models import ArxMeasure, Measure, WindowBound
 
 #: Fewer open-loop ticks than this give no model (10 s at Ts = 0.1 s): a measure is NaN,
@@ -122,13 +123,14 @@ def run_d_bias(manifest: Mapping[str, Any], protocol: Any) -> float:
 
 
 def evaluate_measures(
-    measures: Mapping[str, Measure | ArxMeasure],
+    measures: Mapping[str, Measure | ArxMeasure | DerivedMeasure],
     samples: pd.DataFrame,
     events: Sequence[Mapping[str, Any]],
     steps: Sequence[Any],
     d_bias_pct: float = 20.0,
     forces: pd.DataFrame | None = None,
     warn: Callable[[str, str], None] | None = None,
+    params: Mapping[str, Any] | None = None,
 ) -> dict[str, float]:
     """Every measure of a trial, by name; NaN where the window is empty or never happened.
 
@@ -136,7 +138,8 @@ def evaluate_measures(
     identification measure. ``forces``: the trial's forces.csv; a measure of a force column
     (Fx_N, Fy_N, Fz_N, F_N) reduces over it, within the same window, when it has rows
     (samples.csv keeps the once-per-tick value the controller saw). ``warn(name, why)`` is
-    told of each window that holds no samples.
+    told of each window that holds no samples. ``params``: the trial's parameters, which
+    derived measures may read (they are computed last, from the others).
     """
     out: dict[str, float] = {}
     t = samples["t_s"].to_numpy(dtype=float) if len(samples) else np.empty(0)
@@ -144,6 +147,8 @@ def evaluate_measures(
     fast = forces if forces is not None and len(forces) and "t_s" in forces else None
     t_fast = fast["t_s"].to_numpy(dtype=float) if fast is not None else np.empty(0)
     for name, m in measures.items():
+        if isinstance(m, DerivedMeasure):
+            continue
         lo = bound_time(m.start, 0.0, events, steps)
         hi = bound_time(m.end, t_end, events, steps)
         # a force measure reduces over forces.csv: its windows are judged on that time base
@@ -164,7 +169,8 @@ def evaluate_measures(
             continue
         values = pd.to_numeric(table[m.signal], errors="coerce").to_numpy(dtype=float)
         out[name] = reduce(values[_window(times, lo, hi)], m)
-    return out
+    derived = derived_values(measures, out, params or {})
+    return {name: out[name] if name in out else derived[name] for name in measures}
 
 
 def _window(t: np.ndarray, lo: float, hi: float) -> np.ndarray:

@@ -13,6 +13,8 @@ from typing import Any
 from softgrip_lab.core.columns import NUMERIC_COLUMNS
 from softgrip_lab.core.errors import Problem
 from softgrip_lab.core.names import did_you_mean
+from softgrip_lab.protocol.derived import derived_problems
+from softgrip_lab.protocol.expectations import expect_problems
 from softgrip_lab.protocol.source import SourceDoc
 
 
@@ -199,7 +201,7 @@ def semantic_problems(doc: SourceDoc) -> list[Problem]:
     problems = [*_sweep_problems(data, doc), *_step_id_problems(data, doc)]
     for name, m in _dict(data.get("measures")).items():
         problems.extend(_measure_problems(name, m, data, doc))
-    return problems
+    return [*problems, *derived_problems(doc), *expect_problems(doc)]
 
 
 def _bound_text(bound: Any, default: str) -> str:

@@ -15,6 +15,8 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_mo
 
 from softgrip_lab.control.settings import FingerSettings
 from softgrip_lab.core.names import FingerName
+from softgrip_lab.protocol.derived import DerivedMeasure
+from softgrip_lab.protocol.expectations import CheckSection, Expectation
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.vary import Vary
 from softgrip_lab.steps.step_registry import step_kinds
@@ -186,13 +188,21 @@ class ArxMeasure(_Model):
 
 
 def _measure_kind(value: Any) -> str:
-    """Which measure model a mapping is: an identification if it names one."""
-    has = value.get("identify") if isinstance(value, dict) else getattr(value, "identify", None)
-    return "identify" if has is not None else "signal"
+    """Which measure model a mapping is: an identification or a derived measure if it names
+    one (``identify:``, ``expr:``), else a signal's."""
+    for key, kind in (("identify", "identify"), ("expr", "derived")):
+        has = value.get(key) if isinstance(value, dict) else getattr(value, key, None)
+        if has is not None:
+            return kind
+    return "signal"
 
 
 AnyMeasure = Annotated[
-    Union[Annotated[Measure, Tag("signal")], Annotated[ArxMeasure, Tag("identify")]],  # noqa: UP007
+    Union[  # noqa: UP007
+        Annotated[Measure, Tag("signal")],
+        Annotated[ArxMeasure, Tag("identify")],
+        Annotated[DerivedMeasure, Tag("derived")],
+    ],
     Discriminator(_measure_kind),
 ]
 
@@ -229,6 +239,14 @@ class ProtocolBase(_Model):
     limits: ProtocolLimits = Field(
         default_factory=ProtocolLimits,
         description="Limits tighter than the rig's (a protocol may never loosen them).",
+    )
+    expect: dict[str, Expectation] | None = Field(
+        None,
+        description="Per measure, the band each completed trial's value must lie in; "
+        "summary.csv's expect_failed names the ones outside, and sglab run exits 1.",
+    )
+    check: CheckSection | None = Field(
+        None, description="What sglab check runs on the twin (default: one trial per point)."
     )
 
 

@@ -21,6 +21,7 @@ from softgrip_lab.report import figures as F
 from softgrip_lab.report import pages as P
 from softgrip_lab.report import robustness as R
 from softgrip_lab.report import stats as S
+from softgrip_lab.report.expectations import expect_pages
 
 PDF_NAME = "report.pdf"
 FIGURES_DIR = "figures"
@@ -304,6 +305,7 @@ def build_pages(
     body += _guard(view, "the time-series figure", lambda: _timeseries_page(view))
     body += _guard(view, "the CDF figure", lambda: _cdf_page(view))
     body += _guard(view, "the failed-trials table", lambda: _failed_page(view))
+    body += _guard(view, "the failed expectations", lambda: [Page(f) for f in expect_pages(view)])
     title = _guard(view, "the title page", lambda: _title(view, stats))
     return title + body
 

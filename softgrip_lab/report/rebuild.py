@@ -24,6 +24,7 @@ from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
 from softgrip_lab.data.summary import summary_columns, summary_row
 from softgrip_lab.data.writer import summary_text
+from softgrip_lab.protocol.expectations import expectation_failures
 from softgrip_lab.protocol.loader import LoadedProtocol, load_protocol_text
 
 _ENDED = ("completed", "failed", "aborted")
@@ -96,6 +97,7 @@ def _row(
         protocol.steps,  # type: ignore[attr-defined]
         run_d_bias(run.manifest, protocol),
         run.forces(index),
+        params={**loaded.parameters, **values},
     )
     drawn = dict(start.get("varied") or {})
     row = summary_row(
@@ -107,8 +109,18 @@ def _row(
         measures,
         varied={k: drawn.get(k) for k in varied} if varied else None,
         sample=start.get("sample"),
+        expect_failed=_expect_failed(protocol, status, measures),
     )
     return row, status, reason
+
+
+def _expect_failed(protocol: Any, status: str, measures: dict[str, float]) -> list[str] | None:
+    """What the run wrote in expect_failed: the measures of a completed trial outside their
+    bands (None without an ``expect:`` section)."""
+    if protocol.expect is None:
+        return None
+    found = expectation_failures(protocol.expect, measures) if status == "completed" else []
+    return [f.measure for f in found]
 
 
 def _lock(run_dir: Path) -> tuple[RunLock | None, str | None]:
@@ -166,7 +178,8 @@ def _rebuild(run_dir: Path) -> list[str]:
     if isinstance(expected, int) and len(rows) < expected:
         notes.append(f"{len(rows)} of {expected} trials have data; the rest never started")
     path = Path(run_dir) / "summary.csv"
-    text = summary_text(rows, summary_columns(swept, loaded.model.measures, varied))
+    expect = loaded.model.expect is not None
+    text = summary_text(rows, summary_columns(swept, loaded.model.measures, varied, expect))
     if not path.is_file() or path.read_text(encoding="utf-8") != text:
         write_text_atomic(path, text)
     return notes

@@ -20,6 +20,7 @@ import yaml
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.core.userfile import read_user_text
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant, read_samples
+from softgrip_lab.data.summary import EXPECT_COLUMN
 from softgrip_lab.data.writer import trial_dir
 
 COMPLETED = "completed"
@@ -249,7 +250,7 @@ def _summary_view(view: RunView, summary: pd.DataFrame) -> tuple[pd.DataFrame, l
         summary = pd.DataFrame(columns=["trial", "repeat", *view.swept, "status", "reason"])
     declared = (view.protocol or {}).get("measures")
     declared = [str(m) for m in declared] if isinstance(declared, dict) else []
-    other = {*_FIXED, *view.swept, *view.drawn_columns}
+    other = {*_FIXED, EXPECT_COLUMN, *view.swept, *view.drawn_columns}
     measures = [c for c in summary.columns if c not in other]
     measures += [m for m in declared if m not in measures]
     known = set(pd.to_numeric(summary["trial"], errors="coerce").dropna().astype(int))
@@ -278,6 +279,7 @@ def _summary_view(view: RunView, summary: pd.DataFrame) -> tuple[pd.DataFrame, l
         "status",
         *measures,
         "reason",
+        *([EXPECT_COLUMN] if EXPECT_COLUMN in summary else []),  # an expect: section's
     ]
     for col in columns:
         if col not in summary:
@@ -285,7 +287,8 @@ def _summary_view(view: RunView, summary: pd.DataFrame) -> tuple[pd.DataFrame, l
     summary["trial"] = pd.to_numeric(summary["trial"], errors="coerce")
     summary = summary.dropna(subset=["trial"]).astype({"trial": int})
     summary["status"] = ["unknown" if is_missing(v) else str(v) for v in summary["status"]]
-    summary["reason"] = ["" if is_missing(v) else str(v) for v in summary["reason"]]
+    for col in ("reason", EXPECT_COLUMN)[: 1 + (EXPECT_COLUMN in summary)]:
+        summary[col] = ["" if is_missing(v) else str(v) for v in summary[col]]
     for m in (*measures, *view.varied):
         summary[m] = pd.to_numeric(summary[m], errors="coerce")
     summary = summary.sort_values("trial", kind="stable").reset_index(drop=True)
@@ -354,6 +357,7 @@ def _recompute_measures(
             protocol.steps,  # type: ignore[attr-defined]
             run_d_bias(view.manifest, protocol),
             view.forces(index),
+            params={**loaded.parameters, **values},
         )
     except Exception as exc:  # noqa: BLE001 - the report says why and goes on
         view.note(f"trial {index}: measures not recomputed ({type(exc).__name__}: {exc})")

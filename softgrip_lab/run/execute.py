@@ -17,12 +17,15 @@ import numpy as np
 
 from softgrip_lab.core.columns import FORCE_SIGNALS, SAMPLE_COLUMNS
 from softgrip_lab.core.errors import DiskFull, RunInterrupted
+from softgrip_lab.data.expect_events import record_expect_failures
 from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.summary import summary_row
 from softgrip_lab.data.writer import TrialWriter, trial_dir
+from softgrip_lab.protocol.expectations import expectation_failures
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint, load_protocol_text
+from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.rig.assembly import build_rig
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.trial.draws import apply_variation, varied_values
@@ -147,8 +150,25 @@ def execute_trial(
             if outcome.status == "completed"
             else None
         ),
+        params={**loaded.parameters, **tp.values},
     )
-    return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
+    failed = _expectations(protocol, outcome, measures, folder / "events.jsonl")
+    return TrialResult(tp.index, _row(tp, outcome, measures, varied, failed), outcome)
+
+
+def _expectations(
+    protocol: ProtocolBase, outcome: TrialOutcome, measures: dict[str, float], events: Any
+) -> list[str] | None:
+    """The measures outside their ``expect:`` bands (None without an ``expect:`` section), each
+    recorded as an event; only a completed trial is checked (a failed one has its reason)."""
+    if protocol.expect is None:
+        return None
+    if outcome.status != "completed":
+        return []
+    failures = expectation_failures(protocol.expect, measures)
+    if failures:
+        record_expect_failures(events, outcome.duration_s, failures)
+    return [f.measure for f in failures]
 
 
 #: How the reason of a trial lost to the infrastructure (a worker that died, a full disk)
@@ -197,11 +217,16 @@ def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:
     measures = dict.fromkeys(loaded.model.measures, math.nan)
     varied = dict.fromkeys(loaded.varied_names, math.nan)  # the worker's draws came not back
     outcome = TrialOutcome("failed", reason, 0.0, {})
-    return TrialResult(tp.index, _row(tp, outcome, measures, varied), outcome)
+    failed: list[str] | None = [] if loaded.model.expect is not None else None
+    return TrialResult(tp.index, _row(tp, outcome, measures, varied, failed), outcome)
 
 
 def _row(
-    tp: TrialPoint, outcome: TrialOutcome, measures: dict[str, float], varied: dict[str, float]
+    tp: TrialPoint,
+    outcome: TrialOutcome,
+    measures: dict[str, float],
+    varied: dict[str, float],
+    expect_failed: list[str] | None = None,
 ) -> dict[str, Any]:
     """The trial's summary.csv row (with its sample and draws when the protocol varies any)."""
     return summary_row(
@@ -213,4 +238,5 @@ def _row(
         measures,
         varied=varied or None,
         sample=tp.sample if varied else None,
+        expect_failed=expect_failed,
     )

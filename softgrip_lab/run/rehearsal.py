@@ -126,6 +126,7 @@ def rehearse_trial(loaded: LoadedProtocol, twin: RigFile, tp: TrialPoint, seed: 
         protocol.steps,  # type: ignore[attr-defined]
         gains_for(rig_file, protocol).d_bias_pct,
         writer.forces(),
+        params={**loaded.parameters, **tp.values},
     )
     varied = varied_values(rig_file, protocol) if tp.varied else {}
     return PointPlan(

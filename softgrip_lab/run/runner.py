@@ -62,7 +62,12 @@ class _ObservedWriter:
 
 def columns_of(loaded: LoadedProtocol) -> list[str]:
     """summary.csv columns of a protocol."""
-    return summary_columns(loaded.swept_names, loaded.model.measures, loaded.varied_names)
+    return summary_columns(
+        loaded.swept_names,
+        loaded.model.measures,
+        loaded.varied_names,
+        expect=loaded.model.expect is not None,
+    )
 
 
 @dataclass
