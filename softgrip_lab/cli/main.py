@@ -38,8 +38,7 @@ EXIT_CRASHED = 1
 EXIT_CODES = """\b
 Exit codes (every command):
   0    done: every trial completed, every check passed
-  1    a trial failed (or is predicted to, or a loop is unstable), a device failed,
-       an expect: check failed (sglab run, sglab check)
+  1    a trial or expect: failed (or is predicted to, or a loop is unstable), a device failed
   2    invalid input: a protocol, rig, option or file; located where a file is at fault
   3    venting the valves failed: the fingers may still be pressurised
   130  interrupted (Ctrl-C, SIGTERM, SIGHUP), after venting"""

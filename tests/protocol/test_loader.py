@@ -70,7 +70,8 @@ CASES = [
             (
                 "p.yaml:3:1: protocol: unknown field 'bogus'; "
                 "allowed: name, description, parameters, "
-                "sweep, vary, object, fingers, controller, measures, on_failure, limits, steps"
+                "sweep, vary, object, fingers, controller, measures, on_failure, limits, "
+                "expect, check, steps"
             )
         ],
     ),
