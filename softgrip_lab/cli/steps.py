@@ -82,5 +82,15 @@ def print_steps() -> None:
     console.print(
         "\n[bold]Sample columns[/bold] (signals for measures): " + ", ".join(SAMPLE_COLUMNS)
     )
+    _print_checks(console)
     for role in ROLES:
         console.print(f"[bold]{role} drivers[/bold]: " + ", ".join(driver_names(role)))
+
+
+def _print_checks(console: Any) -> None:
+    """Derived measures and ``expect:`` bands, as tables of their fields."""
+    from softgrip_lab.protocol.derived import DerivedMeasure
+    from softgrip_lab.protocol.expectations import Expectation
+
+    console.print(step_table("measures: {NAME: {expr: ...}}", DerivedMeasure))
+    console.print(step_table("expect: {MEASURE: {...}}", Expectation))

@@ -20,9 +20,11 @@ from softgrip_lab.protocol.source import SourceDoc
 
 
 class Expectation(BaseModel):
-    """A band a measure must lie in, per trial: ``min`` and/or ``max``, or ``approx`` with a
-    relative (``rel``) and/or absolute (``abs``) tolerance, pytest.approx's way: the larger of
-    ``rel * |approx|`` and ``abs``. An empty measure fails every expectation."""
+    """A band each trial's measure must lie in: min and/or max, or approx with rel and/or abs.
+
+    The tolerance of ``approx`` is pytest.approx's: the larger of ``rel * |approx|`` and
+    ``abs``. Bounds are included. An empty measure fails every expectation.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -84,8 +86,8 @@ class CheckSection(BaseModel):
 
     trials: Literal["all", "one_per_point"] = Field(
         "one_per_point",
-        description="all: every trial of the sweep; one_per_point: the first repeat (and "
-        "first vary: draw) of each sweep point.",
+        description="all: every trial of the sweep; one_per_point: one trial per sweep "
+        "point (with its first vary: draw).",
     )
 
 

@@ -3,9 +3,11 @@
 Each protocol is validated against its rig (as ``sglab run`` would), then run on the rig's
 twin (:func:`~softgrip_lab.run.rehearsal.twin_of`: same timing, gains, limits and twin
 parameters, every device simulated) with its ``expect:`` checks. Its ``check: {trials:}``
-section says how much of the sweep runs: ``one_per_point`` (the default: the first repeat and
-first ``vary:`` draw of each sweep point) or ``all``. The outcome is one of ``ok``, ``invalid``
-(a located problem), ``failed`` (a trial or the run failed) and ``expectation failed``.
+section says how much of the sweep runs: ``one_per_point`` (the default: one trial per sweep
+point, with its first ``vary:`` draw, numbered and seeded as the check run's own trials 0, 1,
+...) or ``all`` (the sweep as ``sglab run`` runs it, same seeds). The outcome is one of
+``ok``, ``invalid`` (a located problem), ``failed`` (a trial or the run failed) and
+``expectation failed``.
 """
 
 from __future__ import annotations
