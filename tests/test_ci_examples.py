@@ -14,6 +14,7 @@ import yaml
 from click.testing import CliRunner
 
 from softgrip_lab.cli import cli
+from softgrip_lab.testing.junit_schema import junit_10_problems
 
 ROOT = Path(__file__).resolve().parents[1]
 CI = ROOT / "examples" / "ci"
@@ -58,6 +59,8 @@ def test_the_ci_command_passes_on_a_protocols_folder(
     ]
     assert protocols
     assert len(result.stdout.splitlines()) == len(protocols)
-    suite = ET.parse(tmp_path / "report.xml").getroot().find("testsuite")
+    root = ET.parse(tmp_path / "report.xml").getroot()
+    assert junit_10_problems(root) == []
+    suite = root.find("testsuite")
     assert suite is not None and suite.get("tests") == str(len(protocols))
     assert suite.get("failures") == "0" and suite.get("errors") == "0"

@@ -1,11 +1,12 @@
 """JUnit XML of ``sglab check``: one ``testcase`` per protocol, for GitLab, GitHub and Jenkins.
 
-The shape is the common subset those readers take (Jenkins' ``junit-10.xsd``, GitLab's unit
-test reports, the GitHub Actions test-report actions): ``testsuites`` holding one
-``testsuite`` with ``name``, ``tests``, ``failures``, ``errors``, ``skipped``, ``time`` and
-``timestamp``, whose ``testcase`` elements carry ``name``, ``classname``, ``file`` and
-``time``. An expectation that failed, or a trial, is a ``failure``; an invalid protocol is an
-``error``; each has a one-line ``message``, a ``type`` (the outcome) and the whole text.
+The shape keeps to the strictest of those readers' schemas, the Jenkins xUnit plug-in's
+``junit-10.xsd`` (GitLab's unit test reports and the GitHub Actions test-report actions read
+it too): ``testsuites`` (``name``, ``tests``, ``failures``, ``errors``, ``time``) holding one
+``testsuite`` (those and ``skipped``, ``timestamp``), whose ``testcase`` elements carry
+``name`` (the protocol's path), ``classname`` and ``time``. An expectation that failed, or a
+trial, is a ``failure``; an invalid protocol is an ``error``; each has a one-line ``message``,
+a ``type`` (the outcome) and the whole text.
 """
 
 from __future__ import annotations
@@ -30,12 +31,7 @@ def _seconds(value: float) -> str:
 
 def _testcase(suite: ET.Element, result: CheckResult) -> None:
     case = ET.SubElement(
-        suite,
-        "testcase",
-        name=str(result.path),
-        classname=CLASSNAME,
-        file=str(result.path),
-        time=_seconds(result.seconds),
+        suite, "testcase", name=str(result.path), classname=CLASSNAME, time=_seconds(result.seconds)
     )
     if result.passed:
         return
@@ -53,12 +49,12 @@ def junit_xml(results: Sequence[CheckResult], now: datetime | None = None) -> st
         "tests": str(len(results)),
         "failures": str(failures),
         "errors": str(errors),
-        "skipped": "0",
         "time": _seconds(sum(r.seconds for r in results)),
     }
     root = ET.Element("testsuites", {"name": SUITE, **counts})
     stamp = (now or datetime.now(UTC)).strftime("%Y-%m-%dT%H:%M:%S")
-    suite = ET.SubElement(root, "testsuite", {"name": SUITE, "timestamp": stamp, **counts})
+    extra = {"skipped": "0", "timestamp": stamp}  # testsuites has no such attributes
+    suite = ET.SubElement(root, "testsuite", {"name": SUITE, **counts, **extra})
     for result in results:
         _testcase(suite, result)
     ET.indent(root)

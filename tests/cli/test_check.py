@@ -12,6 +12,7 @@ import pytest
 from click.testing import CliRunner, Result
 
 from softgrip_lab.cli import cli
+from softgrip_lab.testing.junit_schema import junit_10_problems
 from softgrip_lab.testing.protocols import PINCH, grasp_protocol
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -93,7 +94,7 @@ def test_the_junit_file_has_one_testcase_per_protocol(
 ) -> None:
     _, paths, junit = four
     root = ET.parse(junit).getroot()
-    # the shape Jenkins (junit-10.xsd), GitLab and GitHub's report actions read
+    assert junit_10_problems(root) == []  # what Jenkins (junit-10.xsd), GitLab and GitHub read
     assert root.tag == "testsuites"
     suites = root.findall("testsuite")
     assert len(suites) == 1
