@@ -12,15 +12,16 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 
-_VERDICT = ({"type", "message"}, frozenset(), frozenset())
-_RERUN = (
+Rules = tuple[set[str], frozenset[str], frozenset[str]]
+_VERDICT: Rules = ({"type", "message"}, frozenset(), frozenset())
+_RERUN: Rules = (
     {"type", "message"},
     frozenset({"type"}),
     frozenset({"stackTrace", "system-out", "system-err"}),
 )
 
 #: element -> (allowed attributes, required attributes, allowed child elements)
-JUNIT_10: dict[str, tuple[set[str], frozenset[str], frozenset[str]]] = {
+JUNIT_10: dict[str, Rules] = {
     "testsuites": (
         {"name", "time", "tests", "failures", "errors"},
         frozenset(),
