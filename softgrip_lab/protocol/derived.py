@@ -69,6 +69,10 @@ def derived_values(
     if not exprs:
         return {}
     known: dict[str, float | None] = {**numeric_parameters(params), **values}
+    # a name validated at the defaults can still be missing in a trial (a sweep point that
+    # gives a parameter a string): it reads as empty, so the derived measure is empty too
+    used = set().union(*(e.names() for e in exprs.values())) - exprs.keys()
+    known.update(dict.fromkeys(used - known.keys()))
     for name in evaluation_order(exprs, known, _where):
         known[name] = float(exprs[name].evaluate(known))
     return {name: float(known[name]) for name in exprs}  # type: ignore[arg-type]

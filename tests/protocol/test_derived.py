@@ -126,3 +126,8 @@ def test_a_derived_measure_without_a_real_result_is_empty(
 
 def test_no_derived_measures_give_nothing() -> None:
     assert derived_values({"peak": Measure(signal="F_N", reduce="max")}, {"peak": 1.0}, {}) == {}
+
+
+def test_a_parameter_missing_in_a_trial_leaves_the_derived_measure_empty() -> None:
+    got = derived_values(_derived(r="peak * mu", s="peak + 1"), {"peak": 2.0}, {"mu": "high"})
+    assert math.isnan(got["r"]) and got["s"] == 3.0
