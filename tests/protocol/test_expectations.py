@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -137,3 +138,19 @@ def test_failures_name_the_value_and_the_bound_in_the_order_of_expect() -> None:
         "empty = empty, expected max 1",
     ]
     assert expectation_failures(None, {"bend": 1.0}) == []
+
+
+def test_the_json_schema_describes_expect_check_and_derived_measures() -> None:
+    jsonschema = pytest.importorskip("jsonschema")
+    import yaml
+
+    from softgrip_lab.protocol.json_schema import protocol_json_schema
+
+    schema = protocol_json_schema()
+    example = Path(__file__).resolve().parents[2] / "examples" / "protocols" / "grasp_ratio.yaml"
+    data = yaml.safe_load(example.read_text(encoding="utf-8"))
+    validator = jsonschema.Draft202012Validator(schema)
+    assert [e.message for e in validator.iter_errors(data)] == []
+    assert {"Expectation", "CheckSection", "DerivedMeasure"} <= set(schema["$defs"])
+    data["expect"]["ratio"]["tolerance"] = 1  # unknown field: refused by the schema too
+    assert list(validator.iter_errors(data))

@@ -129,3 +129,17 @@ def test_a_protocol_without_expect_has_no_expect_failed_column(tmp_path: Path) -
     header = (tmp_path / "run" / "summary.csv").read_text(encoding="utf-8").splitlines()[0]
     assert header.endswith(",ratio,Fy_per_mu_N,reason")
     assert "expect_failed" not in (tmp_path / "run" / "trials" / "000" / "events.jsonl").read_text()
+
+
+def test_worker_processes_give_the_same_summary_and_events(
+    narrow: tuple[Result, Path], tmp_path: Path
+) -> None:
+    _, run_dir = narrow
+    protocol = tmp_path / "narrow.yaml"
+    protocol.write_text((run_dir / ".." / "narrow.yaml").read_text(encoding="utf-8"))
+    result = _run(protocol, tmp_path / "run", "--no-report", "--workers", "2")
+    assert result.exit_code == 1, result.output
+    assert (tmp_path / "run" / "summary.csv").read_bytes() == (run_dir / "summary.csv").read_bytes()
+    for trial in ("000", "003"):
+        ours = (tmp_path / "run" / "trials" / trial / "events.jsonl").read_bytes()
+        assert ours == (run_dir / "trials" / trial / "events.jsonl").read_bytes()
