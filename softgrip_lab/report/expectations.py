@@ -7,6 +7,7 @@ import math
 import pandas as pd
 
 from softgrip_lab.data.expect_events import run_expect_failures
+from softgrip_lab.data.summary import EXPECT_COLUMN
 from softgrip_lab.report import pages as P
 from softgrip_lab.report.view import RunView
 
@@ -29,7 +30,7 @@ def expect_frame(view: RunView) -> pd.DataFrame:
 
 def expect_pages(view: RunView) -> list[object]:
     """The figures of the failed-expectations table; none for a run without ``expect:``."""
-    if "expect_failed" not in view.summary:
+    if EXPECT_COLUMN not in view.summary:
         return []
     frame = expect_frame(view)
     page = P.TextPage("Failed expectations")
