@@ -6,6 +6,8 @@ Every point is covered without visiting the points: a step field and a limit eac
 on the swept parameters they reference, so a step asks too much somewhere iff, for some values
 of the parameters both share, its largest value over its own distinct resolutions exceeds the
 smallest effective limit over the limit's (the other parameters vary freely on the grid).
+Zipped or listed parameters are tied together: where a step and a limit reference parameters
+of one zip (or of the listed points), they are compared at the points' combinations of them.
 """
 
 from __future__ import annotations
@@ -16,7 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from softgrip_lab.core.errors import Problem, ValidationFailed
+from softgrip_lab.preflight.sweep_view import sweep_view
 from softgrip_lab.preflight.trial_gate import trial_problems
+from softgrip_lab.preflight.wait_gate import wait_problems
 from softgrip_lab.protocol.limits import ProtocolLimits
 from softgrip_lab.protocol.loader import LoadedProtocol, draft_of, load_protocol
 from softgrip_lab.protocol.points import WHOLE_REF, distinct, references, shown
@@ -34,6 +38,7 @@ STEP_FIELDS = {
     "distance_mm": "max_arm_travel_mm",
     "to_deg": "max_bending_deg",
     "from_deg": "max_bending_deg",
+    "bending_deg": "max_bending_deg",
 }
 
 #: step kind -> (what, its value from a resolved step, the limit): values no one field holds
@@ -186,11 +191,22 @@ def _beyond(
     """The first value of ``field`` (what, where, limit) beyond the effective limit, if any."""
     what, name, key = field
     limit_names = set(variants[0][0]) if variants else set()
-    shared = tuple(n for n in values[0][0] if n in limit_names) if values else ()
-    low = _lowest(variants, rig, key, shared)
-    for k, (value, combo) in _highest(values, shared).items():
-        if k in low and value > low[k][0]:
-            limit, where = low[k]
+    step_names = tuple(values[0][0]) if values else ()
+    shared = tuple(n for n in step_names if n in limit_names)
+    # zipped or listed names tie values together: compare at the points' combinations of them
+    tied = loaded.space.linked(step_names, limit_names)
+    mine = tuple(n for n in tied if n in step_names)
+    theirs = tuple(n for n in tied if n in limit_names)
+    low = _lowest(variants, rig, key, theirs)
+    high = _highest(values, mine)
+    keys = (
+        [(k, k) for k in high]
+        if set(tied) == set(shared)
+        else [(_key(c, mine), _key(c, theirs)) for c in loaded.space.combos(tied)]
+    )
+    for k_high, k_low in keys:
+        if k_high in high and k_low in low and high[k_high][0] > low[k_low][0]:
+            (value, combo), (limit, where) = high[k_high], low[k_low]
             line, col = loaded.doc.locate(("steps", i, name))
             return Problem(
                 loaded.path,
@@ -235,13 +251,14 @@ def _planar_pulls(loaded: LoadedProtocol, i: int, rig: RigFile, rig_path: str) -
 
 def limit_problems(loaded: LoadedProtocol, rig: RigFile, rig_path: str) -> list[Problem]:
     """Every limit a protocol loosens or goes beyond, at every sweep point (the duty ceiling is
-    clamped to the duty limit instead: see :func:`~softgrip_lab.trial.loop.gains_for`)."""
+    clamped to the duty limit instead: see :attr:`~softgrip_lab.trial.spec.TrialSpec.gains`)."""
     variants = list(loaded.variants(("limits",))) or [({}, ProtocolLimits())]
     found = list(_loosened(loaded, variants, rig, rig_path))
     raw = loaded.doc.data.get("steps")
     twin = _twin_arm(rig)
     for i in range(len(raw) if isinstance(raw, list) else 0):
         found.extend(_step_problems(loaded, i, variants, rig.limits))
+        found.extend(wait_problems(loaded, i, variants, rig.limits))
         if twin:
             found.extend(_planar_pulls(loaded, i, rig, rig_path))
     return found + trial_problems(loaded, rig.limits)
@@ -278,6 +295,7 @@ def checked_protocol(
         loaded, problems = draft_of(exc), list(exc.problems)
     if loaded is None:
         return None, problems, []
+    loaded = sweep_view(loaded)  # what the run checks again: each part validated once
     errors, warnings = design_problems(loaded, rig, rig_path)
     drawn = (
         [loaded.doc.problem(("vary",), m) for m in variation_problems(rig, loaded)]

@@ -15,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_mo
 
 from softgrip_lab.control.settings import FingerSettings
 from softgrip_lab.core.names import FingerName
+from softgrip_lab.protocol.blocks import MAX_TIMES
 from softgrip_lab.protocol.derived import DerivedMeasure
 from softgrip_lab.protocol.expectations import CheckSection, Expectation
 from softgrip_lab.protocol.limits import ProtocolLimits
@@ -65,10 +66,21 @@ class SweepRange(_Model):
 
 
 class Sweep(_Model):
-    """A grid over declared parameters (cartesian product) and a number of repeats per point."""
+    """The sweep points, grid x zip x points (the grid outermost, the listed points innermost),
+    and a number of repeats per point."""
 
     grid: dict[str, list[Scalar] | SweepRange] = Field(
         default_factory=dict, description="Values per swept parameter; several give the product."
+    )
+    zip: dict[str, list[Scalar]] = Field(
+        default_factory=dict,
+        description="Equal-length value lists varied together: point k takes the k-th value "
+        "of each; crossed with the grid.",
+    )
+    points: list[dict[str, Scalar]] = Field(
+        default_factory=list,
+        description="Explicit points, each a mapping of the same parameters to values; "
+        "crossed with the grid and the zip.",
     )
     repeats: int = Field(1, ge=1, le=10_000, description="Trials per grid point.")
 
@@ -129,6 +141,13 @@ class WindowBound(_Model):
 
     step: str | None = Field(None, description="A step id, or a step kind (its first occurrence).")
     edge: Literal["start", "end"] = Field("start", description="Which end of the step.")
+    cycle: int | None = Field(
+        None,
+        ge=0,
+        le=999,
+        description="With step: the cycle of a step in a repeat: block (0-based); "
+        "{step: grasp, cycle: 1} is the step with id grasp.1.",
+    )
     event: Literal["contact"] | None = Field(None, description="An event kind instead of a step.")
     finger: FingerName | None = Field(None, description="Whose contact (with event: contact).")
     t_s: float | None = Field(None, ge=0, description="A fixed trial time (s).")
@@ -207,6 +226,24 @@ AnyMeasure = Annotated[
 ]
 
 
+class RepeatBody(_Model):
+    """A block of steps run ``times`` times (``repeat: {times: 3, steps: [...]}``); blocks
+    nest, ``${cycle}`` is the innermost block's cycle (0-based), ids become ``ID.K``."""
+
+    times: int = Field(ge=1, le=MAX_TIMES, description="How many cycles (a literal number).")
+    steps: list[dict[str, Any]] = Field(
+        min_length=1,
+        description="The steps of one cycle, any kind, blocks included; written out at load "
+        "time, so the run's protocol.yaml and events.jsonl show each cycle's steps.",
+    )
+
+
+class RepeatBlock(_Model):
+    """An item of ``steps`` that is a ``repeat:`` block instead of a step."""
+
+    repeat: RepeatBody = Field(description="The block: times and steps.")
+
+
 class ProtocolBase(_Model):
     """Everything of a protocol but its steps (which depend on the registered step kinds)."""
 
@@ -215,7 +252,9 @@ class ProtocolBase(_Model):
     parameters: dict[str, Scalar] = Field(
         default_factory=dict, description="Named values with defaults, used as ${name} in steps."
     )
-    sweep: Sweep | None = Field(None, description="Grid of parameter values and repeats.")
+    sweep: Sweep | None = Field(
+        None, description="Grid, zipped lists and listed points of parameter values, and repeats."
+    )
     vary: Vary | None = Field(
         None,
         description="Twin and object parameters drawn from distributions, `samples` "
@@ -260,5 +299,13 @@ def protocol_model() -> type[ProtocolBase]:
         "Protocol",
         __base__=ProtocolBase,
         __doc__="A softgrip-lab experiment protocol.",
-        steps=(list[step_type], Field(min_length=1, max_length=1000, description="Ordered steps.")),
+        steps=(
+            list[step_type],
+            Field(
+                min_length=1,
+                max_length=1000,
+                description="Ordered steps; an item may be a repeat: block (written out "
+                "at load time: the limit counts the steps it writes).",
+            ),
+        ),
     )

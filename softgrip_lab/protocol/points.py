@@ -1,7 +1,8 @@
 """Every sweep point validated, fast: each part of a protocol once per distinct resolution.
 
 A part is one step, one measure, or one other top-level section. It depends only on the swept
-parameters it references, so it takes at most the product of *their* value counts, not the
+parameters it references, so it takes at most the distinct combinations *their* values take
+at the sweep's points (for grid parameters, the product of their value counts), not the
 number of sweep points: a grid ``v: [10, 50]`` x ``k: 0..1999`` validates a pull step that uses
 ``${v}`` twice, not 4,000 times. Each distinct resolution is validated once, against the part's
 own type (a pydantic ``TypeAdapter``), and walked for booleans given as numbers; a resolution
@@ -10,8 +11,6 @@ that fails is then located by validating the whole protocol at one point that ha
 
 from __future__ import annotations
 
-import itertools
-import re
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -21,9 +20,11 @@ from pydantic import TypeAdapter, ValidationError
 
 from softgrip_lab.core.errors import Problem
 from softgrip_lab.core.strict import bool_message, bools_in
+from softgrip_lab.protocol.fields import REF as REF  # re-exported: the gates read them here
+from softgrip_lab.protocol.fields import WHOLE_REF as WHOLE_REF
+from softgrip_lab.protocol.fields import field_refs, fill_text, is_condition
+from softgrip_lab.protocol.sweep_space import SweepSpace, as_space
 
-REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
-WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")
 UNSUBSTITUTED = frozenset({"parameters", "sweep"})
 SPLIT = ("steps", "measures")
 """Top-level sections whose items are parts of their own."""
@@ -31,24 +32,24 @@ UNSWEPT = frozenset({"vary"})
 """Sections that may not refer to a swept parameter at all (a problem of its own)."""
 
 Loc = tuple[str | int, ...]
+Sweep = SweepSpace | Mapping[str, Sequence[Any]]
+"""The sweep's points, or a grid of them as ``{name: values}``."""
 Validate = Callable[[Mapping[str, Any]], list[Problem]]
 
 
 def substitute(node: Any, values: Mapping[str, Any], path: tuple, out: list) -> Any:
-    """Replace ``${name}`` references below ``node``; unknown names are collected in ``out``."""
+    """Replace ``${...}`` below ``node`` (:func:`~softgrip_lab.protocol.fields.fill_text`; a
+    step's ``when:`` stays as written); unknown names and bad expressions go to ``out``."""
     if isinstance(node, dict):
-        return {k: substitute(v, values, (*path, k), out) for k, v in node.items()}
+        return {
+            k: v if is_condition((*path, k)) else substitute(v, values, (*path, k), out)
+            for k, v in node.items()
+        }
     if isinstance(node, list):
         return [substitute(v, values, (*path, i), out) for i, v in enumerate(node)]
     if not isinstance(node, str) or "${" not in node:
         return node
-    for name in REF.findall(node):
-        if name not in values:
-            out.append((path, name))
-    whole = WHOLE_REF.match(node)
-    if whole:
-        return values.get(whole.group(1), node)
-    return REF.sub(lambda m: str(values.get(m.group(1), m.group(0))), node)
+    return fill_text(node, values, path, out)
 
 
 def references(node: Any) -> set[str]:
@@ -57,11 +58,12 @@ def references(node: Any) -> set[str]:
         return set().union(*map(references, node.values())) if node else set()
     if isinstance(node, list):
         return set().union(*map(references, node)) if node else set()
-    return set(REF.findall(node)) if isinstance(node, str) and "${" in node else set()
+    return field_refs(node) if isinstance(node, str) and "${" in node else set()
 
 
-def _holes(node: Any) -> Any:
-    """The tree of the keys leading to ``${...}`` strings below ``node`` (True at a string)."""
+def _holes(node: Any, loc: Loc = ()) -> Any:
+    """The tree of the keys leading to ``${...}`` strings below ``node`` (True at a string;
+    a step's ``when:`` is no hole)."""
     if isinstance(node, str):
         return True if "${" in node else None
     items = (
@@ -71,17 +73,15 @@ def _holes(node: Any) -> Any:
         if isinstance(node, list)
         else ()
     )
-    tree = {k: t for k, t in ((k, _holes(v)) for k, v in items) if t is not None}
+    found = ((k, _holes(v, (*loc, k))) for k, v in items if not is_condition((*loc, k)))
+    tree = {k: t for k, t in found if t is not None}
     return tree or None
 
 
 def _fill(node: Any, holes: Any, values: Mapping[str, Any]) -> Any:
     """``node`` with its holes substituted; only the containers on the way to one are copied."""
     if holes is True:
-        whole = WHOLE_REF.match(node)
-        if whole:
-            return values.get(whole.group(1), node)
-        return REF.sub(lambda m: str(values.get(m.group(1), m.group(0))), node)
+        return fill_text(node, values, (), [])  # problems: worded by the loader at that point
     copy = dict(node) if isinstance(node, dict) else list(node)
     for key, sub in holes.items():
         copy[key] = _fill(node[key], sub, values)
@@ -99,7 +99,7 @@ class Part:
     @cached_property
     def holes(self) -> Any:
         """Where the part's references are (see :func:`_holes`)."""
-        return _holes(self.raw)
+        return _holes(self.raw, self.loc)
 
 
 def parts(data: Mapping[str, Any], swept: Sequence[str]) -> list[Part]:
@@ -144,11 +144,10 @@ def distinct(values: Sequence[Any]) -> list[Any]:
     return list({(type(v), v): v for v in values}.values())
 
 
-def combos(part: Part, grid: Mapping[str, Sequence[Any]]) -> Iterator[dict[str, Any]]:
-    """Every distinct combination of the values of the swept names the part references."""
-    columns = [distinct(grid[n]) for n in part.refs]
-    for combo in itertools.product(*columns):
-        yield dict(zip(part.refs, combo))
+def combos(part: Part, grid: Sweep) -> Iterator[dict[str, Any]]:
+    """Every distinct combination of the values the swept names the part references take at
+    the sweep's points (zipped and listed values are not crossed)."""
+    return as_space(grid).combos(part.refs)
 
 
 def resolve_part(part: Part, params: Mapping[str, Any], combo: Mapping[str, Any]) -> Any:
@@ -193,7 +192,7 @@ def _scan(
     part: Part,
     model: type,
     params: Mapping[str, Any],
-    grid: Mapping[str, Sequence[Any]],
+    grid: SweepSpace,
     data: Mapping[str, Any],
 ) -> dict[tuple, _Failure]:
     """Validate every distinct resolution of ``part``; failures grouped by how they fail."""
@@ -237,7 +236,7 @@ def point_problems(
     doc: Any,
     model: type,
     params: Mapping[str, Any],
-    grid: Mapping[str, Sequence[Any]],
+    grid: Sweep,
     validate: Validate,
 ) -> list[Problem]:
     """Problems of the protocol at every sweep point, each at the first values that show it.
@@ -247,8 +246,9 @@ def point_problems(
     """
     at_defaults = {str(p) for p in validate(params)}
     found: dict[str, Problem] = {}
-    for part in parts(doc.data, list(grid)):
-        for key, failure in _scan(part, model, params, grid, doc.data).items():
+    space = as_space(grid)
+    for part in parts(doc.data, space.names):
+        for key, failure in _scan(part, model, params, space, doc.data).items():
             suffix = _at(failure.combo, failure.more, part)
             if key[0] == "bool":
                 p = doc.problem(key[1], key[2] + suffix)
@@ -265,7 +265,7 @@ def variants(
     model: type,
     loc: Loc,
     params: Mapping[str, Any],
-    grid: Mapping[str, Sequence[Any]],
+    grid: Sweep,
 ) -> Iterator[tuple[dict[str, Any], Any]]:
     """(combination, validated value) of every distinct resolution of the part at ``loc`` that
     validates; one ``({}, value)`` when it references nothing swept."""
@@ -281,9 +281,10 @@ def variants(
             )
         )
     used = references(node)
-    part = Part(loc, node, tuple(n for n in grid if n in used))
+    space = as_space(grid)
+    part = Part(loc, node, tuple(n for n in space.names if n in used))
     adapter = part_type(model, loc)[0]
-    for combo in combos(part, grid):
+    for combo in combos(part, space):
         try:
             yield combo, adapter.validate_python(resolve_part(part, params, combo))
         except ValidationError:

@@ -19,6 +19,7 @@ from softgrip_lab.control.paper import PAPER_E_TR_DEG
 
 # re-exported: report code reads a run through this module
 from softgrip_lab.core.names import FINGERS
+from softgrip_lab.data.manifest import FingerRecord
 from softgrip_lab.report.view import COMPLETED, RunView, is_missing, load_view  # noqa: F401
 
 DEFAULT_E_TR_DEG: dict[str, float] = dict(PAPER_E_TR_DEG.items())
@@ -28,7 +29,7 @@ FIT_COLUMNS: tuple[str, ...] = ("measure", "parameter", "slope", "intercept", "r
 _REF = re.compile(r"\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}")
 _WHOLE_REF = re.compile(r"^\$\{\s*([A-Za-z_][A-Za-z0-9_]*)\s*\}$")
 #: Step kinds that give a finger a new reference (ending a triangle started before them).
-_REFERENCE_KINDS = frozenset({"ramp", "triangle", "release"})
+_REFERENCE_KINDS = frozenset({"ramp", "move_to", "triangle", "release"})
 
 
 # -- tables ----------------------------------------------------------------------------------
@@ -264,7 +265,8 @@ def triangle_windows(
     """Per finger, the time windows its triangle references were active in one trial.
 
     A triangle runs from its step start + delay_s for cycles * period_s, cut short by the next
-    step giving the same finger a new reference (ramp, triangle, release) and by the data end.
+    step giving the same finger a new reference (ramp, move_to, triangle, release) and by the
+    data end.
     """
     starts: dict[int, float] = {}
     for e in events:
@@ -333,6 +335,11 @@ def triangle_abs_errors(view: RunView) -> dict[str, np.ndarray]:
     return {f: np.concatenate(p) if p else np.empty(0) for f, p in pieces.items()}
 
 
+def _manifest_thresholds(fingers: Mapping[str, FingerRecord] | None) -> dict[str, Any]:
+    """The ``{finger: {e_tr_deg}}`` a manifest recorded, shaped as a protocol's ``fingers:``."""
+    return {f: {"e_tr_deg": r.e_tr_deg} for f, r in (fingers or {}).items()}
+
+
 def contact_thresholds(view: RunView) -> tuple[dict[str, float], dict[str, str]]:
     """The configured e_tr (deg) per finger and where each came from.
 
@@ -342,13 +349,8 @@ def contact_thresholds(view: RunView) -> tuple[dict[str, float], dict[str, str]]
     values: dict[str, float] = {}
     source: dict[str, str] = {}
     candidates = [
-        ("manifest", view.manifest.get("fingers")),
-        (
-            "manifest rig",
-            (view.manifest.get("rig") or {}).get("fingers")
-            if isinstance(view.manifest.get("rig"), dict)
-            else None,
-        ),
+        ("manifest", _manifest_thresholds(view.manifest.fingers)),
+        ("manifest rig", _manifest_thresholds(view.manifest.rig.fingers)),
         ("protocol", (view.protocol or {}).get("fingers")),
     ]
     for f in FINGERS:

@@ -99,7 +99,7 @@ def _clock() -> float:
 
 def _run_problems(run: Run) -> str:
     """Why a run failed: the manifest's reason, then each failed trial's."""
-    lines = [str(run.manifest.get("reason") or f"the run {run.status}")]
+    lines = [run.manifest.reason or f"the run {run.status}"]
     summary = run.summary
     if not summary.empty and "status" in summary:
         for _, row in summary[summary["status"] != "completed"].iterrows():

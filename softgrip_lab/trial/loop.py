@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from softgrip_lab.control.finger import FingerController, FingerOutput
-from softgrip_lab.control.settings import ControllerGains, FingerSettings
+from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import (
     DeviceError,
     LimitExceeded,
@@ -24,31 +24,15 @@ from softgrip_lab.core.errors import (
     TrialFailed,
     VentFailed,
 )
-from softgrip_lab.core.interfaces import Arm
+from softgrip_lab.core.interfaces import Arm, TrialSink
 from softgrip_lab.core.interrupts import deferred_signals
 from softgrip_lab.core.names import FINGERS
-from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.rig.assembly import Reading, Rig
-from softgrip_lab.rig.hard_limits import DropoutCounter, LimitChecker, effective_limits
-from softgrip_lab.rig.rigfile import RigFile
+from softgrip_lab.rig.hard_limits import DropoutCounter, LimitChecker
 from softgrip_lab.steps.base import StepRun
 from softgrip_lab.trial.operator import Operator, OperatorAnswer
 from softgrip_lab.trial.rt import collect_in_slack, quiet_gc
-
-
-def gains_for(rig: RigFile, protocol: ProtocolBase) -> ControllerGains:
-    """The rig's controller gains with the protocol's overrides applied; the duty ceiling within
-    the duty limit (the rig's, or the protocol's tighter one)."""
-    overrides = protocol.controller.model_dump(exclude_none=True)
-    gains = {**rig.controller.model_dump(), **overrides}
-    ceiling = effective_limits(rig.limits, protocol).max_duty_pct
-    gains["duty_max_pct"] = min(gains["duty_max_pct"], ceiling)
-    return ControllerGains.model_validate(gains)
-
-
-def finger_settings(rig: RigFile, protocol: ProtocolBase) -> dict[str, FingerSettings]:
-    """Per-finger settings: the rig's, replaced by the protocol's where it gives them."""
-    return {f: protocol.fingers.get(f, own) for f, own in rig.fingers.items()}
+from softgrip_lab.trial.spec import TrialSpec
 
 
 @dataclass
@@ -98,6 +82,7 @@ class TrialContext:
         self._operator = operator
         self.t = 0.0
         self.reading: Reading | None = None
+        self.sample: Sequence[Any] = ()  # this tick's samples.csv row, set by the tick loop
 
     @property
     def now(self) -> float:
@@ -111,6 +96,10 @@ class TrialContext:
     def bending(self, name: str) -> float:
         """The latest bending measurement (deg), NaN when missing."""
         return self.reading.bending[name] if self.reading else math.nan
+
+    def signal(self, column: str) -> float:
+        """This tick's value of a sample column (NaN before the first row)."""
+        return float(self.sample[SAMPLE_COLUMNS.index(column)]) if self.sample else math.nan
 
     @property
     def arm(self) -> Arm:
@@ -144,14 +133,19 @@ class StepRunner:
         """Advance by one tick; non-blocking steps chain within it. True when all are done."""
         while self.index < len(self._steps):
             step = self._steps[self.index]
+            tags = step.event_tags() if hasattr(step, "event_tags") else {}
+            if getattr(step, "skipped", False):  # its when: is false at this sweep point
+                self._ctx.log("step_skipped", index=self.index, kind=step.kind, id=step.id, **tags)
+                self.index += 1
+                continue
             if self._gen is None:
-                self._ctx.log("step_start", index=self.index, kind=step.kind, id=step.id)
+                self._ctx.log("step_start", index=self.index, kind=step.kind, id=step.id, **tags)
                 self._gen = step.run(self._ctx)
             try:
                 next(self._gen)
                 return False
             except StopIteration:
-                self._ctx.log("step_end", index=self.index, kind=step.kind, id=step.id)
+                self._ctx.log("step_end", index=self.index, kind=step.kind, id=step.id, **tags)
                 self._gen = None
                 self.index += 1
             except (TrialFailed, DeviceError):
@@ -200,21 +194,19 @@ class TrialOutcome:
 
 
 class TickLoop:
-    """The tick loop of one trial on an assembled rig."""
+    """The tick loop of one trial (its resolved spec) on an assembled rig."""
 
-    def __init__(self, rig: Rig, protocol: ProtocolBase, writer: Any, operator: Operator | None):
-        gains = gains_for(rig.config, protocol)
-        settings = finger_settings(rig.config, protocol)
+    def __init__(self, rig: Rig, spec: TrialSpec, writer: TrialSink, operator: Operator | None):
         self.rig = rig
         self.writer = writer
-        self.fingers = {f: FingerController(gains, settings[f]) for f in FINGERS}
+        self.fingers = {f: FingerController(spec.gains, spec.fingers[f]) for f in FINGERS}
         self.ctx = TrialContext(rig, self.fingers, writer.event, operator)
-        self.steps = StepRunner(protocol.steps, self.ctx)  # type: ignore[attr-defined]
+        self.steps = StepRunner(spec.protocol.steps, self.ctx)  # type: ignore[attr-defined]
         self.timing = TickTiming()
         self._modes = dict.fromkeys(FINGERS, "idle")
         self._obj0 = (math.nan, math.nan)
         self.dropouts = DropoutCounter(rig.config.limits.max_dropout_ticks)
-        self.limits = LimitChecker(effective_limits(rig.config.limits, protocol))
+        self.limits = LimitChecker(spec.limits)
         self._append_forces = getattr(writer, "append_forces", None)  # forces.csv
         rig.attach_log(writer.event)
 
@@ -250,7 +242,8 @@ class TickLoop:
         self.limits.check_duties(t, duties)
         self.rig.write(duties)
         self._record_events(outs)
-        self.writer.append(sample_row(t, self.steps.index, outs, m, self._obj0))
+        self.ctx.sample = sample_row(t, self.steps.index, outs, m, self._obj0)
+        self.writer.append(self.ctx.sample)
         if m.forces is not None and self._append_forces is not None:
             self._append_forces(m.forces)
         self.limits.check(t, m)
@@ -282,11 +275,11 @@ class TickLoop:
 
 
 def run_trial(
-    rig: Rig, protocol: ProtocolBase, writer: Any, operator: Operator | None = None
+    rig: Rig, spec: TrialSpec, writer: TrialSink, operator: Operator | None = None
 ) -> TrialOutcome:
-    """Run one trial to its end; failures are recorded, interrupts and vent failures re-raised
-    after venting."""
-    loop = TickLoop(rig, protocol, writer, operator)
+    """Run one trial (its resolved spec, on the rig built from it) to its end; failures are
+    recorded, interrupts and vent failures re-raised after venting."""
+    loop = TickLoop(rig, spec, writer, operator)
     reason: str | None
     status, reason = "aborted", "stopped by an unexpected exit"  # SystemExit and the like
     try:

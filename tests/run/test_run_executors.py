@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from softgrip_lab.core.errors import ConfigError, DiskFull
+from softgrip_lab.data.manifest import ExecutorRecord
 from softgrip_lab.protocol.loader import load_protocol_text
 from softgrip_lab.rig.rigfile import RigFile
 from softgrip_lab.run.runner import RunOptions, run_loaded
@@ -39,6 +40,7 @@ def serial_run(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.subprocess
 def test_worker_processes_give_byte_identical_data(run_files, serial_run, tmp_path) -> None:
     run = run_loaded(
         load_protocol_text(SWEEP),
@@ -48,10 +50,11 @@ def test_worker_processes_give_byte_identical_data(run_files, serial_run, tmp_pa
         options=RunOptions(seed=7, workers=2),
     )
     assert run.status == "completed"
-    assert run.manifest["executor"] == {"kind": "local", "workers": 2}
+    assert run.manifest.executor == ExecutorRecord(kind="local", workers=2)
     assert run_files(tmp_path / "run") == run_files(serial_run)
 
 
+@pytest.mark.subprocess
 def test_dask_gives_byte_identical_data(run_files, serial_run, tmp_path) -> None:
     pytest.importorskip("distributed")
     run = run_loaded(
@@ -65,6 +68,7 @@ def test_dask_gives_byte_identical_data(run_files, serial_run, tmp_path) -> None
     assert run_files(tmp_path / "run") == run_files(serial_run)
 
 
+@pytest.mark.subprocess
 def test_a_full_disk_in_a_dask_task_stops_the_run(run_files, serial_run, tmp_path) -> None:
     pytest.importorskip("distributed")
     out = tmp_path / "run"
@@ -81,6 +85,7 @@ def test_a_full_disk_in_a_dask_task_stops_the_run(run_files, serial_run, tmp_pat
     assert "DiskFull" not in (out / "summary.csv").read_text()  # no trial recorded it
 
 
+@pytest.mark.subprocess
 def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
     run_loaded(
         load_protocol_text(SWEEP),
@@ -95,6 +100,7 @@ def test_another_seed_gives_other_data(run_files, serial_run, tmp_path) -> None:
     )
 
 
+@pytest.mark.subprocess
 def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     flag = tmp_path / "stalled"
     observer = KillEveryWorker(flag)
@@ -111,11 +117,12 @@ def test_a_dead_worker_fails_its_trial_and_the_others_go_on(tmp_path) -> None:
     assert status == {0: "completed", 1: "failed", 2: "completed", 3: "completed"}
     reason = run.summary["reason"][1]
     assert reason == "infrastructure failure: worker process died during the trial (exit code -9)"
-    assert run.status == "failed" and run.manifest["reason"] == "1 of 4 trials did not complete"
+    assert run.status == "failed" and run.manifest.reason == "1 of 4 trials did not complete"
     assert observer.finished == [1, 2, 3, 4]  # the progress bar counts every trial
     assert (tmp_path / "run" / "trials" / "002" / "samples.csv").is_file()
 
 
+@pytest.mark.subprocess
 def test_on_failure_stop_starts_no_new_trial_after_a_failure(tmp_path) -> None:
     text = SWEEP.replace("timeout_s: 20", "timeout_s: 0.5") + "on_failure: stop\n"
     run = run_loaded(
@@ -127,10 +134,7 @@ def test_on_failure_stop_starts_no_new_trial_after_a_failure(tmp_path) -> None:
     )
     # both workers had a trial when the first failed; no third one was handed out
     assert len(run.summary) == 2 and run.status == "failed"
-    assert (
-        "on_failure: stop" in run.manifest["reason"]
-        and "4 trials not run" in run.manifest["reason"]
-    )
+    assert "on_failure: stop" in run.manifest.reason and "4 trials not run" in run.manifest.reason
 
 
 def test_hardware_rigs_refuse_parallel_trials(tmp_path) -> None:
@@ -156,6 +160,7 @@ VARIED = SWEEP.replace("name: short_sweep", "name: varied_sweep").replace(
 )
 
 
+@pytest.mark.subprocess
 def test_a_robustness_study_draws_per_trial_and_parallel_runs_match(run_files, tmp_path) -> None:
     runs = {}
     for workers in (1, 2):
@@ -170,7 +175,7 @@ def test_a_robustness_study_draws_per_trial_and_parallel_runs_match(run_files, t
     assert run_files(tmp_path / "w1") == run_files(tmp_path / "w2")
     summary = runs[1].summary
     assert len(summary) == 12 and set(summary["status"]) == {"completed"}
-    assert runs[1].manifest["varied"] == ["sim.finger_object_mu_kinetic", "object.x_mm"]
+    assert runs[1].manifest.varied == ["sim.finger_object_mu_kinetic", "object.x_mm"]
     # the draws reached the twin: each sample ran at its own friction and position
     x = summary["object.x_mm"]
     assert x.between(-4, 4).all() and x.nunique() >= 2
@@ -178,6 +183,7 @@ def test_a_robustness_study_draws_per_trial_and_parallel_runs_match(run_files, t
 
 
 @pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.subprocess
 def test_a_fault_naming_a_trial_hits_that_trial_only(tmp_path, workers) -> None:
     from softgrip_lab.rig.fault_schedule import with_faults
 
@@ -199,11 +205,12 @@ def test_a_fault_naming_a_trial_hits_that_trial_only(tmp_path, workers) -> None:
         5: "completed",
     }
     assert "status" in run.summary["reason"][3] and "t = 1.00 s" in run.summary["reason"][3]
-    assert run.manifest["rig"]["faults"] == [
+    assert run.manifest.rig.faults == [
         {"device": "loadcell", "fault": "status_fault", "at_s": 1.0, "trials": [3]}
     ]
 
 
+@pytest.mark.subprocess
 def test_dask_on_an_existing_scheduler(run_files, serial_run, tmp_path) -> None:
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
@@ -233,13 +240,14 @@ def test_an_unreachable_scheduler_is_a_clear_error(tmp_path) -> None:
     assert not (tmp_path / "run").exists()  # refused before anything was written
 
 
+@pytest.mark.subprocess
 def test_run_protocol_takes_workers(run_files, serial_run, tmp_path) -> None:
     from softgrip_lab import run_protocol
 
     path = tmp_path / "short_sweep.yaml"
     path.write_text(SWEEP)
     run = run_protocol(path, out=tmp_path / "run", seed=7, workers=2)
-    assert run.manifest["executor"] == {"kind": "local", "workers": 2}
+    assert run.manifest.executor == ExecutorRecord(kind="local", workers=2)
     assert run_files(tmp_path / "run") == run_files(serial_run)
 
 
@@ -281,6 +289,7 @@ def _wait_for(check, what: str, seconds: float = 120) -> None:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("start", ["fork", "forkserver"])
+@pytest.mark.subprocess
 def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv, start) -> None:
     out = tmp_path / "run"
     argv = sglab_argv if start == "fork" else [sys.executable, "-c", WITH_A_THREAD]
@@ -309,6 +318,7 @@ def test_no_worker_outlives_a_killed_parent(tmp_path, sglab_argv, start) -> None
     assert end["event"] == "trial_end" and end["status"] == "aborted"  # the worker vented first
 
 
+@pytest.mark.subprocess
 def test_ctrl_c_with_workers_ends_every_trial_without_a_traceback(tmp_path) -> None:
     out = tmp_path / "run"
     # Ctrl-C as a terminal sends it (to the process group) when trial 2 is handed out: trial 0
@@ -365,6 +375,7 @@ class BlockTrialOne:
         """Nothing."""
 
 
+@pytest.mark.subprocess
 def test_a_worker_s_os_error_is_an_infrastructure_failure_a_bug_is_not(tmp_path) -> None:
     from softgrip_lab.run.execute import infrastructure_error, is_infrastructure
 
