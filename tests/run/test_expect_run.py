@@ -143,3 +143,19 @@ def test_worker_processes_give_the_same_summary_and_events(
     for trial in ("000", "003"):
         ours = (tmp_path / "run" / "trials" / trial / "events.jsonl").read_bytes()
         assert ours == (run_dir / "trials" / trial / "events.jsonl").read_bytes()
+
+
+def test_derived_measures_read_set_values_and_the_sweep_point(tmp_path: Path) -> None:
+    text = EXAMPLE.read_text(encoding="utf-8")
+    text = text[: text.index("\nexpect:\n") + 1].replace("repeats: 2", "repeats: 1")
+    text = text.replace("  slope_deg_s: 4.0\n", "  slope_deg_s: 4.0\n  scale: 1\n")
+    text += '  scaled:\n    expr: "Fy_both_N * scale + mu"\n'
+    protocol = tmp_path / "scaled.yaml"
+    protocol.write_text(text, encoding="utf-8")
+    result = _run(protocol, tmp_path / "run", "--no-report", "--set", "scale=3")
+    assert result.exit_code == 0, result.output
+    rows = _rows(tmp_path / "run")
+    assert len(rows) == 3
+    np.testing.assert_allclose(
+        _column(rows, "scaled"), _column(rows, "Fy_both_N") * 3 + _column(rows, "mu")
+    )
