@@ -43,6 +43,7 @@ def test_the_gitlab_job_installs_checks_and_reports_junit() -> None:
     assert job["variables"]["SOFTGRIP_LAB"] == "softgrip-lab"
 
 
+@pytest.mark.slow  # every example protocol, run on the twin
 def test_the_ci_command_passes_on_a_protocols_folder(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

@@ -131,6 +131,7 @@ def test_a_protocol_without_expect_has_no_expect_failed_column(tmp_path: Path) -
     assert "expect_failed" not in (tmp_path / "run" / "trials" / "000" / "events.jsonl").read_text()
 
 
+@pytest.mark.subprocess
 def test_worker_processes_give_the_same_summary_and_events(
     narrow: tuple[Result, Path], tmp_path: Path
 ) -> None:
