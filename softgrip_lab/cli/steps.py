@@ -89,5 +89,15 @@ def print_steps() -> None:
     )
     console.print("[bold]Reduces[/bold] (docs/measures.md): " + ", ".join(get_args(Reduction)))
     console.print("[bold]Window events[/bold] ({event: KIND}): " + ", ".join(EVENTS))
+    _print_checks(console)
     for role in ROLES:
         console.print(f"[bold]{role} drivers[/bold]: " + ", ".join(driver_names(role)))
+
+
+def _print_checks(console: Any) -> None:
+    """Derived measures and ``expect:`` bands, as tables of their fields."""
+    from softgrip_lab.protocol.derived import DerivedMeasure
+    from softgrip_lab.protocol.expectations import Expectation
+
+    console.print(step_table("measures: {NAME: {expr: ...}}", DerivedMeasure))
+    console.print(step_table("expect: {MEASURE: {...}}", Expectation))

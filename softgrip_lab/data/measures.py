@@ -17,6 +17,7 @@ from softgrip_lab.core.columns import FORCE_SIGNALS
 from softgrip_lab.data.manifest import RunManifest
 from softgrip_lab.data.reduces import REDUCES, apply_reduce, argmax_t, at_max_of
 from softgrip_lab.protocol.checks import window_warning
+from softgrip_lab.protocol.derived import DerivedMeasure, derived_values
 from softgrip_lab.protocol.events import event_time
 from softgrip_lab.protocol.models import ArxMeasure, Measure, WindowBound
 
@@ -194,13 +195,14 @@ class _Tables:
 
 
 def evaluate_measures(
-    measures: Mapping[str, Measure | ArxMeasure],
+    measures: Mapping[str, Measure | ArxMeasure | DerivedMeasure],
     samples: pd.DataFrame,
     events: Sequence[Mapping[str, Any]],
     steps: Sequence[Any],
     d_bias_pct: float = 20.0,
     forces: pd.DataFrame | None = None,
     warn: Callable[[str, str], None] | None = None,
+    params: Mapping[str, Any] | None = None,
 ) -> dict[str, float]:
     """Every measure of a trial, by name; NaN where the window is empty or never happened.
 
@@ -208,13 +210,16 @@ def evaluate_measures(
     identification measure. ``forces``: the trial's forces.csv; a measure of a force column
     (Fx_N, Fy_N, Fz_N, F_N) reduces over it, within the same window, when it has rows
     (samples.csv keeps the once-per-tick value the controller saw). ``warn(name, why)`` is
-    told of each window that holds no samples.
+    told of each window that holds no samples. ``params``: the trial's parameters, which
+    derived measures may read (they are computed last, from the others).
     """
     out: dict[str, float] = {}
     tables = _Tables.of(samples, forces)
     t = tables.times(None)
     t_end = float(t[-1]) if t.size else 0.0
     for name, m in measures.items():
+        if isinstance(m, DerivedMeasure):
+            continue
         lo = bound_time(m.start, 0.0, events, steps)
         hi = bound_time(m.end, t_end, events, steps)
         # a force measure reduces over forces.csv: its windows are judged on that time base
@@ -229,7 +234,8 @@ def evaluate_measures(
             out[name] = identify_measure(m, samples[mask], d_bias_pct) if len(samples) else math.nan
         else:
             out[name] = _signal_measure(m, tables, lo, hi)
-    return out
+    derived = derived_values(measures, out, params or {})
+    return {name: out[name] if name in out else derived[name] for name in measures}
 
 
 def _signal_measure(m: Measure, tables: _Tables, lo: float, hi: float) -> float:
@@ -247,7 +253,7 @@ def _signal_measure(m: Measure, tables: _Tables, lo: float, hi: float) -> float:
     return at_peak_of((t, np.abs(values) if m.abs else values), other, same)
 
 
-def uses_forces(measures: Mapping[str, Measure | ArxMeasure]) -> bool:
+def uses_forces(measures: Mapping[str, Measure | ArxMeasure | DerivedMeasure]) -> bool:
     """Whether a measure reads a force column (its signal, or at_max_of's other one): the
     trial then keeps forces.csv."""
     return any(
@@ -257,7 +263,7 @@ def uses_forces(measures: Mapping[str, Measure | ArxMeasure]) -> bool:
 
 
 def missed_bounds(
-    measures: Mapping[str, Measure | ArxMeasure],
+    measures: Mapping[str, Measure | ArxMeasure | DerivedMeasure],
     events: Sequence[Mapping[str, Any]],
     steps: Sequence[Any],
 ) -> str | None:
@@ -265,6 +271,8 @@ def missed_bounds(
     an event) never happened: one ``measure NAME: why`` per measure, or None for none."""
     missed = []
     for name, m in measures.items():
+        if isinstance(m, DerivedMeasure):  # no window: it is empty when its inputs are
+            continue
         lo = bound_time(m.start, 0.0, events, steps)
         hi = bound_time(m.end, 0.0, events, steps)
         if math.isnan(lo) or math.isnan(hi):

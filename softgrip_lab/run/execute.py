@@ -15,12 +15,15 @@ from typing import Any
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import DiskFull, RunInterrupted
 from softgrip_lab.core.interfaces import TrialSink
+from softgrip_lab.data.expect_events import record_expect_failures
 from softgrip_lab.data.measures import evaluate_measures, event_appender, missed_bounds
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.summary import summary_row
 from softgrip_lab.data.writer import TrialWriter, trial_dir
+from softgrip_lab.protocol.expectations import expectation_failures
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
+from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.rig.assembly import NO_HOOKS, RigHooks, build_rig
 from softgrip_lab.trial.loop import Operator, TrialOutcome, run_trial
 from softgrip_lab.trial.spec import TrialSpec
@@ -128,11 +131,29 @@ def execute_trial(
             if outcome.status == "completed"
             else None
         ),
+        params=spec.parameters,
     )
     # a completed trial has no reason of its own: the summary's says why a value is empty
     done = outcome.status == "completed"
     missed = missed_bounds(spec.protocol.measures, events, steps) if done else None
-    return TrialResult(tp.index, _row(tp, outcome, measures, dict(spec.varied), missed), outcome)
+    failed = _expectations(spec.protocol, outcome, measures, folder / "events.jsonl")
+    row = _row(tp, outcome, measures, dict(spec.varied), missed, failed)
+    return TrialResult(tp.index, row, outcome)
+
+
+def _expectations(
+    protocol: ProtocolBase, outcome: TrialOutcome, measures: dict[str, float], events: Any
+) -> list[str] | None:
+    """The measures outside their ``expect:`` bands (None without an ``expect:`` section), each
+    recorded as an event; only a completed trial is checked (a failed one has its reason)."""
+    if protocol.expect is None:
+        return None
+    if outcome.status != "completed":
+        return []
+    failures = expectation_failures(protocol.expect, measures)
+    if failures:
+        record_expect_failures(events, outcome.duration_s, failures)
+    return [f.measure for f in failures]
 
 
 #: How the reason of a trial lost to the infrastructure (a worker that died, a full disk)
@@ -179,23 +200,27 @@ def lost_trial(job: TrialJob, reason: str, infra: bool = True) -> TrialResult:
     reason = INFRA_PREFIX + reason if infra else reason
     protocol = job.spec.protocol
     varied = protocol.vary.parameters if protocol.vary else {}
-    return _failed(job.point, reason, protocol.measures, varied)
+    return _failed(job.point, reason, protocol.measures, varied, protocol.expect is not None)
 
 
 def unresolved_trial(loaded: LoadedProtocol, tp: TrialPoint, exc: Exception) -> TrialResult:
     """The result of a trial that could not be resolved (its draws make an invalid rig): failed
     with the reason a worker gives a trial that raised, no measures."""
     reason = f"worker error: {type(exc).__name__}: {exc}"
-    return _failed(tp, reason, loaded.model.measures, loaded.varied_names)
+    expect = loaded.model.expect is not None
+    return _failed(tp, reason, loaded.model.measures, loaded.varied_names, expect)
 
 
 def _failed(
-    tp: TrialPoint, reason: str, measures: Iterable[str], varied: Iterable[str]
+    tp: TrialPoint, reason: str, measures: Iterable[str], varied: Iterable[str], expect: bool
 ) -> TrialResult:
-    """A failed trial's result, its measures and draws NaN (none came back)."""
+    """A failed trial's result, its measures and draws NaN (none came back); ``expect``: the
+    protocol has an ``expect:`` section (its column stays empty)."""
     outcome = TrialOutcome("failed", reason, 0.0, {})
     nan_measures, nan_varied = dict.fromkeys(measures, math.nan), dict.fromkeys(varied, math.nan)
-    return TrialResult(tp.index, _row(tp, outcome, nan_measures, nan_varied), outcome)
+    failed: list[str] | None = [] if expect else None
+    row = _row(tp, outcome, nan_measures, nan_varied, expect_failed=failed)
+    return TrialResult(tp.index, row, outcome)
 
 
 def _row(
@@ -204,6 +229,7 @@ def _row(
     measures: dict[str, float],
     varied: dict[str, float],
     missed: str | None = None,
+    expect_failed: list[str] | None = None,
 ) -> dict[str, Any]:
     """The trial's summary.csv row (with its sample and draws when the protocol varies any);
     ``missed``: the reason of a completed trial whose measure windows never happened."""
@@ -216,4 +242,5 @@ def _row(
         measures,
         varied=varied or None,
         sample=tp.sample if varied else None,
+        expect_failed=expect_failed,
     )

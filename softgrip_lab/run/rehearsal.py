@@ -126,6 +126,7 @@ def rehearse_trial(spec: TrialSpec) -> PointPlan:
         protocol.steps,  # type: ignore[attr-defined]
         spec.gains.d_bias_pct,
         writer.forces(),
+        params=spec.parameters,
     )
     return PointPlan(
         tp.values,

@@ -15,7 +15,7 @@ rebuilt, without validation, around the receiving process's own model class.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -54,6 +54,9 @@ class TrialSpec:
     """Per-finger settings: the rig's, replaced by the protocol's where it gives them."""
     limits: RigLimits
     """The rig's limits, each tightened to the protocol's where it gives a smaller one."""
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    """The protocol's parameters at this trial (defaults, ``--set`` values, the sweep point's):
+    what derived measures read."""
 
     @property
     def index(self) -> int:
@@ -92,10 +95,16 @@ def finger_settings(rig: RigFile, protocol: ProtocolBase) -> dict[str, FingerSet
     return {f: protocol.fingers.get(f, own) for f, own in rig.fingers.items()}
 
 
-def derive_spec(rig: RigFile, protocol: ProtocolBase, point: TrialPoint, seed: int) -> TrialSpec:
+def derive_spec(
+    rig: RigFile,
+    protocol: ProtocolBase,
+    point: TrialPoint,
+    seed: int,
+    parameters: Mapping[str, Any] | None = None,
+) -> TrialSpec:
     """The spec of a trial whose protocol is already resolved and whose draws are applied to
     ``rig`` and ``protocol``: gains, finger settings and limits derived, nothing validated but
-    the gains."""
+    the gains. ``parameters``: the trial's (default: the sweep point's values alone)."""
     limits = effective_limits(rig.limits, protocol)
     return TrialSpec(
         point,
@@ -106,6 +115,7 @@ def derive_spec(rig: RigFile, protocol: ProtocolBase, point: TrialPoint, seed: i
         _gains(rig, protocol.controller, limits),
         finger_settings(rig, protocol),
         limits,
+        dict(point.values if parameters is None else parameters),
     )
 
 
@@ -134,7 +144,8 @@ class TrialResolver:
     def __call__(self, tp: TrialPoint) -> TrialSpec:
         """The spec of trial ``tp``."""
         rig, protocol = apply_variation(self.rig, self._at_point(tp.values), tp.varied)
-        return derive_spec(rig, protocol, tp, trial_seed(self.run_seed, tp.index))
+        seed = trial_seed(self.run_seed, tp.index)
+        return derive_spec(rig, protocol, tp, seed, {**self.loaded.parameters, **tp.values})
 
 
 def resolve_trial(loaded: LoadedProtocol, rig: RigFile, tp: TrialPoint, run_seed: int) -> TrialSpec:
