@@ -151,6 +151,11 @@ class FingerController:
         return self._in_contact
 
     @property
+    def detects_contact(self) -> bool:
+        """True while tracking with the contact detector armed (it fires on a rising reference)."""
+        return self._mode == "tracking" and self._detect
+
+    @property
     def y_con(self) -> float | None:
         """Bending at the detecting tick (deg), None when not in contact."""
         return self._y_con

@@ -15,6 +15,7 @@ from typing import Any
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import DiskFull, RunInterrupted
 from softgrip_lab.core.interfaces import TrialSink
+from softgrip_lab.data.contact_score import detection_measures, scores_detection
 from softgrip_lab.data.measures import evaluate_measures, event_appender
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
@@ -113,10 +114,14 @@ def execute_trial(
             tw.event("trial_end", 0.0, status="aborted", reason=str(exc), dropouts={})
             raise
         outcome = run_trial(rig, spec, tw, operator)
-    measures = evaluate_measures(
-        spec.protocol.measures,
+    samples, events = (
         read_csv_tolerant(folder / "samples.csv"),
         read_jsonl_tolerant(folder / "events.jsonl"),
+    )
+    measures = evaluate_measures(
+        spec.protocol.measures,
+        samples,
+        events,
         spec.protocol.steps,  # type: ignore[attr-defined]
         spec.gains.d_bias_pct,
         raw.forces() if spec.force_measures else None,  # as forces.csv reads back, in memory
@@ -127,6 +132,8 @@ def execute_trial(
             else None
         ),
     )
+    if scores_detection(spec.rig.simulated, spec.protocol.steps):  # type: ignore[attr-defined]
+        measures.update(detection_measures(events, samples, spec.gains.duty_max_pct))
     return TrialResult(tp.index, _row(tp, outcome, measures, dict(spec.varied)), outcome)
 
 

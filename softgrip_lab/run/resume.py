@@ -75,12 +75,14 @@ def lost_line(row: dict[str, Any]) -> str:
     return f"trial {row['trial']}: {str(row.get('reason', '')).removeprefix(INFRA_PREFIX)}"
 
 
-def _done_rows(run_dir: Path, loaded: LoadedProtocol, seed: int) -> list[dict[str, Any]]:
+def _done_rows(
+    run_dir: Path, loaded: LoadedProtocol, seed: int, simulated: bool = False
+) -> list[dict[str, Any]]:
     """summary.csv rows as written (text kept as is, so the rewrite is byte-identical), each
     checked against the trial it claims to be: a row that is not one of this run's trials,
     or is there twice, would mix data."""
     recorded = read_recorded(run_dir)
-    path, expected = recorded.path, columns_of(loaded)
+    path, expected = recorded.path, columns_of(loaded, simulated)
     if recorded.columns is not None and recorded.columns != expected:
         raise ConfigError(
             f"{path}:1: summary.csv is corrupt: its columns "
@@ -180,7 +182,7 @@ def _plan(run_dir: Path, legacy: bool, lock: RunLock, retry_failed: bool) -> Res
             f"{manifest.n_trials}, but the protocol has {loaded.n_trials} trials"
         )
     seed = manifest.seed
-    done = _done_rows(run_dir, loaded, seed)
+    done = _done_rows(run_dir, loaded, seed, rig.simulated)
     lost = [r for r in done if is_infrastructure(r.get("reason"))]
     if retry_failed:
         done = [r for r in done if not is_infrastructure(r.get("reason"))]

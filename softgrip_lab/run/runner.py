@@ -14,6 +14,7 @@ import pandas as pd
 from softgrip_lab.core.errors import ConfigError, DiskFull, RunInterrupted, VentFailed
 from softgrip_lab.core.interrupts import checkpoint, deferred_signals
 from softgrip_lab.core.version import __version__
+from softgrip_lab.data.contact_score import detection_columns, scores_detection
 from softgrip_lab.data.manifest import ExecutorRecord, FingerRecord, RigRecord, RunManifest
 from softgrip_lab.data.manifest_check import absolute, manifest_checksums
 from softgrip_lab.data.reader import read_csv_tolerant
@@ -62,9 +63,13 @@ class _ObservedWriter:
             self._observer.step_started(self._tp, label, t_s)
 
 
-def columns_of(loaded: LoadedProtocol) -> list[str]:
-    """summary.csv columns of a protocol."""
-    return summary_columns(loaded.swept_names, loaded.model.measures, loaded.varied_names)
+def columns_of(loaded: LoadedProtocol, simulated: bool = False) -> list[str]:
+    """summary.csv columns of a protocol; on a simulated rig with the contact detector armed,
+    the detection-scoring columns after the measures."""
+    steps = loaded.model.steps  # type: ignore[attr-defined]
+    scored = detection_columns() if scores_detection(simulated, steps) else []
+    measures = [*loaded.model.measures, *scored]
+    return summary_columns(loaded.swept_names, measures, loaded.varied_names)
 
 
 @dataclass
@@ -135,7 +140,9 @@ class RunExecutor:
         self.loaded, self.rig, self.writer, self.seed = loaded, rig, writer, seed
         self.executor, self.observer = executor, observer
         self.record_video, self.fault = record_video, fault
-        self.summary = SummaryStream(writer.dir / "summary.csv", columns_of(loaded), done_rows)
+        self.summary = SummaryStream(
+            writer.dir / "summary.csv", columns_of(loaded, rig.simulated), done_rows
+        )
         self.worst: dict[str, float] = {
             "max_lateness_ms": 0.0,
             "p99_lateness_ms": 0.0,
@@ -378,7 +385,8 @@ def drive(runner: RunExecutor, loaded: LoadedProtocol, todo: Sequence[TrialPoint
         _finish(runner, status, reason)
     # read back: a resumed run's earlier rows are text, and this is what the reports see
     summary = read_csv_tolerant(writer.dir / "summary.csv")
-    return Run(writer.dir, writer.manifest, summary.reindex(columns=columns_of(loaded)))
+    columns = columns_of(loaded, runner.rig.simulated)
+    return Run(writer.dir, writer.manifest, summary.reindex(columns=columns))
 
 
 def _end(runner: RunExecutor, status: FinalStatus, reason: str, **fields: Any) -> list[str]:

@@ -30,6 +30,7 @@ from softgrip_lab.core.names import FINGERS
 from softgrip_lab.rig.assembly import Reading, Rig
 from softgrip_lab.rig.hard_limits import DropoutCounter, LimitChecker
 from softgrip_lab.steps.base import StepRun
+from softgrip_lab.trial.contact_truth import ContactTruthRecorder
 from softgrip_lab.trial.operator import Operator, OperatorAnswer
 from softgrip_lab.trial.rt import collect_in_slack, quiet_gc
 from softgrip_lab.trial.spec import TrialSpec
@@ -203,6 +204,10 @@ class TickLoop:
         self.dropouts = DropoutCounter(rig.config.limits.max_dropout_ticks)
         self.limits = LimitChecker(spec.limits)
         self._append_forces = getattr(writer, "append_forces", None)  # forces.csv
+        # the twin's truth about contact: a simulated rig only (a real rig has no world)
+        self._truth = (
+            ContactTruthRecorder(rig.world, self.ctx.log) if rig.world is not None else None
+        )
         rig.attach_log(writer.event)
 
     def _record_events(self, outs: Sequence[FingerOutput]) -> None:
@@ -236,6 +241,8 @@ class TickLoop:
         duties = {f: o.duty_pct for f, o in zip(FINGERS, outs)}
         self.limits.check_duties(t, duties)
         self.rig.write(duties)
+        if self._truth is not None:
+            self._truth.record(outs, self.fingers)
         self._record_events(outs)
         self.ctx.sample = sample_row(t, self.steps.index, outs, m, self._obj0)
         self.writer.append(self.ctx.sample)
