@@ -119,17 +119,16 @@ def score_finger(
     touches: Sequence[Touch],
     detections: Sequence[Detection],
     saturated_s: Sequence[float],
-    end_s: float,
 ) -> FingerScore:
-    """Score one finger: its touches, its detections, the ticks its duty was saturated (s, in
-    time order) and the trial's end (s); see the module docstring for the rules."""
+    """Score one finger: its touches, its detections and the ticks its duty was saturated (s,
+    in time order); see the module docstring for the rules."""
     scored, found = [], set()
     for d in sorted(detections, key=lambda d: d.t_s):
         touch = _touch_of(touches, d.t_s)
         if touch is None:
             scored.append(ScoredDetection(d, True))
             continue
-        late = d.t_s >= _deadline(touch, saturated_s, end_s) - _EPS
+        late = d.t_s >= _saturation(touch, saturated_s) - _EPS
         scored.append(ScoredDetection(d, False, d.t_s - touch.on_s, late))
         if not late:
             found.add(touch)
@@ -138,23 +137,20 @@ def score_finger(
     return FingerScore(tuple(scored), missed)
 
 
-def _deadline(touch: Touch, saturated_s: Sequence[float], end_s: float) -> float:
-    """When a touch goes missed: the duty's first saturation in it, its end, the trial's end."""
-    sat = next((t for t in saturated_s if t >= touch.on_s - _EPS), math.inf)
-    return min(sat, end_s, math.inf if touch.off_s is None else touch.off_s)
+def _saturation(touch: Touch, saturated_s: Sequence[float]) -> float:
+    """The first tick (s) of the touch at which the duty was at its limit (inf: none)."""
+    return next((t for t in saturated_s if t >= touch.on_s - _EPS), math.inf)
 
 
 def score_trial(
     events: Sequence[Mapping[str, Any]], samples: pd.DataFrame, duty_max_pct: float
 ) -> dict[str, FingerScore]:
     """Score each finger of a simulated trial from its events.jsonl and samples.csv."""
-    end_s = float(samples["t_s"].iloc[-1]) if len(samples) else 0.0
     return {
         f: score_finger(
             _touches(events, f),
             _detections(events, f),
             _saturated(samples, f, duty_max_pct),
-            end_s,
         )
         for f in FINGERS
     }

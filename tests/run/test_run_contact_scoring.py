@@ -1,0 +1,100 @@
+"""The researcher's four findings on the paper's detector, reproduced on the twin and scored.
+
+Each case is a small protocol run on the default simulated rig (seed 0); the detection scoring
+(summary columns, from the twin's ``true_contact`` events) must say what the researcher saw:
+missed, false, or detected with its latency.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+import softgrip_lab
+from softgrip_lab.data.contact_score import detection_columns
+from softgrip_lab.protocol.loader import load_protocol
+from softgrip_lab.run.runner import columns_of
+
+PINCH = "object: {radius_mm: 20, x_mm: 0, y_mm: 150, mount: loadcell}\n"
+POWER = "object: {radius_mm: 20, x_mm: 0, y_mm: 62.5, mount: loadcell}\n"
+MEASURE = "measures:\n  F_end_N: {signal: F_N, reduce: last}\n"
+
+
+def _ramp_protocol(name: str, head: str, slope: str, obj: str = PINCH, pre: str = "") -> str:
+    return (
+        f"name: {name}\ndescription: F1 ramps onto the cylinder.\n{head}{obj}steps:\n{pre}"
+        f"  - {{kind: ramp, finger: F1, slope_deg_s: {slope}}}\n"
+        "  - {kind: wait_for_contact, finger: F1, timeout_s: 120}\n" + MEASURE
+    )
+
+
+def _run(tmp_path: Path, text: str) -> tuple[pd.DataFrame, list[list[dict]]]:
+    """Run a protocol on the twin (seed 0): its summary and each trial's contact events."""
+    path = tmp_path / "p.yaml"
+    path.write_text(text, encoding="utf-8")
+    run = softgrip_lab.run_protocol(path, out=tmp_path / "run", seed=0)
+    assert set(run.summary["status"]) == {"completed"}  # the trials look fine...
+    data = softgrip_lab.load_run(run.dir)
+    contacts = [
+        [e for e in data.events(i) if e.get("event") == "contact" and e["finger"] == "F1"]
+        for i in range(len(run.summary))
+    ]
+    return run.summary, contacts
+
+
+def test_a_ramp_of_1_deg_s_misses_the_touch_until_the_duty_saturates(tmp_path: Path) -> None:
+    summary, contacts = _run(tmp_path, _ramp_protocol("slow", "", "1"))
+    s = summary.iloc[0]
+    assert s["F1_missed"] == 1 and s["F1_false_contacts"] == 0  # ...but the scoring says missed
+    (c,) = contacts[0]
+    assert c["d_con_pct"] == pytest.approx(100.0)
+    assert c["y_con_deg"] == pytest.approx(85.7, abs=2.0)  # researcher: 85.7 deg
+    assert float(s["F1_detect_force_N"]) == pytest.approx(0.72, abs=0.1)  # and 0.72 N
+    assert float(s["F1_detect_latency_s"]) > 30.0  # a minute after the touch
+
+
+def test_ramps_of_8_deg_s_and_faster_fire_in_free_air(tmp_path: Path) -> None:
+    head = "parameters: {slope: 8}\nsweep:\n  grid:\n    slope: [8, 12, 20]\n"
+    summary, contacts = _run(tmp_path, _ramp_protocol("fast", head, '"${slope}"'))
+    assert list(summary["F1_false_contacts"]) == [1, 1, 1]
+    assert list(summary["F1_missed"]) == [0, 0, 0]
+    assert summary["F1_detect_latency_s"].isna().all()  # a false detection has no latency
+    assert list(summary["F1_detect_force_N"]) == [0.0, 0.0, 0.0]
+    bending = [c["y_con_deg"] for (c,) in contacts]
+    # researcher: 8 to 11 deg; seed 0 here 11.5, 8.9, 7.5 deg; the touch is at 27 deg
+    assert all(7.0 <= y <= 12.0 for y in bending), bending
+
+
+def test_from_a_held_pre_shape_of_65_deg_it_detects_at_99_deg(tmp_path: Path) -> None:
+    pre = (
+        "  - {kind: ramp, finger: F1, slope_deg_s: 4, to_deg: 65, detect_contact: false}\n"
+        "  - {kind: wait, duration_s: 20}\n"
+    )
+    summary, contacts = _run(tmp_path, _ramp_protocol("pre", "", "1", POWER, pre))
+    s = summary.iloc[0]
+    (c,) = contacts[0]
+    assert c["y_con_deg"] == pytest.approx(99.0, abs=2.0)  # touched at 72 deg
+    assert s["F1_missed"] == 1 and s["F1_false_contacts"] == 0
+    assert float(s["F1_detect_latency_s"]) > 20.0
+    assert float(s["F1_detect_force_N"]) > 0.3
+
+
+def test_with_e_tr_of_7_or_more_it_never_fires_before_full_duty(tmp_path: Path) -> None:
+    head = (
+        "parameters: {e_tr: 7}\nsweep:\n  grid:\n    e_tr: [3.88, 7, 9]\n"
+        'fingers:\n  F1: {e_tr_deg: "${e_tr}"}\n'
+    )
+    summary, contacts = _run(tmp_path, _ramp_protocol("etr", head, "4"))
+    assert list(summary["F1_missed"]) == [0, 1, 1]  # the paper's 3.88 deg detects in time
+    assert list(summary["F1_false_contacts"]) == [0, 0, 0]
+    assert float(summary["F1_detect_latency_s"].iloc[0]) < 2.0
+    for (c,) in contacts[1:]:
+        assert c["d_con_pct"] == pytest.approx(100.0), c
+
+
+def test_the_columns_are_a_simulated_rigs_only() -> None:
+    loaded = load_protocol(Path(__file__).parents[2] / "protocols" / "single_finger_sweep.yaml")
+    assert set(detection_columns()) <= set(columns_of(loaded, simulated=True))
+    assert not set(detection_columns()) & set(columns_of(loaded, simulated=False))
