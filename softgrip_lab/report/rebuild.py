@@ -15,8 +15,14 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from softgrip_lab.control.settings import ControllerGains
 from softgrip_lab.core.errors import ConfigError
 from softgrip_lab.data.atomic import write_text_atomic
+from softgrip_lab.data.contact_score import (
+    detection_columns,
+    detection_measures,
+    scores_detection,
+)
 from softgrip_lab.data.measures import evaluate_measures, run_d_bias
 from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
@@ -65,10 +71,11 @@ def _row(
     index: int,
     varied: list[str],
     recorded: dict[str, Any] | None,
+    scored: bool = False,
 ) -> tuple[dict[str, Any], str, str]:
     """One trial's summary row recomputed from its samples and events, and its status and
     reason; the recorded row of a trial that never ended (its worker died) or has no folder is
-    kept as it is."""
+    kept as it is. ``scored``: with the detection-scoring columns."""
     on_disk = index in run.trial_indexes
     events = run.events(index) if on_disk else []
     start, status, reason = _trial_outcome(events)
@@ -77,14 +84,17 @@ def _row(
         return dict(recorded), recorded["status"], recorded.get("reason") or ""
     values = dict(start.get("values") or {})
     protocol = loaded.resolve(values)
+    samples = run.samples(index)
     measures = evaluate_measures(
         protocol.measures,
-        run.samples(index),
+        samples,
         events,
         protocol.steps,  # type: ignore[attr-defined]
         run_d_bias(run.manifest, protocol),
         run.forces(index),
     )
+    if scored:
+        measures.update(detection_measures(events, samples, _duty_max(run)))
     drawn = dict(start.get("varied") or {})
     row = summary_row(
         index,
@@ -97,6 +107,20 @@ def _row(
         sample=start.get("sample"),
     )
     return row, status, reason
+
+
+def _scored(run: RunData, steps: Any, header: list[str] | None) -> bool:
+    """Whether the trials get the detection columns: as the run's summary.csv has them (a run
+    recorded before the twin logged its truth has none), else if it ran on the twin."""
+    if header is not None:
+        return set(detection_columns()) <= set(header)
+    return scores_detection(run.manifest.rig.clock == "simulated", steps)
+
+
+def _duty_max(run: RunData) -> float:
+    """The duty limit the run's rig had (%; a protocol cannot change it), else the default."""
+    rig = run.manifest.rig.controller.duty_max_pct
+    return float(rig) if rig is not None else ControllerGains().duty_max_pct
 
 
 def _lock(run_dir: Path) -> tuple[RunLock | None, str | None]:
@@ -133,7 +157,8 @@ def rebuild_reports(run_dir: Path) -> list[str]:
 def _rebuild(run_dir: Path) -> list[str]:
     """:func:`rebuild_reports` with the run's lock held (or a run from before the lock)."""
     run = load_run(run_dir)
-    recorded = read_recorded(run_dir).by_trial()
+    table = read_recorded(run_dir)
+    recorded = table.by_trial()
     indexes, why = _rows_to_rebuild(run, recorded)
     if indexes is None:
         return [str(why)]
@@ -143,9 +168,10 @@ def _rebuild(run_dir: Path) -> list[str]:
     manifest = run.manifest
     swept = loaded.swept_names if manifest.swept is None else manifest.swept
     varied = loaded.varied_names if manifest.varied is None else manifest.varied
+    scored = _scored(run, loaded.model.steps, table.columns)  # type: ignore[attr-defined]
     rows, notes = [], []
     for index in indexes:
-        row, status, reason = _row(run, loaded, index, varied, recorded.get(index))
+        row, status, reason = _row(run, loaded, index, varied, recorded.get(index), scored)
         rows.append(row)
         if status == "aborted":
             notes.append(f"trial {index}: {reason}")
@@ -153,7 +179,8 @@ def _rebuild(run_dir: Path) -> list[str]:
     if expected is not None and len(rows) < expected:
         notes.append(f"{len(rows)} of {expected} trials have data; the rest never started")
     path = Path(run_dir) / "summary.csv"
-    text = summary_text(rows, summary_columns(swept, loaded.model.measures, varied))
+    measures = [*loaded.model.measures, *(detection_columns() if scored else [])]
+    text = summary_text(rows, summary_columns(swept, measures, varied))
     if not path.is_file() or path.read_text(encoding="utf-8") != text:
         write_text_atomic(path, text)
     return notes

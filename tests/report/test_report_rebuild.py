@@ -71,7 +71,8 @@ def test_a_running_run_is_only_read(copy) -> None:
 def test_the_row_of_a_trial_whose_worker_died_is_kept(copy) -> None:
     _set_status(copy, "failed")
     lines = _lines(copy)
-    lost = "1,,3,failed,,worker process died during the trial (exit code -9)"
+    empty = "," * (len(lines[0].split(",")) - 4)  # the measures' and detection's, empty
+    lost = f"1,,3,failed{empty}worker process died during the trial (exit code -9)"
     (copy / "summary.csv").write_text("\n".join([*lines[:2], lost]) + "\n")
     _drop_trial_end(copy, 1)
     before = (copy / "summary.csv").read_bytes()
