@@ -488,7 +488,8 @@ def test_retry_failed_redoes_the_trials_a_full_disk_failed_before_it_stopped_run
     lines = (out / "summary.csv").read_text().splitlines(keepends=True)
     cut = lines[3].split(",")[:3]  # trial 2
     reason = f"worker error: DiskFull: no space left on device while writing {out}/trials/002/x"
-    lines[3] = ",".join([*cut, "failed", "", f'"{reason}"\n'])
+    empty = [""] * (len(lines[0].split(",")) - 5)  # the measure and the detection scoring
+    lines[3] = ",".join([*cut, "failed", *empty, f'"{reason}"\n'])
     (out / "summary.csv").write_text("".join(lines))
     manifest = json.loads((out / "manifest.json").read_text())
     (out / "manifest.json").write_text(json.dumps({**manifest, "status": "failed"}))
