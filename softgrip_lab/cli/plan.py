@@ -112,6 +112,18 @@ def _rehearsed(plan: Plan) -> str:
     )
 
 
+def _print_detection(p: PointPlan, console: Console) -> None:
+    """The detection scoring of a rehearsed trial, and a warning per false or missed contact."""
+    if not p.detection:
+        return
+    shown = ", ".join(
+        f"{k} = {'-' if math.isnan(v) else f'{v:.4g}'}" for k, v in p.detection_columns.items()
+    )
+    console.print(f"  contact detection against the twin's truth: {shown}")
+    for warning in p.detection_warnings:
+        console.print(f"  [yellow]warning:[/yellow] {warning}")
+
+
 def print_plan(plan: Plan, console: Console) -> None:
     """Timelines per rehearsed trial, predicted measures, the sweep's duration and failures."""
     from softgrip_lab.run.rehearsal import hms
@@ -127,6 +139,7 @@ def print_plan(plan: Plan, console: Console) -> None:
         if p.measures:
             shown = ", ".join(f"{k} = {v:.4g}" for k, v in p.measures.items())
             console.print(f"  twin's measures: {shown}")
+        _print_detection(p, console)
     samples = f" x {plan.samples} draws" if plan.samples > 1 else ""
     console.print(
         f"\n{plan.protocol} on rig {plan.rig}: {plan.n_trials} trial(s) "
@@ -138,6 +151,13 @@ def print_plan(plan: Plan, console: Console) -> None:
         console.print(
             f"plus {plan.prompts_per_trial} operator prompt(s) per trial "
             f"({plan.prompts_per_trial * plan.n_trials} in all), not counted"
+        )
+    if plan.detection_problems:
+        console.print(
+            f"[yellow]warning: the contact detector was false or missed a contact in "
+            f"{len(plan.detection_problems)} of {len(plan.points)} rehearsed trials: "
+            "the trials complete, but on the real rig the grasp would start in free air "
+            "or crush the object[/yellow]"
         )
     if plan.failures:
         console.print(

@@ -77,6 +77,7 @@ class ScoredDetection:
     false: bool
     latency_s: float = math.nan
     late: bool = False  # after the duty saturated (its touch counts as missed)
+    touch: Touch | None = None  # the touch it found (None: a false detection)
 
 
 @dataclass(frozen=True)
@@ -84,7 +85,12 @@ class FingerScore:
     """One finger's trial: every detection scored, and the missed touches counted."""
 
     detections: tuple[ScoredDetection, ...] = ()
-    missed: int = 0
+    missed_touches: tuple[Touch, ...] = ()
+
+    @property
+    def missed(self) -> int:
+        """Watched touches with no detection before the duty saturated."""
+        return len(self.missed_touches)
 
     @property
     def false_contacts(self) -> int:
@@ -129,11 +135,11 @@ def score_finger(
             scored.append(ScoredDetection(d, True))
             continue
         late = d.t_s >= _saturation(touch, saturated_s) - _EPS
-        scored.append(ScoredDetection(d, False, d.t_s - touch.on_s, late))
+        scored.append(ScoredDetection(d, False, d.t_s - touch.on_s, late, touch))
         if not late:
             found.add(touch)
     detected = {_touch_of(touches, d.t_s) for d in detections}
-    missed = sum(1 for t in touches if (t.armed or t in detected) and t not in found)
+    missed = tuple(t for t in touches if (t.armed or t in detected) and t not in found)
     return FingerScore(tuple(scored), missed)
 
 
@@ -209,3 +215,23 @@ def _saturated(samples: pd.DataFrame, finger: str, duty_max_pct: float) -> list[
     duty = pd.to_numeric(samples[col], errors="coerce")
     t = pd.to_numeric(samples["t_s"], errors="coerce")
     return [float(v) for v in t[duty >= duty_max_pct - _EPS]]
+
+
+def detection_warnings(finger: str, score: FingerScore) -> list[str]:
+    """One sentence per false detection and per missed touch of a finger, with where and when."""
+    out = [
+        f"{finger}: false contact at {d.detection.t_s:.1f} s: the detector fired at "
+        f"{d.detection.bending_deg:.1f} deg with nothing touched"
+        for d in score.detections
+        if d.false
+    ]
+    for touch in score.missed_touches:
+        late = [d.detection for d in score.detections if d.touch == touch]
+        then = (
+            f"the detector fired only once the duty had saturated, at {late[0].t_s:.1f} s, "
+            f"{late[0].bending_deg:.1f} deg and {late[0].force_N:.3g} N pushed into the object"
+            if late
+            else "the detector never fired during it"
+        )
+        out.append(f"{finger}: missed contact: touched at {touch.on_s:.1f} s, {then}")
+    return out

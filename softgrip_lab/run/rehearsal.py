@@ -14,6 +14,12 @@ from typing import Any
 import numpy as np
 
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
+from softgrip_lab.data.contact_score import (
+    FingerScore,
+    detection_warnings,
+    protocol_detects,
+    score_trial,
+)
 from softgrip_lab.data.measures import evaluate_measures
 from softgrip_lab.data.memory import MemoryTrialWriter
 from softgrip_lab.preflight.design_gate import preflight
@@ -51,6 +57,22 @@ class PointPlan:
     sample: int = 0
     varied: dict[str, float] = field(default_factory=dict)
     """The values the drawn trial ran with, per varied path (empty without ``vary:``)."""
+    detection: dict[str, FingerScore] = field(default_factory=dict)
+    """The contact detector scored against the twin's truth, per finger (empty when the
+    protocol never arms it)."""
+
+    @property
+    def detection_columns(self) -> dict[str, float]:
+        """The detection-scoring summary columns this trial would get."""
+        out: dict[str, float] = {}
+        for f, score in self.detection.items():
+            out.update(score.columns(f))
+        return out
+
+    @property
+    def detection_warnings(self) -> list[str]:
+        """A sentence per false detection and per missed touch."""
+        return [w for f, score in self.detection.items() for w in detection_warnings(f, score)]
 
     def contact_times(self, finger: str) -> list[float]:
         """When ``finger`` touched, in time order."""
@@ -91,6 +113,11 @@ class Plan:
         return sum(per_point * sum(d) / len(d) for d in by_point.values())
 
     @property
+    def detection_problems(self) -> list[PointPlan]:
+        """The rehearsed trials with a false or a missed contact."""
+        return [p for p in self.points if p.detection_warnings]
+
+    @property
     def failures(self) -> list[PointPlan]:
         """The rehearsed trials that did not complete."""
         return [p for p in self.points if p.status != "completed"]
@@ -127,6 +154,11 @@ def rehearse_trial(spec: TrialSpec) -> PointPlan:
         spec.gains.d_bias_pct,
         writer.forces(),
     )
+    detection = (
+        score_trial(writer.events, writer.samples(), spec.gains.duty_max_pct)
+        if protocol_detects(protocol.steps)  # type: ignore[attr-defined]
+        else {}
+    )
     return PointPlan(
         tp.values,
         outcome.status,
@@ -139,6 +171,7 @@ def rehearse_trial(spec: TrialSpec) -> PointPlan:
         tp.index,
         tp.sample,
         dict(spec.varied) if tp.varied else {},
+        detection,
     )
 
 

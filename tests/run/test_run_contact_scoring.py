@@ -98,3 +98,29 @@ def test_the_columns_are_a_simulated_rigs_only() -> None:
     loaded = load_protocol(Path(__file__).parents[2] / "protocols" / "single_finger_sweep.yaml")
     assert set(detection_columns()) <= set(columns_of(loaded, simulated=True))
     assert not set(detection_columns()) & set(columns_of(loaded, simulated=False))
+
+
+def test_plan_prints_the_scoring_and_warns_on_false_and_missed_contacts(tmp_path: Path) -> None:
+    from rich.console import Console
+
+    from softgrip_lab.cli.plan import print_plan
+    from softgrip_lab.rig.rigfile import RigFile
+    from softgrip_lab.run.rehearsal import plan_protocol
+
+    head = "parameters: {slope: 4}\nsweep:\n  grid:\n    slope: [1, 4, 8]\n"
+    path = tmp_path / "p.yaml"
+    path.write_text(_ramp_protocol("plan", head, '"${slope}"'), encoding="utf-8")
+    plan = plan_protocol(load_protocol(path), RigFile(), seed=0)
+    slow, good, fast = plan.points
+    assert (
+        slow.detection_columns["F1_missed"] == 1
+        and fast.detection_columns["F1_false_contacts"] == 1
+    )
+    assert good.detection_warnings == [] and plan.detection_problems == [slow, fast]
+    console = Console(record=True, width=200)
+    print_plan(plan, console)
+    text = console.export_text()
+    assert text.count("contact detection against the twin's truth: F1_detect_latency_s") == 3
+    assert "F1: missed contact: touched at 26.9 s, the detector fired only once the duty" in text
+    assert "F1: false contact at 2.2 s: the detector fired at 10.4 deg" in text
+    assert "false or missed a contact in 2 of 3 rehearsed trials" in text
