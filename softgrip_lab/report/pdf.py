@@ -26,7 +26,7 @@ from softgrip_lab.report import stats as S
 PDF_NAME = "report.pdf"
 FIGURES_DIR = "figures"
 PNG_DPI = 130
-_PNG_PREFIXES = ("fit_", "timeseries_", "cdf_", "sensitivity_")
+_PNG_PREFIXES = ("fit_", "timeseries_", "cdf_", "sensitivity_", "detection_")
 
 
 @dataclass
@@ -284,6 +284,13 @@ def _failed_page(view: S.RunView) -> list[Page]:
     return [Page(f) for f in P.failed_pages(frame, missing)]
 
 
+def _detection_pages(view: S.RunView) -> list[Page]:
+    """Contact detection scored against the twin's truth, vs each swept detector parameter."""
+    from softgrip_lab.report.detection_pages import detection_pages
+
+    return [Page(f, png) for f, png in detection_pages(view)]
+
+
 def build_pages(
     view: S.RunView,
     stats: pd.DataFrame,
@@ -302,6 +309,7 @@ def build_pages(
             "the robustness pages",
             lambda: [Page(f, png) for f, png in robustness_pages(view, *robust)],
         )
+    body += _guard(view, "the contact-detection page", lambda: _detection_pages(view))
     body += _guard(view, "the time-series figure", lambda: _timeseries_page(view))
     body += _guard(view, "the CDF figure", lambda: _cdf_page(view))
     body += _guard(view, "the failed-trials table", lambda: _failed_page(view))

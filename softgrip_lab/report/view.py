@@ -18,6 +18,7 @@ import yaml
 
 from softgrip_lab.core.errors import ConfigError, SglabError
 from softgrip_lab.core.userfile import read_user_text
+from softgrip_lab.data.contact_score import detection_columns
 from softgrip_lab.data.manifest import MANIFEST_NAME, RunManifest, read_manifest
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant, read_samples
 from softgrip_lab.data.writer import trial_dir
@@ -242,7 +243,8 @@ def _summary_view(view: RunView, summary: pd.DataFrame) -> tuple[pd.DataFrame, l
         summary = pd.DataFrame(columns=["trial", "repeat", *view.swept, "status", "reason"])
     declared = (view.protocol or {}).get("measures")
     declared = [str(m) for m in declared] if isinstance(declared, dict) else []
-    other = {*_FIXED, *view.swept, *view.drawn_columns}
+    # the detection scoring has its own page (report/detection_pages.py), not a measure's
+    other = {*_FIXED, *view.swept, *view.drawn_columns, *detection_columns()}
     measures = [c for c in summary.columns if c not in other]
     measures += [m for m in declared if m not in measures]
     known = set(pd.to_numeric(summary["trial"], errors="coerce").dropna().astype(int))
