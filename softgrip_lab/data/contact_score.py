@@ -135,7 +135,8 @@ def score_finger(
             scored.append(ScoredDetection(d, True))
             continue
         late = d.t_s >= _saturation(touch, saturated_s) - _EPS
-        scored.append(ScoredDetection(d, False, d.t_s - touch.on_s, late, touch))
+        latency = round(d.t_s - touch.on_s, 9)  # the ticks are k Ts to 9 decimals
+        scored.append(ScoredDetection(d, False, latency, late, touch))
         if not late:
             found.add(touch)
     detected = {_touch_of(touches, d.t_s) for d in detections}
