@@ -124,3 +124,23 @@ def test_plan_prints_the_scoring_and_warns_on_false_and_missed_contacts(tmp_path
     assert "F1: missed contact: touched at 26.9 s, the detector fired only once the duty" in text
     assert "F1: false contact at 2.2 s: the detector fired at 10.4 deg" in text
     assert "false or missed a contact in 2 of 3 rehearsed trials" in text
+
+
+@pytest.mark.parametrize(
+    "name", ["light_touch", "single_finger_sweep", "asymmetric_grasp", "pullout_sweep"]
+)
+def test_the_shipped_grasps_detect_every_touch_in_time(name: str) -> None:
+    """At the paper's 4 deg/s the detector finds each touch within 2 s, never falsely (seeds
+    0-4 give 0.8 to 1.8 s and 0.010 to 0.036 N; this checks seed 0's rehearsal)."""
+    from softgrip_lab.rig.rigfile import load_rig
+    from softgrip_lab.run.rehearsal import plan_protocol
+
+    path = Path(__file__).parents[2] / "protocols" / f"{name}.yaml"
+    rig, rig_path = load_rig(None, path)
+    plan = plan_protocol(load_protocol(path), rig, 0, rig_path)
+    assert plan.detection_problems == []
+    for p in plan.points:
+        for f, score in p.detection.items():
+            if score.detections:
+                (d,) = score.detections
+                assert 0.0 < d.latency_s < 2.0 and 0.0 < d.detection.force_N < 0.05, (f, d)
