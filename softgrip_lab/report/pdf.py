@@ -27,7 +27,7 @@ from softgrip_lab.report.expectations import expect_pages
 PDF_NAME = "report.pdf"
 FIGURES_DIR = "figures"
 PNG_DPI = 130
-_PNG_PREFIXES = ("fit_", "timeseries_", "cdf_", "sensitivity_", "object_path")
+_PNG_PREFIXES = ("fit_", "timeseries_", "cdf_", "sensitivity_", "object_path", "detection_")
 
 
 @dataclass
@@ -299,6 +299,13 @@ def _failed_page(view: S.RunView) -> list[Page]:
     return [Page(f) for f in P.failed_pages(frame, missing)]
 
 
+def _detection_pages(view: S.RunView) -> list[Page]:
+    """Contact detection scored against the twin's truth, vs each swept detector parameter."""
+    from softgrip_lab.report.detection_pages import detection_pages
+
+    return [Page(f, png) for f, png in detection_pages(view)]
+
+
 def build_pages(
     view: S.RunView,
     stats: pd.DataFrame,
@@ -317,6 +324,7 @@ def build_pages(
             "the robustness pages",
             lambda: [Page(f, png) for f, png in robustness_pages(view, *robust)],
         )
+    body += _guard(view, "the contact-detection page", lambda: _detection_pages(view))
     body += _guard(view, "the time-series figure", lambda: _timeseries_page(view))
     body += _guard(view, "the CDF figure", lambda: _cdf_page(view))
     body += _guard(view, "the object path", lambda: _object_path_page(view))

@@ -15,6 +15,7 @@ from typing import Any
 from softgrip_lab.core.columns import SAMPLE_COLUMNS
 from softgrip_lab.core.errors import DiskFull, RunInterrupted
 from softgrip_lab.core.interfaces import TrialSink
+from softgrip_lab.data.contact_score import detection_measures, scores_detection
 from softgrip_lab.data.expect_events import record_expect_failures
 from softgrip_lab.data.measures import evaluate_measures, event_appender, missed_bounds
 from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
@@ -116,11 +117,14 @@ def execute_trial(
             tw.event("trial_end", 0.0, status="aborted", reason=str(exc), dropouts={})
             raise
         outcome = run_trial(rig, spec, tw, operator)
-    events = read_jsonl_tolerant(folder / "events.jsonl")
+    samples, events = (
+        read_csv_tolerant(folder / "samples.csv"),
+        read_jsonl_tolerant(folder / "events.jsonl"),
+    )
     steps = spec.protocol.steps  # type: ignore[attr-defined]
     measures = evaluate_measures(
         spec.protocol.measures,
-        read_csv_tolerant(folder / "samples.csv"),
+        samples,
         events,
         steps,
         spec.gains.d_bias_pct,
@@ -133,6 +137,8 @@ def execute_trial(
         ),
         params=spec.parameters,
     )
+    if scores_detection(spec.rig.simulated, steps):
+        measures.update(detection_measures(events, samples, spec.gains.duty_max_pct))
     # a completed trial has no reason of its own: the summary's says why a value is empty
     done = outcome.status == "completed"
     missed = missed_bounds(spec.protocol.measures, events, steps) if done else None
