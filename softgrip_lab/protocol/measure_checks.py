@@ -50,11 +50,13 @@ REDUCE_UNITS: Mapping[str, str] = {
 }
 
 
-def reduction_of(m: Mapping[str, Any]) -> Any:
-    """The reduce a raw measure asks for: ``reduce``, else ``at_max_of`` when that is given."""
+def reduction_of(m: Mapping[str, Any]) -> str | None:
+    """The reduce a raw measure asks for: ``reduce``, else ``at_max_of`` when that is given;
+    None for one that is not a name (the model's own check says what is wrong with it)."""
     if m.get("reduce") is None and m.get("at_max_of") is not None:
         return "at_max_of"
-    return m.get("reduce")
+    reduce = m.get("reduce")
+    return reduce if isinstance(reduce, str) else None
 
 
 def result_unit(reduce: str, signal: str) -> str | None:
@@ -84,7 +86,7 @@ def _wanted(option: str, m: Mapping[str, Any]) -> str:
 def _options(name: str, m: Mapping[str, Any], doc: SourceDoc) -> Iterator[Problem]:
     """A reduce without the option it needs, or an option its reduce does not use."""
     loc, reduce = ("measures", name), reduction_of(m)
-    for option in REDUCE_OPTIONS.get(reduce, ()):
+    for option in REDUCE_OPTIONS.get(reduce, ()) if reduce else ():
         if m.get(option) is None:
             yield doc.problem(loc, f"measures.{name}: reduce: {reduce} needs {_wanted(option, m)}")
     for option in ("band_pct", "level"):

@@ -127,7 +127,9 @@ def test_a_protocol_without_expect_has_no_expect_failed_column(tmp_path: Path) -
     result = _run(protocol, tmp_path / "run", "--no-report")
     assert result.exit_code == 0, result.output
     header = (tmp_path / "run" / "summary.csv").read_text(encoding="utf-8").splitlines()[0]
-    assert header.endswith(",ratio,Fy_per_mu_N,reason")
+    columns = header.split(",")
+    assert "expect_failed" not in columns and columns[-1] == "reason"
+    assert columns.index("Fy_per_mu_N") == columns.index("ratio") + 1  # the measures stay
     assert "expect_failed" not in (tmp_path / "run" / "trials" / "000" / "events.jsonl").read_text()
 
 
