@@ -1,6 +1,8 @@
 # Light touch: reproduces the paper's Fig. 4 (gentle two-finger contact, mu = 0).
 # Fixed cylinder r = 20 mm on the load cell at (0, 150) mm; F1 ramps to contact and holds
-# with e_des = 0, then F2 does the same. Forces stay small: ~0.006 N (F1), ~0.03 N (both).
+# with e_des = 0, then F2 does the same. Forces stay small. Paper (Fig. 4): 0.006 N with F1
+# alone, 0.03 N with both. Twin (default sim rig, seeds 0-4): F1_contact_force_N 0.0025 to
+# 0.015 N, grasp_force_N 0.006 to 0.012 N (seed 0: 0.0025 / 0.012).
 name: light_touch
 description: >
   Fixed cylinder (r = 20 mm) on the load cell at (0, 150) mm. F1 ramps until contact and holds

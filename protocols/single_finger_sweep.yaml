@@ -1,6 +1,7 @@
 # Single-finger force modulation: reproduces the paper's Fig. 7 (normal force of F1 vs. mu on
-# the fixed cylinder at (0, 150) mm): roughly linear, < ~0.1 N at mu = 0, ~0.25 N at mu = 5,
-# with a spread that grows with mu.
+# the fixed cylinder at (0, 150) mm). Paper: roughly linear, < ~0.1 N at mu = 0, ~0.25 N at
+# mu = 5, with a spread that grows with mu. Twin (default sim rig, seeds 0-4, means of the 5
+# repeats): 0.010 to 0.015 N at mu = 0, 0.247 to 0.276 N at mu = 5, R^2 0.96 to 0.98.
 name: single_finger_sweep
 description: >
   F1 alone ramps to contact with the fixed cylinder (r = 20 mm) on the load cell at (0, 150) mm

@@ -1,6 +1,8 @@
 # Tracking validation: reproduces the paper's Fig. 3 (free fingers tracking triangular
-# references shifted in time) and its contact thresholds: 80 % of |e_t| below 3.88 deg (F1)
-# and 4.71 deg (F2). Then a rising ramp on free fingers must not report a contact.
+# references shifted in time) and its contact thresholds. Paper: 80 % of |e_t| below 3.88 deg
+# (F1) and 4.71 deg (F2). Twin (default sim rig, seeds 0-4): F1_error_p80_deg 3.80 to 3.96,
+# F2_error_p80_deg 4.64 to 4.90 (seed 0: 3.91 / 4.64). Then a rising ramp on free fingers must
+# not report a contact (twin: none at any of those seeds).
 name: tracking_validation
 description: >
   Free fingers (no object) track triangular bending references, F2 shifted 2 s after F1;

@@ -1,8 +1,8 @@
 """The calibrated twin reproduces the paper's results: the six shipped protocols, in simulation.
 
 Each protocol runs once per seed (module-scoped fixture) on the default rig
-``protocols/rigs/sim.yaml``; every band is asserted for seed 0 and for a second seed, 1. The
-bands and the paper's values are tabulated in docs/simulated-rig.md.
+``protocols/rigs/sim.yaml``; every band is asserted for each of the seeds 0 to 4. The bands and the
+paper's values are tabulated in docs/simulated-rig.md.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ NAMES = (
     "asymmetric_grasp",
     "pullout_sweep",
 )
-SEEDS = (0, 1)
+SEEDS = (0, 1, 2, 3, 4)
 
 
 @pytest.fixture(scope="module", params=SEEDS, ids=[f"seed{s}" for s in SEEDS])
@@ -73,8 +73,8 @@ def r_squared(x: np.ndarray, y: np.ndarray) -> float:
 def test_tracking_thresholds_match_the_papers(runs: dict) -> None:
     s = one(runs, "tracking_validation")
     f1, f2 = float(s["F1_error_p80_deg"]), float(s["F2_error_p80_deg"])
-    assert f1 == pytest.approx(3.88, rel=0.30)
-    assert f2 == pytest.approx(4.71, rel=0.30)
+    assert f1 == pytest.approx(3.88, rel=0.05)  # the paper's e_tr (Fig. 3)
+    assert f2 == pytest.approx(4.71, rel=0.05)
     assert f2 > 1.1 * f1  # F2 is the worse tracker, as in the paper (4.71 vs 3.88)
     assert float(s["F1_false_contact"]) == 0.0
     assert float(s["F2_false_contact"]) == 0.0

@@ -1,10 +1,13 @@
 # Identification: the paper's Sec. III design process, step 1. A pseudo-random duty sequence on
 # each free finger in open loop; `sglab identify RUN_DIR` then fits the 2nd-order ARX model
-# A(z) y = B(z) d from duty (dead zone removed) to bending and writes calibration.yaml.
+# A(z) y = B(z) d from duty (dead zone removed) to bending and writes calibration.yaml. The dead
+# zone removed is the rig's d_bias (20 %) unless `--dead-zone` gives the valve's own: the twin's
+# valves sit at 20.5 % (F1) and 20.8 % (F2), and with them identify gives back the twin's plants
+# within 5 % (with 20 %, its small a2 comes out about 7 % high for F1; tests/engine).
 name: identify
 description: >
   Free fingers (no object). Each finger in turn is driven open loop with a pseudo-random
-  two-level duty sequence above the valve dead zone, for ARX identification.
+  three-level duty sequence (25, 50, 75 %) above the valve dead zone, for ARX identification.
 parameters:
   duration_s: 300
 steps:

@@ -1,6 +1,8 @@
 # Contact thresholds: the paper's Sec. III design process, step 3 (Fig. 3). Free fingers track
 # triangular references; `sglab identify RUN_DIR` takes e_tr per finger as the 80th percentile
-# of |e_t| and writes it to calibration.yaml (the report draws the CDF).
+# of |e_t| and writes it to calibration.yaml (the report draws the CDF). Paper: 3.88 deg (F1),
+# 4.71 deg (F2). Twin (default sim rig, seeds 0-4): 3.80 to 3.96 and 4.64 to 4.90 deg, the rig's
+# e_tr within 5 % (tests/report/test_report_identify_thresholds.py).
 name: thresholds
 description: >
   Free fingers (no object) track triangular bending references, F2 shifted 2 s after F1; the

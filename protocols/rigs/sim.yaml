@@ -27,7 +27,7 @@ sim:
       a2: 0.03624              # ARX A(z) coefficient (1); paper eq. (2)
       b1: 0.04074              # ARX B(z) = b1 z + b2 (deg/%); paper eq. (2)
       b2: 0.3601               # ARX B(z) coefficient (deg/%); paper eq. (2)
-      dead_zone_pct: 20.0      # valve dead zone (%); paper, Sec. III
+      dead_zone_pct: 20.5      # valve dead zone (%); paper 'about 20 %' (Sec. III); calibrated: Fig. 3, e_tr 3.88 (the controller's d_bias stays 20)
       base_x_mm: 75.0          # finger base X (mm); paper: bases 150 mm apart
       base_y_mm: 65.0          # finger base Y (mm); chosen: pinch (0,150) and power (0,62.5) physical, F2 reaches (12.5,150) with margin, Fig. 8 squeeze toward the bases
       length_mm: 107.0         # finger length (mm); paper
@@ -45,7 +45,7 @@ sim:
       a2: 0.043095             # 0.85 * 0.0507 (1)
       b1: 0.021427             # same DC gain 1.4805 deg/% and zero -8.839 as F1 (deg/%)
       b2: 0.189394             # (deg/%)
-      dead_zone_pct: 20.0      # as F1 (%)
+      dead_zone_pct: 20.8      # F2's own valve (%); calibrated: Fig. 3, e_tr 4.71
       base_x_mm: -75.0         # mirrored base (mm); paper
       base_y_mm: 65.0          # as F1 (mm)
       length_mm: 107.0         # as F1 (mm); paper

@@ -8,12 +8,23 @@ docs/simulated-rig.md says which figure fixes which number. The rig file
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from softgrip_lab.control.paper import PAPER_A, PAPER_B, PAPER_DEAD_ZONE_PCT
+from softgrip_lab.control.paper import PAPER_A, PAPER_B
 from softgrip_lab.core.names import FingerName
+
+VALVE_DEAD_ZONE_PCT: Mapping[FingerName, float] = MappingProxyType({"F1": 20.5, "F2": 20.8})
+"""Each valve's true dead zone (%). The paper found "a dead zone of about 20 %" and adds
+d_bias = 20 % to the tracking controller's output (Sec. III); a real valve's dead zone is not
+exactly that bias. The gap is what the twin's free fingers otherwise lacked on Fig. 3: after each
+turn at the bottom of the triangle the double integrator of D_t must wind the duty through it
+before the finger moves, so the error jumps after the slope change grow and the 80th percentile
+of |e_t| lands on the paper's e_tr (3.88 / 4.71 deg); each finger has its own valve, F2's a
+little wider. With 20 % (the bias exactly) the twin gave 3.62 / 4.34 deg (means, seeds 0-4)."""
 
 
 def _f(default: float, unit: str, description: str, **bounds: Any) -> Any:
@@ -45,9 +56,10 @@ class SimFingerParams(BaseModel):
     )
     b2: float = _f(PAPER_B[1], "deg/%", "ARX B(z) coefficient b2; paper eq. (2)", ge=-10.0, le=10.0)
     dead_zone_pct: float = _f(
-        PAPER_DEAD_ZONE_PCT,
+        VALVE_DEAD_ZONE_PCT["F1"],
         "%",
-        "Valve dead zone: duty below it does not inflate; paper",
+        "Valve dead zone: duty below it does not inflate; paper 'about 20 %', "
+        "calibrated a little above the controller's 20 % bias on Fig. 3 (e_tr)",
         ge=0.0,
         le=100.0,
     )
@@ -131,16 +143,22 @@ class SimFingerParams(BaseModel):
 
 F2_PLANT = {"a1": -0.9007, "a2": 0.043095, "b1": 0.021427, "b2": 0.189394}
 """F2's ARX: the paper's with its slow pole moved from 0.7148 to 0.85 (poles 0.85 and 0.0507),
-the same DC gain 1.4805 deg/% and zero -8.839: a finger that inflates more slowly, which is what
-makes its tracking threshold larger (paper: e_tr 4.71 deg against F1's 3.88)."""
+the same DC gain 1.4805 deg/% and zero -8.839: a finger that inflates more slowly, which with its
+valve's wider dead zone (VALVE_DEAD_ZONE_PCT) makes its tracking threshold larger (paper: e_tr
+4.71 deg against F1's 3.88)."""
 
 
 def default_fingers() -> dict[FingerName, SimFingerParams]:
-    """F1 with the paper's plant; F2 mirrored, slower (larger e_tr), noisier and a little softer."""
+    """F1 with the paper's plant; F2 mirrored, slower (larger e_tr), noisier, a little softer, with
+    its own valve's dead zone."""
     return {
         "F1": SimFingerParams(),
         "F2": SimFingerParams(
-            base_x_mm=-75.0, bending_noise_deg=0.5, bending_stiffness_Nmm_per_deg=0.84, **F2_PLANT
+            base_x_mm=-75.0,
+            bending_noise_deg=0.5,
+            bending_stiffness_Nmm_per_deg=0.84,
+            dead_zone_pct=VALVE_DEAD_ZONE_PCT["F2"],
+            **F2_PLANT,
         ),
     }
 

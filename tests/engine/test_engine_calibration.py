@@ -29,15 +29,18 @@ def identified(tmp_path_factory):
 
 
 def test_identify_recovers_the_twins_plants_within_5_percent(identified, run_sglab) -> None:
+    """Given each valve's own dead zone (the twin's is a little above the controller's 20 %
+    bias, sim.fingers.F*.dead_zone_pct), identify recovers that finger's plant within 5 %."""
     run, tmp = identified
-    cal = tmp / "calibration.yaml"
-    result = run_sglab("identify", str(run.dir), "--out", str(cal), cwd=tmp)
-    assert result.returncode == 0, result.stderr
-    assert "A(z) = 1 z^2" in result.stderr and "fit" in result.stderr
-    data = yaml.safe_load(cal.read_text())
     sim = load_rig(SIM_RIG)[0].sim.fingers
     for f in ("F1", "F2"):
         p = sim[f]
+        cal = tmp / f"calibration_{f}.yaml"
+        dz = ["--dead-zone", str(p.dead_zone_pct)]
+        result = run_sglab("identify", str(run.dir), "--out", str(cal), *dz, cwd=tmp)
+        assert result.returncode == 0, result.stderr
+        assert "A(z) = 1 z^2" in result.stderr and "fit" in result.stderr
+        data = yaml.safe_load(cal.read_text())
         true = np.array([p.a1, p.a2, p.b1, p.b2])
         got = np.array(data["model"][f]["a"][1:] + data["model"][f]["b"])
         np.testing.assert_allclose(got, true, rtol=0.05)
@@ -58,7 +61,10 @@ def test_identification_as_a_protocol_measure(identified, run_sglab) -> None:
         written = np.array(data["model"][f]["a"][1:] + data["model"][f]["b"])
         np.testing.assert_allclose(got, written, rtol=1e-4)  # calibration.yaml rounds
         p = sim[f]
-        np.testing.assert_allclose(got, [p.a1, p.a2, p.b1, p.b2], rtol=0.05)
+        # with the 20 % bias as the dead zone (a valve's is 20.5 / 20.8 %) a1, b1, b2 stay
+        # within 5 %; the small a2 takes the gap most (F1 +6.7 %), so it gets 10 %
+        np.testing.assert_allclose(got[[0, 2, 3]], [p.a1, p.b1, p.b2], rtol=0.05)
+        assert got[1] == pytest.approx(p.a2, rel=0.10)
         assert row[f"{f}_fit_pct"] == pytest.approx(data["model"][f]["fit_pct"], abs=0.05)
 
 
@@ -206,7 +212,8 @@ def test_design_prints_f2s_own_poles_and_exits_1_when_it_is_unstable(tmp_path) -
     out = result.output
     f1, f2 = out.index("F1 plant:"), out.index("F2 plant:")
     assert "open-loop poles: 0.7148, 0.0507; zeros: -8.8390" in out[f1:f2]
-    assert "F2 plant: the twin's own plant (sim.fingers.F2) at Ts_s = 0.1 s, dead zone 20 %" in out
+    own = "F2 plant: the twin's own plant (sim.fingers.F2) at Ts_s = 0.1 s, dead zone 20.8 %"
+    assert own in out
     assert "open-loop poles: 0.8500, 0.0507; zeros: -8.8390; DC gain 1.4805" in out[f2:]
     assert F2_UNSTABLE in out and "F2 stable for 0 < K_t < 0.2898 and 0 < K_f < 2.601" in out
     # F2's closed-loop poles are the roots of its own characteristic polynomial, written out here

@@ -9,6 +9,7 @@ import pytest
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from softgrip_lab.control.settings import ControllerGains
 from softgrip_lab.sim.params import SimFingerParams, SimParams
 
 RIG = Path(__file__).resolve().parents[2] / "protocols" / "rigs" / "sim.yaml"
@@ -62,8 +63,16 @@ def test_invalid_parameters_are_rejected(bad: dict) -> None:
 
 def test_paper_plant_by_default() -> None:
     f1 = SimParams().fingers["F1"]
-    paper = (-0.7655, 0.03624, 0.04074, 0.3601, 20.0)
-    assert (f1.a1, f1.a2, f1.b1, f1.b2, f1.dead_zone_pct) == paper
+    paper = (-0.7655, 0.03624, 0.04074, 0.3601)
+    assert (f1.a1, f1.a2, f1.b1, f1.b2) == paper
+
+
+def test_each_valves_dead_zone_is_a_little_above_the_controllers_bias() -> None:
+    """The paper's "about 20 %", calibrated on Fig. 3: F1's valve 20.5 %, F2's 20.8 %, both
+    above the 20 % d_bias the tracking controller adds (so e_tr lands on 3.88 / 4.71 deg)."""
+    p = SimParams().fingers
+    assert (p["F1"].dead_zone_pct, p["F2"].dead_zone_pct) == (20.5, 20.8)
+    assert ControllerGains().d_bias_pct == 20.0
 
 
 def test_f2_is_the_paper_plant_with_a_slower_pole() -> None:
@@ -74,5 +83,4 @@ def test_f2_is_the_paper_plant_with_a_slower_pole() -> None:
     dc = [(f.b1 + f.b2) / (1.0 + f.a1 + f.a2) for f in (f1, f2)]
     assert dc[1] == pytest.approx(dc[0], rel=1e-5)  # same DC gain, 1.4805 deg/%
     assert -f2.b2 / f2.b1 == pytest.approx(-f1.b2 / f1.b1, rel=1e-4)  # same zero, -8.839
-    assert f2.dead_zone_pct == f1.dead_zone_pct
     assert f2.bending_noise_deg > f1.bending_noise_deg
