@@ -50,14 +50,14 @@ def test_free_bending_is_the_arx_recursion_exactly() -> None:
     d1 = rng.uniform(0.0, 100.0, 300)
     d2 = np.clip(np.concatenate([np.linspace(0, 90, 150), np.linspace(90, 10, 150)]), 0, 100)
     y = drive({"F1": d1, "F2": d2})
-    for d, got, (b, a) in ((d1, y["F1"], (B, A)), (d2, y["F2"], (B2, A2))):
-        u = np.maximum(0.0, d - 20.0)
+    for d, got, (b, a), dz in ((d1, y["F1"], (B, A), 20.5), (d2, y["F2"], (B2, A2), 20.8)):
+        u = np.maximum(0.0, d - dz)  # each valve's own dead zone (VALVE_DEAD_ZONE_PCT)
         expected = lfilter(b, a, u)  # y[k] from u[k-1], u[k-2]: the engine reads before it commands
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
 
 
 def test_duty_at_or_below_dead_zone_gives_no_motion() -> None:
-    d = np.concatenate([np.full(50, 20.0), np.linspace(0.0, 20.0, 50), np.full(20, 5.0)])
+    d = np.concatenate([np.full(50, 20.5), np.linspace(0.0, 20.5, 50), np.full(20, 5.0)])
     y = drive({"F1": d, "F2": np.zeros_like(d)})
     assert np.all(y["F1"] == 0.0)
     assert np.all(y["F2"] == 0.0)
@@ -68,7 +68,7 @@ def test_duty_is_clamped_to_0_100() -> None:
     y_max = drive({"F1": np.full(60, 100.0), "F2": np.zeros(60)})
     np.testing.assert_array_equal(y_over["F1"], y_max["F1"])
     assert np.all(y_over["F2"] == 0.0)
-    assert y_max["F1"][-1] == pytest.approx(80.0 * 1.4805, rel=1e-3)  # DC gain past dead zone
+    assert y_max["F1"][-1] == pytest.approx(79.5 * 1.4805, rel=1e-3)  # DC gain past the 20.5 %
 
 
 def test_vent_zeroes_the_duty() -> None:

@@ -108,6 +108,7 @@ def test_conforming_finger_barely_loads_and_barely_shows() -> None:
 
 def test_two_fingers_on_the_pinch_cancel_in_x_and_add_in_y() -> None:
     twin = {"bending_noise_deg": 0.0, "bending_stiffness_Nmm_per_deg": 0.88, **F1_PLANT}
+    twin["dead_zone_pct"] = SimParams().fingers["F1"].dead_zone_pct  # F1's valve too
     same = params(fingers={"F1": {"bending_noise_deg": 0.0}, "F2": twin})
     world, clock = make(PINCH, same)
     hold(world, {"F1": 60.0, "F2": 60.0}, 5.0, clock)
