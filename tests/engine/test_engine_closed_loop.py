@@ -9,6 +9,19 @@ from numpy.testing import assert_allclose
 from scipy import signal
 
 from softgrip_lab.control import PAPER_A, PAPER_B
+from softgrip_lab.rig.rigfile import load_rig_text
+
+# The noise-free twin with F1's valve dead zone at the controller's 20 % bias (the twin's own
+# valve sits at 20.5 %): then the unsaturated tracking loop is the paper's linear one exactly.
+LINEAR_RIG = """
+name: linear
+sim:
+  force_noise_N: 0
+  stiffness_jitter_sigma: 0
+  fingers:
+    F1: {bending_noise_deg: 0, dead_zone_pct: 20}
+    F2: {bending_noise_deg: 0}
+"""
 
 FREE_RAMP = """
 name: free_ramp
@@ -35,10 +48,11 @@ def _dlsim(sys: ct.TransferFunction, r: np.ndarray) -> np.ndarray:
     return y.ravel()
 
 
-def test_free_finger_ramp_matches_dlsim_of_the_closed_loop(run_text, exact_rig) -> None:
-    run = run_text(FREE_RAMP, exact_rig)
+def test_free_finger_ramp_matches_dlsim_of_the_closed_loop(run_text) -> None:
+    rig = load_rig_text(LINEAR_RIG, "linear.yaml")
+    run = run_text(FREE_RAMP, rig)
     s = pd.read_csv(run.dir / "trials" / "000" / "samples.csv")
-    Ts = exact_rig.Ts_s
+    Ts = rig.Ts_s
     k = np.arange(len(s))
     r = np.where(k >= 1, 2.0 * Ts * k, 0.0)  # the ramp starts after tick 0's sample
     T, Su = _closed_loops(Ts)
