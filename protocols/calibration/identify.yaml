@@ -3,7 +3,7 @@
 # A(z) y = B(z) d from duty (dead zone removed) to bending and writes calibration.yaml. The dead
 # zone removed is the rig's d_bias (20 %) unless `--dead-zone` gives the valve's own: the twin's
 # valves sit at 20.5 % (F1) and 20.8 % (F2), and with them identify gives back the twin's plants
-# within 5 % (with 20 %, its small a2 comes out about 7 % high for F1; tests/engine).
+# within 5 % (with 20 %, the small a2 of F1 comes out 6.7 % high).
 name: identify
 description: >
   Free fingers (no object). Each finger in turn is driven open loop with a pseudo-random
