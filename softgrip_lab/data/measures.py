@@ -253,15 +253,6 @@ def _signal_measure(m: Measure, tables: _Tables, lo: float, hi: float) -> float:
     return at_peak_of((t, np.abs(values) if m.abs else values), other, same)
 
 
-def uses_forces(measures: Mapping[str, Measure | ArxMeasure | DerivedMeasure]) -> bool:
-    """Whether a measure reads a force column (its signal, or at_max_of's other one): the
-    trial then keeps forces.csv."""
-    return any(
-        isinstance(m, Measure) and ({m.signal, m.at_max_of} & FORCE_SIGNALS)
-        for m in measures.values()
-    )
-
-
 def missed_bounds(
     measures: Mapping[str, Measure | ArxMeasure | DerivedMeasure],
     events: Sequence[Mapping[str, Any]],

@@ -8,6 +8,7 @@ plug-in), so :func:`protocol_model` builds the top-level model once the registry
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from functools import lru_cache
 from typing import Annotated, Any, Literal, Union
 
@@ -15,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, create_mo
 
 from softgrip_lab.control.finger import Mode
 from softgrip_lab.control.settings import FingerSettings
+from softgrip_lab.core.columns import FORCE_SIGNALS
 from softgrip_lab.core.names import FingerName
 from softgrip_lab.protocol.blocks import MAX_TIMES
 from softgrip_lab.protocol.derived import DerivedMeasure
@@ -229,6 +231,15 @@ class Measure(_Model):
 
 
 ArxOutput = Literal["a1", "a2", "b1", "b2", "dc_gain", "fit_pct", "max_pole"]
+
+
+def uses_forces(measures: Mapping[str, Measure | ArxMeasure | DerivedMeasure]) -> bool:
+    """Whether a measure reads a force column (its signal, or at_max_of's other one): the
+    trial then keeps forces.csv."""
+    return any(
+        isinstance(m, Measure) and ({m.signal, m.at_max_of} & FORCE_SIGNALS)
+        for m in measures.values()
+    )
 
 
 class ArxMeasure(_Model):

@@ -21,9 +21,13 @@ from typing import Any
 import numpy as np
 
 from softgrip_lab.control.settings import ControllerGains, FingerSettings
-from softgrip_lab.data.measures import uses_forces
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
-from softgrip_lab.protocol.models import ControllerOverrides, ProtocolBase, protocol_model
+from softgrip_lab.protocol.models import (
+    ControllerOverrides,
+    ProtocolBase,
+    protocol_model,
+    uses_forces,
+)
 from softgrip_lab.rig.hard_limits import effective_limits
 from softgrip_lab.rig.rigfile import RigFile, RigLimits
 from softgrip_lab.trial.draws import apply_variation, varied_values

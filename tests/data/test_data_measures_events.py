@@ -16,9 +16,8 @@ from softgrip_lab.data.measures import (
     evaluate_measures,
     missed_bounds,
     reduce,
-    uses_forces,
 )
-from softgrip_lab.protocol.models import Measure, WindowBound
+from softgrip_lab.protocol.models import Measure, WindowBound, uses_forces
 
 STEPS = [SimpleNamespace(kind="ramp", id=None), SimpleNamespace(kind="wait", id="hold")]
 EVENTS = [
