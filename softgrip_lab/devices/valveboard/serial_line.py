@@ -91,7 +91,13 @@ class SerialLine:
 
     def close(self) -> None:
         """Close the port; errors from an already-dead port are of no interest now."""
+        # pyserial's socket:// port skips closing its socket when shutdown() fails (a peer
+        # that already hung up): close it here too, so a reconnecting driver leaks no socket
+        sock = getattr(self._port, "_socket", None)
         try:
             self._port.close()
         except OSError:
             pass
+        finally:
+            if sock is not None:
+                sock.close()
