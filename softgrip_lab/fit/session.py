@@ -70,6 +70,8 @@ def scheduler_for(options: FitOptions) -> Iterator[str | None]:
         threads_per_worker=1,
         processes=True,
         dashboard_address=None,
+        # no dashboard, and its health server on a free port: 8787 may be another cluster's
+        scheduler_kwargs={"dashboard_address": ":0"},
         silence_logs=logging.CRITICAL,
     ) as cluster:
         yield cluster.scheduler_address

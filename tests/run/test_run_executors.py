@@ -214,7 +214,11 @@ def test_a_fault_naming_a_trial_hits_that_trial_only(tmp_path, workers) -> None:
 def test_dask_on_an_existing_scheduler(run_files, serial_run, tmp_path) -> None:
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        scheduler_kwargs={"dashboard_address": ":0"},
     ) as cluster:
         run = run_loaded(
             load_protocol_text(SWEEP),
