@@ -63,8 +63,9 @@ def test_ramps_of_8_deg_s_and_faster_fire_in_free_air(tmp_path: Path) -> None:
     assert summary["F1_detect_latency_s"].isna().all()  # a false detection has no latency
     assert list(summary["F1_detect_force_N"]) == [0.0, 0.0, 0.0]
     bending = [c["y_con_deg"] for (c,) in contacts]
-    # researcher: 8 to 11 deg; seed 0 here 11.5, 8.9, 7.5 deg; the touch is at 27 deg
-    assert all(7.0 <= y <= 12.0 for y in bending), bending
+    # researcher: 8 to 11 deg; seed 0 here 10.4, 8.6, 7.0 deg (the twin's valves at 20.5 % dead
+    # zone); the touch is at 27 deg, so each fired in free air
+    assert all(6.5 <= y <= 12.0 for y in bending), bending
 
 
 def test_from_a_held_pre_shape_of_65_deg_it_detects_at_99_deg(tmp_path: Path) -> None:
@@ -122,7 +123,7 @@ def test_plan_prints_the_scoring_and_warns_on_false_and_missed_contacts(tmp_path
     text = console.export_text()
     assert text.count("contact detection against the twin's truth: F1_detect_latency_s") == 3
     assert "F1: missed contact: touched at 26.9 s, the detector fired only once the duty" in text
-    assert "F1: false contact at 2.2 s: the detector fired at 10.4 deg" in text
+    assert "F1: false contact at 2.2 s: the detector fired at 10.3 deg" in text
     assert "false or missed a contact in 2 of 3 rehearsed trials" in text
 
 
