@@ -90,7 +90,9 @@ class HilBench:
     """Emulated valve board and Net F/T, wired to the simulated world of each trial of a run
     that is handed the bench's :attr:`hooks`."""
 
-    def __init__(self, watchdog_ms: int = 300, loadcell_max_age_s: float = 0.25) -> None:
+    def __init__(self, watchdog_ms: int = 300, loadcell_max_age_s: float = 0.8) -> None:
+        # 0.8 s, not a real rig's 0.25 s: the emulated Net F/T is a Python thread on a shared
+        # host, whose first packet once came 307 ms after the stream start (the suite on 2 cores)
         self.world: SimWorld | None = None
         self.watchdog_ms = watchdog_ms
         self.loadcell_max_age_s = loadcell_max_age_s
