@@ -103,13 +103,14 @@ class FingerScore:
         return self.detections[0] if self.detections else None
 
     def columns(self, finger: str) -> dict[str, float]:
-        """This finger's summary columns (NaN: nothing to report)."""
+        """This finger's summary columns (NaN: nothing to report); times and forces to six
+        decimals like the other measures, the counts as integers."""
         first = self.first
         return {
-            f"{finger}_detect_latency_s": first.latency_s if first else math.nan,
-            f"{finger}_detect_force_N": first.detection.force_N if first else math.nan,
-            f"{finger}_false_contacts": float(self.false_contacts),
-            f"{finger}_missed": float(self.missed),
+            f"{finger}_detect_latency_s": round(first.latency_s, 6) if first else math.nan,
+            f"{finger}_detect_force_N": round(first.detection.force_N, 6) if first else math.nan,
+            f"{finger}_false_contacts": self.false_contacts,
+            f"{finger}_missed": self.missed,
         }
 
 
