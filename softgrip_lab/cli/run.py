@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import click
 
-from softgrip_lab.cli.common import FILE, SEED
+from softgrip_lab.cli.common import FILE, SEED, executor_options
 from softgrip_lab.core import interrupts
 from softgrip_lab.core.errors import ConfigError, ExpectationFailed, RunInterrupted, TrialFailed
 
@@ -52,26 +52,7 @@ RUN_DIR = click.Path(file_okay=False, path_type=Path)
     metavar="NAME=VALUE",
     help="Override a parameter's default; a swept parameter is pinned to the value.",
 )
-@click.option(
-    "--workers",
-    type=click.IntRange(1, 1024),
-    default=1,
-    show_default=True,
-    help="Trials in parallel processes (simulated rigs only).",
-)
-@click.option(
-    "--executor",
-    type=click.Choice(["local", "dask"]),
-    default="local",
-    show_default=True,
-    help="local processes, or a Dask distributed cluster ([dask] extra).",
-)
-@click.option(
-    "--scheduler",
-    metavar="ADDRESS",
-    default=None,
-    help="Dask scheduler address (default: a LocalCluster of --workers processes).",
-)
+@executor_options("Trials in parallel processes (simulated rigs only).")
 @click.option(
     "--resume",
     "resume",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from softgrip_lab.cli.common import FILE
+from softgrip_lab.cli.common import FILE, executor_options
 
 
 @click.group("twin")
@@ -42,26 +42,7 @@ def command() -> None:
     default=None,
     help="Fitted rig file to write (default: RUN_DIR/fitted.yaml); its table goes beside it.",
 )
-@click.option(
-    "--workers",
-    type=click.IntRange(1, 1024),
-    default=1,
-    show_default=True,
-    help="Twin trials in parallel processes.",
-)
-@click.option(
-    "--executor",
-    type=click.Choice(["local", "dask"]),
-    default="local",
-    show_default=True,
-    help="local processes, or a Dask distributed cluster ([dask] extra).",
-)
-@click.option(
-    "--scheduler",
-    metavar="ADDRESS",
-    default=None,
-    help="Dask scheduler address (default: a LocalCluster of --workers processes).",
-)
+@executor_options("Twin trials in parallel processes.")
 def fit(
     run_dirs: tuple[Path, ...],
     names: str,
