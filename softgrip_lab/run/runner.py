@@ -28,7 +28,7 @@ from softgrip_lab.rig.assembly import NO_HOOKS, RigHooks, close_open_rigs
 from softgrip_lab.rig.rigfile import RigFile, load_rig, rig_summary
 from softgrip_lab.run.execute import ProtocolRecipe, TrialJob, TrialResult, unresolved_trial
 from softgrip_lab.run.pool import Executor, InlineExecutor, ProcessExecutor
-from softgrip_lab.trial.loop import Operator, TrialOutcome
+from softgrip_lab.trial.loop import Operator, TrialOutcome, no_ticks
 from softgrip_lab.trial.operator import require_operator
 from softgrip_lab.trial.spec import TrialResolver, finger_settings
 
@@ -144,14 +144,7 @@ class RunExecutor:
         self.summary = SummaryStream(
             writer.dir / "summary.csv", columns_of(loaded, rig.simulated), done_rows
         )
-        self.worst: dict[str, float] = {
-            "max_lateness_ms": 0.0,
-            "p99_lateness_ms": 0.0,
-            "median_lateness_ms": 0.0,
-            "overruns": 0,
-            "missed_deadlines": 0,
-            "ticks": 0,
-        }
+        self.worst: dict[str, float] = dict(no_ticks())
         self._stop: str | None = None
         self._unresolved: list[TrialResult] = []
 

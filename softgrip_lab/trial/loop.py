@@ -36,6 +36,18 @@ from softgrip_lab.trial.rt import collect_in_slack, quiet_gc
 from softgrip_lab.trial.spec import TrialSpec
 
 
+def no_ticks() -> dict[str, float | int]:
+    """The timing figures of no tick at all (what a run's worst-of starts from)."""
+    return {
+        "max_lateness_ms": 0.0,
+        "p99_lateness_ms": 0.0,
+        "median_lateness_ms": 0.0,
+        "overruns": 0,
+        "missed_deadlines": 0,
+        "ticks": 0,
+    }
+
+
 @dataclass
 class TickTiming:
     """Lateness of every tick (real-time clock); all zero on the simulated clock."""
@@ -46,14 +58,7 @@ class TickTiming:
         """Lateness (ms: median, p99, max), overruns (ticks later than 10 % of Ts) and missed
         deadlines (ticks that woke a whole period or more late)."""
         if not self.lateness_s:
-            return {
-                "max_lateness_ms": 0.0,
-                "p99_lateness_ms": 0.0,
-                "median_lateness_ms": 0.0,
-                "overruns": 0,
-                "missed_deadlines": 0,
-                "ticks": 0,
-            }
+            return no_ticks()
         arr = np.asarray(self.lateness_s)
         return {
             "max_lateness_ms": float(arr.max() * 1e3),
