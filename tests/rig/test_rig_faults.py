@@ -339,10 +339,8 @@ HIL_AT_S = 0.5
 #: host for a few hundred ms now and then, which would trip a real rig's 300 ms before the
 #: injected fault; these tests are about each fault's handling, not about the watchdog period.
 HIL_WATCHDOG_MS = 2000
-#: The same for the Net F/T's staleness limit: a stall of ~300 ms at a trial's start made the
-#: load cell stale before any fault; 0.8 s still ends the silent-box trial (at 0.5 + 0.8 s, within
-#: its 1.5 s wait) with the stale-data reason these tests check.
-HIL_MAX_AGE_S = 0.8
+#: The bench's Net F/T staleness limit (HilBench's default, 0.8 s) still ends the silent-box
+#: trial (at 0.5 + 0.8 s, within its 1.5 s wait) with the stale-data reason these tests check.
 HIL_EXPECT = {  # the real driver's words, and whether the host's vent is confirmed
     ("valves", "disconnect"): ("link lost during", False),
     ("valves", "timeout"): ("no reply to D", False),
@@ -369,7 +367,7 @@ HIL_LABEL = {
 def bench() -> Iterator[Any]:
     from softgrip_lab.testing.hil import HilBench
 
-    b = HilBench(watchdog_ms=HIL_WATCHDOG_MS, loadcell_max_age_s=HIL_MAX_AGE_S)
+    b = HilBench(watchdog_ms=HIL_WATCHDOG_MS)
     yield b
     b.close()
 
@@ -406,7 +404,7 @@ def _run_to_the_fault(
         if any(e["event"] == "fault" for e in events):
             return bench, run_dir, raised
         bench.close()
-        bench = HilBench(watchdog_ms=HIL_WATCHDOG_MS, loadcell_max_age_s=HIL_MAX_AGE_S)
+        bench = HilBench(watchdog_ms=HIL_WATCHDOG_MS)
     pytest.fail(f"the fault was never injected in {attempts} runs: {events[-1]}")
 
 
