@@ -35,6 +35,9 @@ from softgrip_lab.trial.operator import Operator, OperatorAnswer
 from softgrip_lab.trial.rt import collect_in_slack, quiet_gc
 from softgrip_lab.trial.spec import TrialSpec
 
+#: Where each samples.csv column sits in a row (a step reads one per tick).
+_COLUMN_INDEX = {c: i for i, c in enumerate(SAMPLE_COLUMNS)}
+
 
 def no_ticks() -> dict[str, float | int]:
     """The timing figures of no tick at all (what a run's worst-of starts from)."""
@@ -105,7 +108,7 @@ class TrialContext:
 
     def signal(self, column: str) -> float:
         """This tick's value of a sample column (NaN before the first row)."""
-        return float(self.sample[SAMPLE_COLUMNS.index(column)]) if self.sample else math.nan
+        return float(self.sample[_COLUMN_INDEX[column]]) if self.sample else math.nan
 
     @property
     def arm(self) -> Arm:
