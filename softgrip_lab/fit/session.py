@@ -4,7 +4,6 @@ and its table; the executors are the run package's, one per batch of trials."""
 from __future__ import annotations
 
 import contextlib
-import logging
 import shutil
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -14,13 +13,13 @@ from pathlib import Path
 import numpy as np
 
 from softgrip_lab.core.errors import ConfigError
-from softgrip_lab.core.extras import optional_module
 from softgrip_lab.fit.outputs import fitted_rig_text, table_path, table_text, write_fitted_rig
 from softgrip_lab.fit.params import parse_parameters
 from softgrip_lab.fit.recorded import RecordedRun, read_recorded_run
 from softgrip_lab.fit.simulate import RunJobs, TwinRuns, fit_twin
 from softgrip_lab.fit.twin_fit import FitResult, fit
 from softgrip_lab.rig.rigfile import RigFile, load_rig
+from softgrip_lab.run.dask_executor import import_distributed, local_cluster
 from softgrip_lab.run.runner import make_executor
 
 
@@ -62,18 +61,7 @@ def scheduler_for(options: FitOptions) -> Iterator[str | None]:
     if options.executor != "dask" or options.scheduler is not None:
         yield options.scheduler
         return
-    distributed = optional_module(
-        "distributed", "--executor dask needs Dask distributed: pip install 'softgrip-lab[dask]'"
-    )
-    with distributed.LocalCluster(
-        n_workers=options.workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        # no dashboard, and its health server on a free port: 8787 may be another cluster's
-        scheduler_kwargs={"dashboard_address": ":0"},
-        silence_logs=logging.CRITICAL,
-    ) as cluster:
+    with local_cluster(import_distributed(), options.workers) as cluster:
         yield cluster.scheduler_address
 
 

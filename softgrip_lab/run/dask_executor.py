@@ -30,9 +30,25 @@ from softgrip_lab.run.execute import (
 _AHEAD_PER_WORKER = 4
 
 
-def _import_distributed() -> Any:
+def import_distributed() -> Any:
+    """Dask distributed, or a ConfigError that names the ``[dask]`` extra."""
     return optional_module(
         "distributed", "--executor dask needs Dask distributed: pip install 'softgrip-lab[dask]'"
+    )
+
+
+def local_cluster(distributed: Any, workers: int) -> Any:
+    """A LocalCluster of ``workers`` single-threaded processes, for trials."""
+    return distributed.LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        # no dashboard, and its health server on a free port: 8787 may be another cluster's
+        scheduler_kwargs={"dashboard_address": ":0"},
+        # a lost task comes back as its trial's reason; the workers' own warnings at shutdown
+        # (cancelled tasks, a closed scheduler) are no news to the user
+        silence_logs=logging.CRITICAL,
     )
 
 
@@ -62,7 +78,7 @@ class DaskExecutor:
     def start(self) -> None:
         """Connect to the scheduler (or start the LocalCluster) before anything is written."""
         if self._client is None:
-            self._client, self._cluster = self._connect(_import_distributed())
+            self._client, self._cluster = self._connect(import_distributed())
 
     def close(self) -> None:
         """Close the client, and the LocalCluster if this executor started it."""
@@ -77,17 +93,7 @@ class DaskExecutor:
         try:
             if self.scheduler:
                 return distributed.Client(self.scheduler, timeout="10s"), None
-            # silence_logs: a lost task comes back as its trial's reason; the workers' own
-            # warnings at shutdown (cancelled tasks, a closed scheduler) are no news to the user
-            cluster = distributed.LocalCluster(
-                n_workers=self.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-                # no dashboard, and its health server on a free port: 8787 may be another cluster's
-                scheduler_kwargs={"dashboard_address": ":0"},
-                silence_logs=logging.CRITICAL,
-            )
+            cluster = local_cluster(distributed, self.workers)
             client = distributed.Client(cluster)
             client.register_plugin(_parent_decides(distributed))
             return client, cluster
@@ -98,7 +104,7 @@ class DaskExecutor:
     def run(self, jobs: Iterable[TrialJob]) -> Iterator[TrialResult]:
         """Submit a bounded number of trials ahead; yield results as they complete."""
         self.start()
-        distributed, client = _import_distributed(), self._client
+        distributed, client = import_distributed(), self._client
         pending = iter(jobs)
         ahead = _AHEAD_PER_WORKER * max(1, len(client.scheduler_info()["workers"]))
         futures = distributed.as_completed()
