@@ -116,6 +116,16 @@ def expectation_failures(
     return out
 
 
+def trial_failures(
+    expect: Mapping[str, Expectation] | None, status: str, values: Mapping[str, float]
+) -> list[ExpectFailure] | None:
+    """What a trial's ``expect_failed`` holds: None without an ``expect:`` section, nothing
+    for a trial that did not complete (its reason says why), else its failed expectations."""
+    if expect is None:
+        return None
+    return expectation_failures(expect, values) if status == "completed" else []
+
+
 def expect_problems(doc: SourceDoc) -> Iterator[Problem]:
     """``expect:`` entries naming no measure of the protocol, located at their key."""
     expect, measures = doc.data.get("expect"), doc.data.get("measures")

@@ -28,7 +28,7 @@ from softgrip_lab.data.reader import RunData, load_run
 from softgrip_lab.data.runlock import LOCK_NAME, RunLock, lock_holder
 from softgrip_lab.data.summary import read_recorded, summary_columns, summary_row
 from softgrip_lab.data.writer import summary_text
-from softgrip_lab.protocol.expectations import expectation_failures
+from softgrip_lab.protocol.expectations import trial_failures
 from softgrip_lab.protocol.loader import LoadedProtocol, load_protocol_text
 
 _ENDED = ("completed", "failed", "aborted")
@@ -118,10 +118,8 @@ def _row(
 def _expect_failed(protocol: Any, status: str, measures: dict[str, float]) -> list[str] | None:
     """What the run wrote in expect_failed: the measures of a completed trial outside their
     bands (None without an ``expect:`` section)."""
-    if protocol.expect is None:
-        return None
-    found = expectation_failures(protocol.expect, measures) if status == "completed" else []
-    return [f.measure for f in found]
+    found = trial_failures(protocol.expect, status, measures)
+    return None if found is None else [f.measure for f in found]
 
 
 def _scored(run: RunData, steps: Any, header: list[str] | None) -> bool:

@@ -22,7 +22,7 @@ from softgrip_lab.data.reader import read_csv_tolerant, read_jsonl_tolerant
 from softgrip_lab.data.runlock import disk_full
 from softgrip_lab.data.summary import summary_row
 from softgrip_lab.data.writer import TrialWriter, trial_dir
-from softgrip_lab.protocol.expectations import expectation_failures
+from softgrip_lab.protocol.expectations import trial_failures
 from softgrip_lab.protocol.loader import LoadedProtocol, TrialPoint
 from softgrip_lab.protocol.models import ProtocolBase
 from softgrip_lab.rig.assembly import NO_HOOKS, RigHooks, build_rig
@@ -152,14 +152,10 @@ def _expectations(
 ) -> list[str] | None:
     """The measures outside their ``expect:`` bands (None without an ``expect:`` section), each
     recorded as an event; only a completed trial is checked (a failed one has its reason)."""
-    if protocol.expect is None:
-        return None
-    if outcome.status != "completed":
-        return []
-    failures = expectation_failures(protocol.expect, measures)
+    failures = trial_failures(protocol.expect, outcome.status, measures)
     if failures:
         record_expect_failures(events, outcome.duration_s, failures)
-    return [f.measure for f in failures]
+    return None if failures is None else [f.measure for f in failures]
 
 
 #: How the reason of a trial lost to the infrastructure (a worker that died, a full disk)
